@@ -83,6 +83,6 @@ def pytest_terminal_summary(terminalreporter):
 def simulator():
     """The compiled plant (RK4, 1 ms), built once per test session (the compile cache makes later sessions fast)."""
     import uar_pin
-    from uar_pin.rollout import Simulator
+    from uar_pin.sim.rollout import Simulator
 
     return Simulator(uar_pin.load_robot())

@@ -12,7 +12,7 @@ import pytest
 
 import uar_pin
 from uar_pin.cli import main
-from uar_pin.urdf_writer import urdf_text
+from uar_pin.robot.urdf import urdf_text
 
 GOOD = urdf_text(uar_pin.default_params())
 

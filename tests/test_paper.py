@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 import uar_pin
-from uar_pin.closedloop import ClosedLoop
+from uar_pin.sim.closedloop import ClosedLoop
 from uar_pin.control import default_gains
-from uar_pin.metrics import scenario_metrics
-from uar_pin.scenario import Step
-from uar_pin.trajectory import table4_joint_references
+from uar_pin.scenario.metrics import scenario_metrics
+from uar_pin.scenario.spec import Step
+from uar_pin.scenario.trajectory import table4_joint_references
 
 ERRORS: dict[str, float] = {}   # here: the measured ratios LADRC / PID, printed at the end of the run
 

@@ -20,9 +20,9 @@ def _model(args) -> int:
     import numpy as np
     import pinocchio as pin
 
-    from .model import load_robot, rotor_geometry, validate_urdf
-    from .params import load_params
-    from .urdf_writer import urdf_text
+    from .robot.model import load_robot, rotor_geometry, validate_urdf
+    from .robot.params import load_params
+    from .robot.urdf import urdf_text
 
     params = load_params(args.params)
     if args.write_urdf:
@@ -58,16 +58,16 @@ def _codegen(args) -> int:
     if args.embedded:
         from .control.cascade import CascadeOptions
         from .control.gains import load_gains
-        from .embedded import write_embedded
-        from .model import load_robot
+        from .export.embedded import write_embedded
+        from .robot.model import load_robot
 
         robot = load_robot()
         gains = load_gains(args.gains, robot) if args.gains else None
         paths = write_embedded(args.out, robot=robot, kind=args.kind, gains=gains, precision=args.precision,
                                options=CascadeOptions(kind=args.kind, dt=args.dt))
     else:
-        from .codegen import write_kernels
-        from .plant import PlantOptions
+        from .export.kernels import write_kernels
+        from .sim.plant import PlantOptions
 
         paths = write_kernels(args.out, options=PlantOptions(dt=args.dt))
     for path in paths:
@@ -76,21 +76,21 @@ def _codegen(args) -> int:
 
 
 def _bench(args) -> int:
-    from .bench import run_benchmark
+    from .jobs.bench import run_benchmark
 
     run_benchmark(steps=args.steps, repeats=args.repeats, json_path=args.json)
     return 0
 
 
 def _simulate(args) -> int:
-    from .scenario import DEFAULT_CONFIG, load_scenario
+    from .scenario.spec import DEFAULT_CONFIG, load_scenario
 
     if args.print_config:
         print(DEFAULT_CONFIG, end="")
         return 0
     if not args.config or not args.out:
         raise UsageError("uar simulate CONFIG.toml --out DIR (or --print-config)")
-    from .simulate import run_scenario, write_outputs
+    from .scenario.run import run_scenario, write_outputs
 
     scn = load_scenario(args.config)
     result, metrics = run_scenario(scn)
@@ -105,7 +105,7 @@ def _simulate(args) -> int:
 
 
 def _mission(args) -> int:
-    from .mission import MISSION_CONFIG, run_mission
+    from .jobs.mission import MISSION_CONFIG, run_mission
 
     if args.print_config:
         print(MISSION_CONFIG, end="")
@@ -116,7 +116,7 @@ def _mission(args) -> int:
 
 
 def _montecarlo(args) -> int:
-    from .montecarlo import MC_CONFIG, run_campaign
+    from .jobs.montecarlo import MC_CONFIG, run_campaign
 
     if args.print_config:
         print(MC_CONFIG, end="")
@@ -136,14 +136,14 @@ def _montecarlo(args) -> int:
 
 
 def _tune(args) -> int:
-    from .cost import DEFAULT_CONFIG
+    from .tuning.cost import DEFAULT_CONFIG
 
     if args.print_config:
         print(DEFAULT_CONFIG, end="")
         return 0
     if not args.loop or not args.out:
         raise UsageError("uar tune --loop attitude|position|arm --out DIR (or --print-config)")
-    from .tune import run_tuning
+    from .tuning.run import run_tuning
 
     res = run_tuning(args.loop, controller=args.controller, budget=args.budget, seed=args.seed, out=args.out,
                      resume=args.resume, optimizer=args.optimizer, config=args.config,
@@ -227,15 +227,15 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``uar`` console script; returns the exit status."""
     start = time.perf_counter()
-    from .compile import CompileError
-    from .model import ModelError
-    from .params import ParameterError
-    from .plant import PlantError
+    from .sim.compile import CompileError
+    from .robot.model import ModelError
+    from .robot.params import ParameterError
+    from .sim.plant import PlantError
     from .control.gains import GainsError
-    from .cost import TuningError
-    from .montecarlo import McError
-    from .scenario import ScenarioError
-    from .twin import UnsupportedJointError
+    from .tuning.cost import TuningError
+    from .jobs.montecarlo import McError
+    from .scenario.spec import ScenarioError
+    from .dynamics.twin import UnsupportedJointError
 
     args = _parser().parse_args(argv)
     args.start = start

@@ -1,4 +1,4 @@
-# Build the trace-replay harness (and the footprint program) against a library written by uar_pin.embedded.
+# Build the trace-replay harness (and the footprint program) against a library written by uar_pin.export.embedded.
 #
 #   make -f codegen/embedded/harness.mk LIB=build/emb TRACE=build/trace OUT=build/h [TARGET=host|cortex-m7|cortex-m4f]
 #        [SANITIZE=1]   host only: -fsanitize=address,undefined, every report fatal

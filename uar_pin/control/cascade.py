@@ -55,9 +55,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..allocation import Allocator, allocator
-from ..kinematics import body_rate_matrix, body_rate_matrix_inverse
-from ..ops import clip, maximum
+from .allocation import Allocator, allocator
+from ..dynamics.kinematics import body_rate_matrix, body_rate_matrix_inverse
+from ..core.ops import clip, maximum
 from .gains import CHANNELS, LOOPS, CascadeGains, GainsError
 from .leso import discrete_gain, leso_update
 
@@ -201,7 +201,7 @@ class Cascade:
         p = ca.SX.sym("p", N_PARAM)
         gains = ca.reshape(p[0:8 * N_GAIN], N_GAIN, 8)
         # the inputs that hold the robot at rest at y0: the weight on z, the arm's gravity torque on the joints
-        from ..twin import dynamics_functions
+        from ..dynamics.twin import dynamics_functions
         gravity = dynamics_functions(robot.model)["G"](ca.vertcat(0, 0, 0, y0[3:8]))
         hover_u = [0.0] * 8
         hover_u[CHANNELS.index("z")] = weight

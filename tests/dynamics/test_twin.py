@@ -1,0 +1,197 @@
+"""The CasADi twin against Pinocchio's numeric algorithms.
+
+One check run over (robot, reference) pairs: this project's robot on both
+roots (with a random payload mass as the symbolic input) and four
+example-robot-data robots (a fixed arm with revolute joints, one with
+prismatic fingers on an unaligned axis, a free-flying quadrotor and a
+free-flying quadruped), to show the twin is a general transcription.
+Each at N_STATES seeded random states, relative tolerance RTOL (conftest).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import uar_pin
+from uar_pin.dynamics import twin
+
+from conftest import N_STATES, assert_rel, erd_urdf, random_configuration
+
+ERRORS: dict[str, float] = {}  # largest relative error per (case, quantity), printed at the end of the run
+
+
+def record(case: str, what: str, err: float) -> None:
+    key = f"{case}: {what}"
+    ERRORS[key] = max(ERRORS.get(key, 0.0), err)
+
+
+@dataclass
+class Case:
+    name: str
+    reference: Callable[[float], pin.Model]  # payload mass (kg) -> numeric model
+    subject: object                          # what dynamics_functions receives
+    payload: bool
+
+
+def _erd(path: str, freeflyer: bool) -> Callable[[float], pin.Model]:
+    def build(_mp: float) -> pin.Model:
+        urdf = str(erd_urdf(path))
+        return pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer()) if freeflyer else pin.buildModelFromUrdf(urdf)
+    return build
+
+
+CASES = {
+    "uar-euler": lambda: Case("uar-euler", lambda mp: uar_pin.load_robot(root="euler", payload_mass=mp).model,
+                              uar_pin.load_robot(root="euler"), True),
+    "uar-freeflyer": lambda: Case("uar-freeflyer",
+                                  lambda mp: uar_pin.load_robot(root="freeflyer", payload_mass=mp).model,
+                                  uar_pin.load_robot(root="freeflyer"), True),
+    "uar-euler-preloaded": lambda: Case(  # a Robot already carrying 0.3 kg: the input replaces it
+        "uar-euler-preloaded", lambda mp: uar_pin.load_robot(root="euler", payload_mass=mp).model,
+        uar_pin.load_robot(root="euler", payload_mass=0.3), True),
+    "ur5": lambda: Case("ur5", _erd("ur_description/urdf/ur5_robot.urdf", False), None, False),
+    "panda": lambda: Case("panda", _erd("panda_description/urdf/panda.urdf", False), None, False),
+    "hector": lambda: Case("hector", _erd("hector_description/robots/quadrotor_base.urdf", True), None, False),
+    "solo12": lambda: Case("solo12", _erd("solo_description/robots/solo12.urdf", True), None, False),
+}
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def case(request):
+    c = CASES[request.param]()
+    if c.subject is None:
+        c.subject = c.reference(0.0)
+    return c
+
+
+@pytest.fixture(scope="module")
+def functions(case):
+    return twin.dynamics_functions(case.subject)
+
+
+def _states(case: Case, seed: int):
+    rng = np.random.default_rng(seed)
+    model0 = case.reference(0.0)
+    for _ in range(N_STATES):
+        mp = float(rng.uniform(0.0, 0.5)) if case.payload else 0.0
+        yield (mp, random_configuration(model0, rng), rng.normal(size=model0.nv),
+               rng.normal(size=model0.nv), rng.normal(size=model0.nv))
+
+
+def _models_by_payload(case: Case):
+    cache: dict[float, pin.Model] = {}
+
+    def get(mp: float) -> pin.Model:
+        if mp not in cache:
+            cache[mp] = case.reference(mp)
+        return cache[mp]
+    return get
+
+
+def test_dynamics_match_pinocchio(case, functions):
+    """M (crba), C (computeCoriolisMatrix), G, nle, rnea and aba at seeded random states."""
+    model_for = _models_by_payload(case)
+    extra = lambda mp: [mp] if case.payload else []  # noqa: E731
+    for mp, q, v, a, tau in _states(case, seed=1):
+        model = model_for(mp)
+        data = model.createData()
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T  # Pinocchio fills the upper triangle
+        checks = {
+            "M": (functions["M"](q, *extra(mp)), M),
+            "C": (functions["C"](q, v, *extra(mp)), pin.computeCoriolisMatrix(model, data, q, v)),
+            "G": (functions["G"](q, *extra(mp)), pin.computeGeneralizedGravity(model, data, q)),
+            "nle": (functions["nle"](q, v, *extra(mp)), pin.nonLinearEffects(model, data, q, v)),
+            "rnea": (functions["rnea"](q, v, a, *extra(mp)), pin.rnea(model, data, q, v, a)),
+            "aba": (functions["aba"](q, v, tau, *extra(mp)), pin.aba(model, data, q, v, tau)),
+        }
+        for what, (sym, ref) in checks.items():
+            ref = np.asarray(ref)
+            record(case.name, what, assert_rel(np.asarray(sym).reshape(ref.shape), ref, what=f"{case.name} {what}"))
+
+
+def test_frames_match_pinocchio(case):
+    """Placements of every body frame and their Jacobians in LOCAL, WORLD and LOCAL_WORLD_ALIGNED."""
+    model = case.reference(0.0)
+    cmodel = twin.Model(model)
+    q_sym = ca.SX.sym("q", model.nq)
+    frames = [i for i, f in enumerate(model.frames) if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)]
+    refs = (pin.LOCAL, pin.WORLD, pin.LOCAL_WORLD_ALIGNED)
+    d = cmodel.createData()
+    placements = twin.framesForwardKinematics(cmodel, d, q_sym)
+    outputs = []
+    for fid in frames:
+        R, p = placements[fid]
+        outputs += [R, p] + [twin.computeFrameJacobian(cmodel, d, q_sym, fid, rf) for rf in refs]
+    f = ca.Function("frames", [q_sym], outputs)
+    rng = np.random.default_rng(2)
+    data = model.createData()
+    for _ in range(N_STATES):
+        q = random_configuration(model, rng)
+        out = f(q)
+        pin.framesForwardKinematics(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        k = 0
+        for fid in frames:
+            name = model.frames[fid].name
+            record(case.name, "frame rotation", assert_rel(out[k], data.oMf[fid].rotation, what=f"R {name}"))
+            record(case.name, "frame position", assert_rel(np.asarray(out[k + 1]).ravel(), data.oMf[fid].translation,
+                                                           what=f"p {name}"))
+            for j, rf in enumerate(refs):
+                ref = pin.getFrameJacobian(model, data, fid, rf)
+                record(case.name, f"frame Jacobian {rf.name}", assert_rel(out[k + 2 + j], ref, what=f"J {name} {rf}"))
+            k += 5
+
+
+def test_coriolis_convention(case, functions):
+    """dM/dt - 2 C is skew symmetric (Pinocchio's convention), dM/dt along the motion q(t) = q (+) v t."""
+    rng = np.random.default_rng(3)
+    model = case.reference(0.0)
+    extra = [0.2] if case.payload else []
+    h = 1e-6
+    for _ in range(10):
+        q = random_configuration(model, rng)
+        v = rng.normal(size=model.nv)
+        Mp = np.asarray(functions["M"](pin.integrate(model, q, v * h), *extra))
+        Mm = np.asarray(functions["M"](pin.integrate(model, q, -v * h), *extra))
+        Mdot = (Mp - Mm) / (2 * h)  # central difference: error O(h^2) ~ 1e-12, rounding ~ 1e-10
+        N = Mdot - 2 * np.asarray(functions["C"](q, v, *extra))
+        assert_rel(N + N.T, np.zeros_like(N), rtol=1e-6 * max(1.0, np.abs(Mdot).max()), what="Mdot - 2C skew")
+
+
+def test_unsupported_joint_is_named():
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelPlanar(), pin.SE3.Identity(), "slider")
+    with pytest.raises(twin.UnsupportedJointError, match="'slider' is a JointModelPlanar"):
+        twin.dynamics_functions(model)
+
+
+def test_plain_model_has_no_payload_input():
+    F = twin.dynamics_functions(uar_pin.load_robot().model)
+    assert F["aba"].name_in() == ["q", "v", "tau"]
+    F = twin.dynamics_functions(uar_pin.load_robot())
+    assert F["aba"].name_in() == ["q", "v", "tau", "payload_mass"]
+    assert F["M"].name_in() == ["q", "payload_mass"]
+
+
+def test_frame_functions_match_pinocchio(rng):
+    robot = uar_pin.load_robot(root="freeflyer")
+    f = twin.frame_functions(robot, "ee", twin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    model, data = robot.model, robot.model.createData()
+    fid = robot.ee_frame_id
+    for _ in range(N_STATES):
+        q = random_configuration(model, rng)
+        R, p = f["placement"](q)
+        J = f["jacobian"](q)
+        pin.framesForwardKinematics(model, data, q)
+        assert_rel(R, data.oMf[fid].rotation, what="R ee")
+        assert_rel(np.asarray(p).ravel(), data.oMf[fid].translation, what="p ee")
+        assert_rel(J, pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED), what="J ee")
+    with pytest.raises(ValueError, match="frame 'nope'"):
+        twin.frame_functions(robot, "nope")

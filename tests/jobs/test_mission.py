@@ -1,0 +1,143 @@
+"""The pick-and-place mission and the Monte-Carlo campaign."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+import uar_pin
+from uar_pin.cli import main
+from uar_pin.jobs.mission import CRITERIA, MISSION_CONFIG, end_effector_positions, evaluate_mission, mission_scenario
+from uar_pin.jobs.montecarlo import McError, run_campaign, trial_scenario, load_mc_config, wilson
+from uar_pin.scenario.spec import parse_scenario
+from uar_pin.scenario.run import run_scenario
+from uar_pin.scenario.trajectory import table4_joint_references
+
+ERRORS: dict[str, float] = {}
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return uar_pin.load_robot()
+
+
+@pytest.fixture(scope="module", params=["ladrc", "pid"])
+def flown(request, robot):
+    scn = mission_scenario(None, request.param)
+    result, _ = run_scenario(scn, robot)
+    return scn, result, evaluate_mission(result, scn, robot)
+
+
+def test_mission_config_is_a_scenario():
+    scn = parse_scenario(MISSION_CONFIG, "mission")
+    assert scn.duration == 50.0 and scn.payload_mass == 0.3 and scn.mission is not None
+    assert [j.time for j in scn.joints] == [5.0, 13.0, 21.0, 27.0, 50.0]                # Table 4
+    t = np.array([5.0, 13.0, 21.0, 27.0, 50.0])
+    from uar_pin.scenario.spec import reference_signals
+    ref, _, _ = reference_signals(scn, t)
+    np.testing.assert_allclose(ref[:, 6:8], table4_joint_references(t), atol=1e-12)
+
+
+def test_the_bottle_is_where_the_arm_reaches(robot):
+    """The default bottle is the end effector's position at the pick point with the arm at the grasp pose."""
+    q = np.array([[2.0, 0.0, 1.0, 0, 0, 0, np.radians(-60), 0.0]])
+    np.testing.assert_allclose(end_effector_positions(robot, q)[0],
+                               mission_scenario().mission["bottle"], atol=1e-4)
+
+
+def test_mission_succeeds(flown):
+    scn, result, ev = flown
+    kind = scn.kind
+    assert ev["success"], ev["failed"]
+    for c in ("x", "y", "z"):
+        ERRORS[f"mission {kind}: {c} RMSE (m)"] = ev["tracking"][c]["rmse"]
+        assert ev["tracking"][c]["max_error"] < 0.10
+    ERRORS[f"mission {kind}: grasp distance (m)"] = ev["criteria"]["grasp"]["distance_m"]
+
+
+def test_failed_criteria_are_named(robot):
+    """Move the bottle out of reach and put the drop area elsewhere: exactly those criteria fail."""
+    text = MISSION_CONFIG.replace("bottle = [2.1325, 0.0, 0.8235]", "bottle = [2.1325, 0.5, 0.8235]")
+    text = text.replace("drop_center = [2.0, 2.0]", "drop_center = [-3.0, 2.0]")
+    scn = parse_scenario(text, "moved")
+    result, _ = run_scenario(scn, robot)
+    ev = evaluate_mission(result, scn, robot)
+    assert not ev["success"] and ev["failed"] == ["grasp", "release"]
+    assert ev["criteria"]["grasp"]["distance_m"] == pytest.approx(0.5, abs=0.02)
+
+
+def test_uar_mission_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "m"
+    assert main(["mission", "--out", str(out)]) == 0
+    metrics = json.loads((out / "ladrc" / "metrics.json").read_text())
+    assert metrics["mission"]["success"] and set(metrics["mission"]["criteria"]) == set(CRITERIA)
+    for name in ("position.png", "attitude.png", "velocity.png", "angular_velocity.png", "joints.png",
+                 "path3d.png", "replay.gif", "trajectory.npz"):
+        assert (out / "ladrc" / name).stat().st_size > 5_000, name
+    report = (out / "report.md").read_text()
+    assert "| x rmse (m) |" in report and "**success** | **yes**" in report
+    assert "report:" in capsys.readouterr().out
+
+
+def test_mission_without_mission_section_is_an_error(tmp_path, capsys):
+    bad = tmp_path / "plain.toml"
+    bad.write_text("[sim]\nduration = 1.0\n")
+    assert main(["mission", "--config", str(bad), "--out", str(tmp_path / "o")]) == 1
+    assert re.search(r"no \[mission\] section", capsys.readouterr().err)
+
+
+def test_trials_are_reproducible_and_independent():
+    cfg = load_mc_config()
+    base = mission_scenario()
+    a, da = trial_scenario(base, cfg, 7)
+    b, db = trial_scenario(base, cfg, 7)
+    c, _ = trial_scenario(base, cfg, 8)
+    assert da == db and a == b and a != c
+    assert cfg["mass_scale"][0] <= da["mass_scale"] <= cfg["mass_scale"][1]
+    assert len(da["gusts"]) == cfg["gusts"]
+
+
+def test_wilson_interval():
+    lo, hi = wilson(5, 16)
+    assert lo == pytest.approx(0.1417, abs=1e-3) and hi == pytest.approx(0.5560, abs=1e-3)
+    assert wilson(0, 0) == (0.0, 1.0)
+
+
+def test_campaign_resumes_where_it_stopped(tmp_path):
+    out = tmp_path / "mc"
+    first = run_campaign(3, out, kinds=("ladrc",), progress=False)
+    assert first["ladrc"]["trials"] == 3
+    with pytest.raises(McError, match="exists: expected --resume"):
+        run_campaign(5, out, kinds=("ladrc",), progress=False)
+    lines_before = (out / "trials.jsonl").read_text().splitlines()
+    resumed = run_campaign(5, out, kinds=("ladrc",), resume=True, progress=False)
+    lines = (out / "trials.jsonl").read_text().splitlines()
+    assert lines[:3] == lines_before and len(lines) == 5                       # kept, then appended
+    assert resumed["ladrc"]["trials"] == 5
+    fresh = run_campaign(5, tmp_path / "fresh", kinds=("ladrc",), progress=False)
+    assert fresh["ladrc"]["rmse_median"] == resumed["ladrc"]["rmse_median"]    # same trials, same numbers
+    assert (out / "distributions.png").stat().st_size > 10_000
+
+
+def test_campaign_on_a_dask_cluster(tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        summary = run_campaign(2, tmp_path / "dask", kinds=("pid",), scheduler=cluster.scheduler_address,
+                               progress=False)
+    local = run_campaign(2, tmp_path / "local", kinds=("pid",), progress=False)
+    assert summary["pid"]["trials"] == 2
+    assert summary["pid"]["rmse_median"] == local["pid"]["rmse_median"]
+
+
+def test_bad_montecarlo_config(tmp_path):
+    bad = tmp_path / "mc.toml"
+    bad.write_text("[montecarlo]\nmass_scale = [1.2, 0.8]\n")
+    with pytest.raises(McError, match=r"montecarlo.mass_scale = \[1.2, 0.8\]: expected \[low, high\]"):
+        load_mc_config(bad)
+    bad.write_text("[montecarlo]\ntrails = 3\n")
+    with pytest.raises(McError, match="unknown key"):
+        load_mc_config(bad)

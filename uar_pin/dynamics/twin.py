@@ -1,0 +1,594 @@
+"""CasADi twin of a Pinocchio model: Pinocchio's recursive algorithms over ``casadi.SX``.
+
+``pip install pin`` has no ``pinocchio.casadi`` (DESIGN.md), so this module
+transcribes the algorithms themselves -- RNEA, CRBA, ABA,
+``computeCoriolisMatrix``, ``computeGeneralizedGravity``, frame kinematics and
+Jacobians -- walking ``model.parents``, ``model.jointPlacements`` and
+``model.inertias``. The names follow ``pinocchio.casadi`` so that its users
+recognise everything::
+
+    cmodel = twin.Model(model)          # like model.cast[ca.SX]()
+    cdata = cmodel.createData()
+    tau = twin.rnea(cmodel, cdata, q, v, a)
+
+Every constant of the model (placements, inertias, axes) is folded into the
+expression graph, and bodies of zero mass are skipped, so the functions are
+specialised to the one robot. Point masses (the payload) may carry a
+*symbolic* mass, making the payload a run-time input of the same function.
+
+Supported joints: revolute (X, Y, Z, unaligned), unbounded revolute (X, Y, Z,
+unaligned; q = [cos, sin]), prismatic (X, Y, Z, unaligned), free-flyer
+(q = [p, qx, qy, qz, qw], v in the local frame), spherical (q = quaternion)
+and translation. Others raise :class:`UnsupportedJointError`.
+
+Every function is checked against Pinocchio's numeric result in
+``tests/test_twin.py`` on this robot and on example-robot-data robots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from . import spatial as sp
+
+__all__ = [
+    "UnsupportedJointError",
+    "Model",
+    "Data",
+    "ReferenceFrame",
+    "forwardKinematics",
+    "updateFramePlacements",
+    "framesForwardKinematics",
+    "computeJointJacobians",
+    "computeFrameJacobian",
+    "rnea",
+    "nonLinearEffects",
+    "computeGeneralizedGravity",
+    "crba",
+    "aba",
+    "computeCoriolisMatrix",
+    "dynamics_functions",
+    "frame_functions",
+]
+
+
+class UnsupportedJointError(ValueError):
+    """The model has a joint type the twin does not transcribe."""
+
+
+ReferenceFrame = pin.ReferenceFrame
+
+_AXES = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
+
+
+@dataclass(frozen=True)
+class _Joint:
+    """One joint: how q maps to its placement and its motion subspace (local frame)."""
+
+    kind: str          # "revolute", "revolute_unbounded", "prismatic", "freeflyer", "spherical", "translation"
+    nq: int
+    nv: int
+    idx_q: int
+    idx_v: int
+    axis: np.ndarray | None = None
+
+    def placement(self, q):
+        """Joint transform (R, p) for the joint's slice of q."""
+        Z = ca.SX.zeros(3, 1)
+        if self.kind == "revolute":
+            return sp.rotation_about(self.axis, ca.cos(q[0]), ca.sin(q[0])), Z
+        if self.kind == "revolute_unbounded":
+            return sp.rotation_about(self.axis, q[0], q[1]), Z
+        if self.kind == "prismatic":
+            return ca.SX.eye(3), q[0] * ca.SX(self.axis)
+        if self.kind == "freeflyer":
+            return sp.quaternion_to_matrix(q[3], q[4], q[5], q[6]), q[0:3]
+        if self.kind == "spherical":
+            return sp.quaternion_to_matrix(q[0], q[1], q[2], q[3]), Z
+        if self.kind == "translation":
+            return ca.SX.eye(3), q[0:3]
+        raise AssertionError(self.kind)
+
+    @property
+    def S(self) -> ca.SX:
+        """Motion subspace, 6 x nv (constant SX), in the joint's frame."""
+        return ca.SX(self.S_np)
+
+    @property
+    def S_np(self) -> np.ndarray:
+        """Motion subspace, 6 x nv, constant for every supported joint."""
+        S = np.zeros((6, self.nv))
+        if self.kind in ("revolute", "revolute_unbounded"):
+            S[3:, 0] = self.axis
+        elif self.kind == "prismatic":
+            S[:3, 0] = self.axis
+        elif self.kind == "freeflyer":
+            S[:, :] = np.eye(6)
+        elif self.kind == "spherical":
+            S[3:, :] = np.eye(3)
+        elif self.kind == "translation":
+            S[:3, :] = np.eye(3)
+        return S
+
+
+def _se3(M: pin.SE3) -> tuple[ca.SX, ca.SX]:
+    """A numeric placement as constant SX (R 3x3, p 3x1)."""
+    return ca.SX(M.rotation), ca.SX(M.translation.reshape(3, 1))
+
+
+def _classify(jmodel, index: int, name: str) -> _Joint:
+    short = jmodel.shortname()
+    base = dict(nq=jmodel.nq, nv=jmodel.nv, idx_q=jmodel.idx_q, idx_v=jmodel.idx_v)
+    for prefix, kind in (("JointModelRUB", "revolute_unbounded"), ("JointModelR", "revolute"),
+                         ("JointModelP", "prismatic")):
+        if short.startswith(prefix) and short[len(prefix):] in _AXES:
+            return _Joint(kind, axis=_AXES[short[len(prefix):]], **base)
+    unaligned = {"JointModelRevoluteUnaligned": "revolute", "JointModelRevoluteUnboundedUnaligned":
+                 "revolute_unbounded", "JointModelPrismaticUnaligned": "prismatic"}
+    if short in unaligned:
+        axis = np.asarray(jmodel.extract().axis, dtype=float)
+        return _Joint(unaligned[short], axis=axis / np.linalg.norm(axis), **base)
+    simple = {"JointModelFreeFlyer": "freeflyer", "JointModelSpherical": "spherical",
+              "JointModelTranslation": "translation"}
+    if short in simple:
+        return _Joint(simple[short], **base)
+    raise UnsupportedJointError(
+        f"joint {index} {name!r} is a {short}: expected revolute, prismatic, unbounded revolute, "
+        "free-flyer, spherical or translation joints")
+
+
+class Model:
+    """Constants of a Pinocchio model, ready for symbolic algorithms.
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        Read, never modified.
+    point_masses : sequence of (joint_index, lever, mass)
+        Extra point masses rigidly attached to a joint: ``lever`` (3,) in
+        that joint's frame (m), ``mass`` a float or a scalar ``casadi.SX``
+        (kg) -- a symbolic mass makes it an input of every function built on
+        this model.
+    mass_scale, inertia_scale : float or casadi.SX
+        Factors on every body's mass (centre of mass kept) and on every
+        body's rotational inertia about its centre of mass -- a plant that
+        differs from the nominal model; symbolic factors make them inputs.
+        Point masses are not scaled.
+    """
+
+    def __init__(self, model: pin.Model, point_masses: Sequence = (), mass_scale=1.0, inertia_scale=1.0):
+        self.model = model
+        self.name = model.name
+        self.nq, self.nv, self.njoints = model.nq, model.nv, model.njoints
+        self.parents = [int(p) for p in model.parents]
+        self.names = list(model.names)
+        self.joints = [None] + [_classify(model.joints[i], i, model.names[i]) for i in range(1, model.njoints)]
+        self.jointPlacements = [_se3(model.jointPlacements[i]) for i in range(model.njoints)]
+        if isinstance(mass_scale, (int, float)) and isinstance(inertia_scale, (int, float)) \
+                and mass_scale == 1.0 and inertia_scale == 1.0:
+            self.inertias = [ca.SX(model.inertias[i].matrix()) for i in range(model.njoints)]
+        else:
+            self.inertias = [ca.SX(model.inertias[0].matrix())] + [
+                mass_scale * ca.SX(sp.inertia_matrix(Y.mass, Y.lever, np.zeros((3, 3))))
+                + inertia_scale * ca.SX(sp.inertia_matrix(0.0, Y.lever, Y.inertia))
+                for Y in list(model.inertias)[1:]]
+        for joint, lever, mass in point_masses:
+            self.inertias[joint] = self.inertias[joint] + mass * ca.SX(sp.inertia_matrix(1.0, lever, np.zeros((3, 3))))
+        self.massless = [sp.is_constant_zero(Y) for Y in self.inertias]
+        self.gravity = np.asarray(model.gravity.vector, dtype=float)
+        self.frames = [(f.name, int(f.parentJoint)) + _se3(f.placement) for f in model.frames]
+        # supports[i]: joints from the root to i, inclusive (universe excluded)
+        self.supports = [[]]
+        for i in range(1, model.njoints):
+            self.supports.append(self.supports[self.parents[i]] + [i])
+        self.subtree_nv = [0] * model.njoints
+        for i in range(model.njoints - 1, 0, -1):
+            self.subtree_nv[i] += self.joints[i].nv
+            if self.parents[i] > 0:
+                self.subtree_nv[self.parents[i]] += self.subtree_nv[i]
+
+    def createData(self) -> "Data":
+        return Data(self.njoints)
+
+    def getFrameId(self, name: str) -> int:
+        return self.model.getFrameId(name)
+
+    def dofs(self, i: int) -> slice:
+        """Slice of v belonging to joint i."""
+        j = self.joints[i]
+        return slice(j.idx_v, j.idx_v + j.nv)
+
+    def qslice(self, i: int) -> slice:
+        """Slice of q belonging to joint i."""
+        j = self.joints[i]
+        return slice(j.idx_q, j.idx_q + j.nq)
+
+
+@dataclass
+class Data:
+    """Work space of the symbolic algorithms (lists indexed by joint, like ``pinocchio.Data``)."""
+
+    njoints: int
+    liMi: list = field(default_factory=list)
+    oMi: list = field(default_factory=list)
+    oMf: list = field(default_factory=list)
+    v: list = field(default_factory=list)
+    a: list = field(default_factory=list)
+    f: list = field(default_factory=list)
+    J: ca.SX | None = None
+    tau: ca.SX | None = None
+    g: ca.SX | None = None
+    nle: ca.SX | None = None
+    M: ca.SX | None = None
+    C: ca.SX | None = None
+    ddq: ca.SX | None = None
+
+
+def _as_sx(x, n: int, what: str) -> ca.SX:
+    x = ca.SX(x)
+    if x.shape != (n, 1):
+        raise ValueError(f"{what} has shape {x.shape}: expected ({n}, 1)")
+    return x
+
+
+def _placements(cmodel: Model, data: Data, q) -> None:
+    data.liMi = [(ca.SX.eye(3), ca.SX.zeros(3, 1))] + [None] * (cmodel.njoints - 1)
+    data.oMi = [(ca.SX.eye(3), ca.SX.zeros(3, 1))] + [None] * (cmodel.njoints - 1)
+    for i in range(1, cmodel.njoints):
+        joint_M = cmodel.joints[i].placement(q[cmodel.qslice(i)])
+        data.liMi[i] = sp.compose(cmodel.jointPlacements[i], joint_M)
+        data.oMi[i] = sp.compose(data.oMi[cmodel.parents[i]], data.liMi[i])
+
+
+def forwardKinematics(cmodel: Model, data: Data, q) -> None:
+    """Placements ``data.liMi`` and ``data.oMi`` of every joint at configuration q."""
+    _placements(cmodel, data, _as_sx(q, cmodel.nq, "q"))
+
+
+def updateFramePlacements(cmodel: Model, data: Data) -> list:
+    """``data.oMf`` from ``data.oMi`` (call :func:`forwardKinematics` first)."""
+    data.oMf = [sp.compose(data.oMi[parent], (R, p)) for _, parent, R, p in cmodel.frames]
+    return data.oMf
+
+
+def framesForwardKinematics(cmodel: Model, data: Data, q) -> list:
+    """Placements ``data.oMf`` of every frame at configuration q: list of (R (3x3), p (3x1))."""
+    forwardKinematics(cmodel, data, q)
+    return updateFramePlacements(cmodel, data)
+
+
+def computeJointJacobians(cmodel: Model, data: Data, q) -> ca.SX:
+    """Joint Jacobians in the world frame: ``data.J`` (6 x nv), column k = world motion of dof k."""
+    forwardKinematics(cmodel, data, q)
+    cols = [None] * cmodel.nv
+    for i in range(1, cmodel.njoints):
+        Sw = [sp.act_motion(data.oMi[i], ca.SX(s)) for s in cmodel.joints[i].S_np.T]
+        for k, col in zip(range(cmodel.joints[i].idx_v, cmodel.joints[i].idx_v + cmodel.joints[i].nv), Sw):
+            cols[k] = col
+    data.J = ca.horzcat(*cols)
+    return data.J
+
+
+def computeFrameJacobian(cmodel: Model, data: Data, q, frame_id: int,
+                         reference_frame=ReferenceFrame.LOCAL) -> ca.SX:
+    """Jacobian (6 x nv) of frame ``frame_id``, as ``pinocchio.computeFrameJacobian``.
+
+    ``reference_frame``: ``LOCAL`` (the frame's own axes and origin), ``WORLD``
+    (world axes, the twist of the point at the world origin) or
+    ``LOCAL_WORLD_ALIGNED`` (world axes, the frame's origin).
+    """
+    J = computeJointJacobians(cmodel, data, q)
+    _, parent, R, p = cmodel.frames[frame_id]
+    oMf = sp.compose(data.oMi[parent], (R, p))
+    support = {k for i in cmodel.supports[parent] for k in range(cmodel.dofs(i).start, cmodel.dofs(i).stop)}
+    cols = []
+    for k in range(cmodel.nv):
+        col = J[:, k] if k in support else ca.SX.zeros(6, 1)
+        if k in support and reference_frame == ReferenceFrame.LOCAL:
+            col = sp.act_inv_motion(oMf, col)
+        elif k in support and reference_frame == ReferenceFrame.LOCAL_WORLD_ALIGNED:
+            col = ca.vertcat(col[0:3] - ca.cross(oMf[1], col[3:6]), col[3:6])
+        cols.append(col)
+    return ca.horzcat(*cols)
+
+
+def rnea(cmodel: Model, data: Data, q, v, a) -> ca.SX:
+    """Inverse dynamics ``tau = M(q) a + C(q, v) v + G(q)`` (recursive Newton-Euler, local frames)."""
+    q = _as_sx(q, cmodel.nq, "q")
+    v = _as_sx(v, cmodel.nv, "v")
+    a = _as_sx(a, cmodel.nv, "a")
+    _placements(cmodel, data, q)
+    n = cmodel.njoints
+    data.v = [ca.SX.zeros(6, 1)] + [None] * (n - 1)
+    data.a = [ca.SX(-cmodel.gravity)] + [None] * (n - 1)
+    data.f = [None] * n
+    for i in range(1, n):
+        S = cmodel.joints[i].S
+        dofs = cmodel.dofs(i)
+        vJ = ca.mtimes(S, v[dofs])
+        parent = cmodel.parents[i]
+        data.v[i] = vJ + (sp.act_inv_motion(data.liMi[i], data.v[parent]) if parent > 0 else 0)
+        data.a[i] = (ca.mtimes(S, a[dofs]) + sp.motion_cross(data.v[i], vJ)
+                     + sp.act_inv_motion(data.liMi[i], data.a[parent]))
+        Y = cmodel.inertias[i]
+        data.f[i] = (ca.SX.zeros(6, 1) if cmodel.massless[i] else
+                     ca.mtimes(Y, data.a[i]) + sp.force_cross(data.v[i], ca.mtimes(Y, data.v[i])))
+    tau = [None] * cmodel.nv
+    for i in range(n - 1, 0, -1):
+        t = ca.mtimes(cmodel.joints[i].S.T, data.f[i])
+        for k, row in zip(range(cmodel.dofs(i).start, cmodel.dofs(i).stop), range(t.shape[0])):
+            tau[k] = t[row]
+        parent = cmodel.parents[i]
+        if parent > 0:
+            data.f[parent] = data.f[parent] + sp.act_force(data.liMi[i], data.f[i])
+    data.tau = ca.vertcat(*tau)
+    return data.tau
+
+
+def nonLinearEffects(cmodel: Model, data: Data, q, v) -> ca.SX:
+    """Coriolis, centrifugal and gravity terms ``C(q, v) v + G(q)``."""
+    data.nle = rnea(cmodel, data, q, v, ca.SX.zeros(cmodel.nv, 1))
+    return data.nle
+
+
+def computeGeneralizedGravity(cmodel: Model, data: Data, q) -> ca.SX:
+    """Generalized gravity ``G(q)`` (Eq. 19)."""
+    zero = ca.SX.zeros(cmodel.nv, 1)
+    data.g = rnea(cmodel, data, q, zero, zero)
+    return data.g
+
+
+def crba(cmodel: Model, data: Data, q) -> ca.SX:
+    """Joint-space inertia matrix ``M(q)`` (composite rigid body algorithm), full and symmetric."""
+    _placements(cmodel, data, _as_sx(q, cmodel.nq, "q"))
+    n, nv = cmodel.njoints, cmodel.nv
+    Ycrb = list(cmodel.inertias)
+    M = ca.SX.zeros(nv, nv)
+    for i in range(n - 1, 0, -1):
+        di = cmodel.dofs(i)
+        F = ca.mtimes(Ycrb[i], cmodel.joints[i].S)   # 6 x nv_i, in frame i
+        j = i
+        while j > 0:
+            dj = cmodel.dofs(j)
+            block = ca.mtimes(cmodel.joints[j].S.T, F)
+            M[dj, di] = block
+            M[di, dj] = block.T
+            parent = cmodel.parents[j]
+            if parent > 0:
+                F = ca.mtimes(sp.force_transform(data.liMi[j]), F)
+            j = parent
+        parent = cmodel.parents[i]
+        if parent > 0 and not sp.is_constant_zero(Ycrb[i]):
+            X = sp.force_transform(data.liMi[i])
+            Ycrb[parent] = Ycrb[parent] + sp.congruence(X, Ycrb[i])
+    data.M = M
+    return M
+
+
+def _solve(D, b):
+    """``D^-1 b`` for the small symmetric positive-definite ``D = S^T Ia S`` of one joint.
+
+    A scalar division for one-dof joints; otherwise an LDL^T factorisation
+    written out entry by entry (a fraction of the operations of CasADi's
+    general symbolic ``solve``, which pivots for unsymmetric matrices).
+    """
+    n = D.shape[0]
+    if n == 1:
+        return b / D
+    L = [[None] * n for _ in range(n)]
+    d = [None] * n
+    for j in range(n):
+        dj = D[j, j] - sum(L[j][k] * L[j][k] * d[k] for k in range(j))
+        d[j] = dj
+        for i in range(j + 1, n):
+            L[i][j] = (D[i, j] - sum(L[i][k] * L[j][k] * d[k] for k in range(j))) / dj
+    cols = []
+    for c in range(b.shape[1]):
+        z = [None] * n
+        for i in range(n):                       # L z = b
+            z[i] = b[i, c] - sum(L[i][k] * z[k] for k in range(i))
+        z = [z[i] / d[i] for i in range(n)]      # D w = z
+        x = [None] * n
+        for i in reversed(range(n)):             # L^T x = w
+            x[i] = z[i] - sum(L[k][i] * x[k] for k in range(i + 1, n))
+        cols.append(ca.vertcat(*x))
+    return ca.horzcat(*cols)
+
+
+def aba(cmodel: Model, data: Data, q, v, tau) -> ca.SX:
+    """Forward dynamics ``ddq = M^-1 (tau - C v - G)`` (articulated body algorithm, local frames)."""
+    q = _as_sx(q, cmodel.nq, "q")
+    v = _as_sx(v, cmodel.nv, "v")
+    tau = _as_sx(tau, cmodel.nv, "tau")
+    _placements(cmodel, data, q)
+    n = cmodel.njoints
+    vel = [ca.SX.zeros(6, 1)] + [None] * (n - 1)
+    c = [None] * n
+    Ia = list(cmodel.inertias)
+    pA = [None] * n
+    for i in range(1, n):
+        S = cmodel.joints[i].S
+        vJ = ca.mtimes(S, v[cmodel.dofs(i)])
+        parent = cmodel.parents[i]
+        vel[i] = vJ + (sp.act_inv_motion(data.liMi[i], vel[parent]) if parent > 0 else 0)
+        c[i] = sp.motion_cross(vel[i], vJ)
+        pA[i] = (ca.SX.zeros(6, 1) if cmodel.massless[i] else
+                 sp.force_cross(vel[i], ca.mtimes(Ia[i], vel[i])))
+    U, Dinv_u, Dinv_Ut = [None] * n, [None] * n, [None] * n
+    for i in range(n - 1, 0, -1):
+        S = cmodel.joints[i].S
+        U[i] = ca.mtimes(Ia[i], S)
+        D = ca.mtimes(S.T, U[i])
+        u = tau[cmodel.dofs(i)] - ca.mtimes(S.T, pA[i])
+        Dinv_u[i] = _solve(D, u)
+        Dinv_Ut[i] = _solve(D, U[i].T)
+        parent = cmodel.parents[i]
+        if parent > 0:
+            Ia_a = sp.symmetric_minus_product(Ia[i], U[i], Dinv_Ut[i])
+            pa = pA[i] + ca.mtimes(Ia_a, c[i]) + ca.mtimes(U[i], Dinv_u[i])
+            X = sp.force_transform(data.liMi[i])
+            Ia[parent] = Ia[parent] + sp.congruence(X, Ia_a)
+            pA[parent] = pA[parent] + sp.act_force(data.liMi[i], pa)
+    acc = [ca.SX(-cmodel.gravity)] + [None] * (n - 1)
+    ddq = [None] * cmodel.nv
+    for i in range(1, n):
+        S = cmodel.joints[i].S
+        parent = cmodel.parents[i]
+        a_i = sp.act_inv_motion(data.liMi[i], acc[parent]) + c[i]
+        qdd = Dinv_u[i] - ca.mtimes(Dinv_Ut[i], a_i)
+        acc[i] = a_i + ca.mtimes(S, qdd)
+        for k, row in zip(range(cmodel.dofs(i).start, cmodel.dofs(i).stop), range(qdd.shape[0])):
+            ddq[k] = qdd[row]
+    data.ddq = ca.vertcat(*ddq)
+    return data.ddq
+
+
+def computeCoriolisMatrix(cmodel: Model, data: Data, q, v) -> ca.SX:
+    """Coriolis matrix ``C(q, v)`` in Pinocchio's convention.
+
+    ``C v`` is the velocity-product term of RNEA and ``dM/dt - 2 C`` is skew
+    symmetric. Transcribes Pinocchio's ``computeCoriolisMatrix`` (world-frame
+    quantities, the body-level factor ``B_i = Y_i.variation(v_i / 2) +
+    crf(h_i / 2)`` summed over subtrees); for a free-flyer, whose velocity is
+    not a coordinate derivative, this differs from the Christoffel-symbol C.
+    """
+    q = _as_sx(q, cmodel.nq, "q")
+    v = _as_sx(v, cmodel.nv, "v")
+    _placements(cmodel, data, q)
+    n, nv = cmodel.njoints, cmodel.nv
+    oY = [None] * n
+    B = [None] * n
+    vloc = [ca.SX.zeros(6, 1)] + [None] * (n - 1)
+    J = [None] * nv
+    dJ = [None] * nv
+    for i in range(1, n):
+        S = cmodel.joints[i].S
+        parent = cmodel.parents[i]
+        vloc[i] = ca.mtimes(S, v[cmodel.dofs(i)]) + (
+            sp.act_inv_motion(data.liMi[i], vloc[parent]) if parent > 0 else 0)
+        Xf = sp.force_transform(data.oMi[i])
+        oY[i] = sp.congruence(Xf, cmodel.inertias[i])
+        ov = sp.act_motion(data.oMi[i], vloc[i])
+        oh = ca.mtimes(oY[i], ov)
+        for k, s in zip(range(cmodel.dofs(i).start, cmodel.dofs(i).stop), cmodel.joints[i].S_np.T):
+            J[k] = sp.act_motion(data.oMi[i], ca.SX(s))
+            dJ[k] = sp.motion_cross(ov, J[k])
+        half_v, half_h = 0.5 * ov, 0.5 * oh
+        variation = ca.mtimes(sp.force_cross_matrix(half_v), oY[i]) - ca.mtimes(oY[i], sp.motion_cross_matrix(half_v))
+        cross_h = ca.SX.zeros(6, 6)
+        cross_h[0:3, 3:6] = -sp.skew(half_h[0:3])
+        cross_h[3:6, 0:3] = -sp.skew(half_h[0:3])
+        cross_h[3:6, 3:6] = -sp.skew(half_h[3:6])
+        B[i] = variation + cross_h
+    C = ca.SX.zeros(nv, nv)
+    dFdv = [None] * nv
+    for i in range(n - 1, 0, -1):
+        di = cmodel.dofs(i)
+        J_i = ca.horzcat(*J[di])
+        dJ_i = ca.horzcat(*dJ[di])
+        F = ca.mtimes(oY[i], dJ_i) + ca.mtimes(B[i], J_i)
+        for k, col in zip(range(di.start, di.stop), range(F.shape[1])):
+            dFdv[k] = F[:, col]
+        sub = range(di.start, di.start + cmodel.subtree_nv[i])
+        C[di, di.start:di.start + cmodel.subtree_nv[i]] = ca.mtimes(J_i.T, ca.horzcat(*[dFdv[k] for k in sub]))
+        Ag_i = ca.mtimes(oY[i], J_i)
+        JtB = ca.mtimes(J_i.T, B[i])
+        for j in cmodel.supports[cmodel.parents[i]]:
+            for k in range(cmodel.dofs(j).start, cmodel.dofs(j).stop):
+                C[di, k] = ca.mtimes(Ag_i.T, dJ[k]) + ca.mtimes(JtB, J[k])
+        parent = cmodel.parents[i]
+        if parent > 0:
+            oY[parent] = oY[parent] + oY[i]
+            B[parent] = B[parent] + B[i]
+    data.C = C
+    return C
+
+
+def _robot_parts(robot_or_model):
+    """(pinocchio model, point masses, symbolic payload or None) for a Robot or a bare pinocchio.Model."""
+    if isinstance(robot_or_model, pin.Model):
+        return robot_or_model, (), None
+    from ..robot.model import payload_inertia  # a Robot: payload at its ee frame
+    from ..robot.urdf import EE_FRAME
+
+    robot = robot_or_model
+    mp = ca.SX.sym("payload_mass")
+    joint, inertia = payload_inertia(robot.model, EE_FRAME, 1.0)
+    lever = inertia.lever
+    # the robot's model may already hold a numeric payload: remove it, the input replaces it
+    points = [(joint, lever, mp - robot.payload_mass)]
+    return robot.model, points, mp
+
+
+def dynamics_functions(robot_or_model) -> dict[str, ca.Function]:
+    """The rigid-body dynamics of a robot as ``casadi.Function``s.
+
+    Parameters
+    ----------
+    robot_or_model : uar_pin.Robot or pinocchio.Model
+        For a :class:`~uar_pin.model.Robot`, every function takes the payload
+        mass (kg, a point mass at ``ee``) as its last input, so one function
+        serves before and after a grasp. A bare ``pinocchio.Model`` (any
+        robot) gives the same functions without that input.
+
+    Returns
+    -------
+    dict of casadi.Function
+        ``"M"(q) -> M`` (nv x nv), ``"C"(q, v) -> C`` (nv x nv),
+        ``"G"(q) -> G`` (nv), ``"nle"(q, v) -> C v + G``,
+        ``"rnea"(q, v, a) -> tau``, ``"aba"(q, v, tau) -> ddq``; each with
+        ``payload_mass`` appended for a Robot. Units SI: q in m and rad (or
+        quaternion), v in m/s and rad/s, tau in N and N m.
+    """
+    model, points, mp = _robot_parts(robot_or_model)
+    cmodel = Model(model, points)
+    q = ca.SX.sym("q", model.nq)
+    v = ca.SX.sym("v", model.nv)
+    a = ca.SX.sym("a", model.nv)
+    tau = ca.SX.sym("tau", model.nv)
+    extra = [mp] if mp is not None else []
+    extra_names = ["payload_mass"] if mp is not None else []
+
+    def fn(name, inputs, in_names, output, out_name):
+        return ca.Function(name, inputs + extra, [output], in_names + extra_names, [out_name])
+
+    d = cmodel.createData()
+    return {
+        "M": fn("M", [q], ["q"], crba(cmodel, d, q), "M"),
+        "C": fn("C", [q, v], ["q", "v"], computeCoriolisMatrix(cmodel, d, q, v), "C"),
+        "G": fn("G", [q], ["q"], computeGeneralizedGravity(cmodel, d, q), "G"),
+        "nle": fn("nle", [q, v], ["q", "v"], nonLinearEffects(cmodel, d, q, v), "nle"),
+        "rnea": fn("rnea", [q, v, a], ["q", "v", "a"], rnea(cmodel, d, q, v, a), "tau"),
+        "aba": fn("aba", [q, v, tau], ["q", "v", "tau"], aba(cmodel, d, q, v, tau), "ddq"),
+    }
+
+
+def frame_functions(robot_or_model, frame: str,
+                    reference_frame=ReferenceFrame.LOCAL_WORLD_ALIGNED) -> dict[str, ca.Function]:
+    """Placement and Jacobian of one frame as ``casadi.Function``s of q.
+
+    Returns
+    -------
+    dict of casadi.Function
+        ``"placement"(q) -> (R (3x3), p (3x1))``: the frame in world
+        coordinates; ``"jacobian"(q) -> J`` (6 x nv, ``[linear; angular]``) in
+        ``reference_frame``.
+    """
+    model, _, _ = _robot_parts(robot_or_model)
+    cmodel = Model(model)
+    fid = model.getFrameId(frame)
+    if fid >= model.nframes:
+        raise ValueError(f"frame {frame!r}: expected one of the model's frames {[f.name for f in model.frames]}")
+    q = ca.SX.sym("q", model.nq)
+    d = cmodel.createData()
+    R, p = framesForwardKinematics(cmodel, d, q)[fid]
+    J = computeFrameJacobian(cmodel, d, q, fid, reference_frame)
+    return {
+        "placement": ca.Function(f"oMf_{frame}", [q], [R, p], ["q"], ["R", "p"]),
+        "jacobian": ca.Function(f"J_{frame}", [q], [J], ["q"], ["J"]),
+    }

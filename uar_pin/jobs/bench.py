@@ -1,0 +1,258 @@
+"""``uar bench``: the compiled plant against the peers, measured side by side in one run.
+
+Three comparisons, each the median of interleaved repeats (the machines are
+noisy: a ratio measured in one run holds, a single time does not):
+
+1. **Forward dynamics, ns per call**: the generated ABA (a compiled loop over
+   a batch of states) vs ``pinocchio.aba`` called once per state from Python.
+2. **Plant RK4 step, us per step, with allocation**: a compiled rollout of
+   allocator + exact actuation + RK4 of the twin, vs (a) the loop a user would
+   write with Pinocchio (:class:`uar_pin.reference.ReferencePlant`: ``pin.aba``
+   + RK4 in Python, NumPy allocation) and (b) MuJoCo's ``mj_step`` with its
+   RK4 integrator on the equivalent MJCF generated from the same model
+   (:mod:`uar_pin.mjcf`; its mass matrix and bias forces are checked against
+   Pinocchio before anything is timed). MuJoCo steps without actuation, run
+   by its own C loop (``nstep``) -- the most favourable setting for the peer.
+3. **Closed loop**: the full step -- plant RK4, allocation, the 8-channel
+   LADRC cascade -- against the same MuJoCo step (which has no controller).
+4. **Batched throughput**: env-steps per second of 1 and of 1,000 rollouts
+   run together on all cores.
+
+Ratios ``> 1`` mean uar-pin is faster.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from ..control.allocation import allocator
+from ..sim.compile import compile_functions
+from ..robot.model import load_robot
+from ..sim.plant import INPUT_DEFAULTS, INPUT_INDEX, NU, Plant, PlantOptions
+from ..sim.reference_plant import ReferencePlant
+from ..sim.rollout import CompiledRollout
+from ..dynamics.twin import dynamics_functions
+
+__all__ = ["run_benchmark", "allocated_step"]
+
+N_WRENCH_INPUTS = 4 + NU - 6   # [F, tau_phi, tau_theta, tau_psi] replaces the six thrust commands
+
+
+def allocated_step(plant: Plant) -> ca.Function:
+    """``step(x, w) -> x_next`` where ``w`` = [wrench (4), the plant's inputs after the thrusts (14)]."""
+    alloc = allocator(plant.robot)
+    x = ca.SX.sym("x", plant.step.size1_in(0))
+    w = ca.SX.sym("w", N_WRENCH_INPUTS)
+    thrust, _ = alloc.expression(w[0:4])
+    return ca.Function("allocated_plant_step", [x, w], [plant.step(x, ca.vertcat(thrust, w[4:]))])
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _interleaved(fns: dict, repeats: int) -> dict[str, float]:
+    """Median seconds per call of each fn, the fns taking turns so that machine noise hits all alike."""
+    samples = {k: [] for k in fns}
+    for _ in range(repeats):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            samples[k].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in samples.items()}
+
+
+def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix) -> float:
+    """Largest relative difference of MuJoCo's M and bias forces from Pinocchio's at seeded states."""
+    model, data = robot.model, robot.model.createData()
+    d = mujoco.MjData(mj)
+    worst = 0.0
+    for _ in range(20):
+        q = rng.uniform(-1.0, 1.0, model.nq)
+        q[6:8] = rng.uniform(model.lowerPositionLimit[6:8], model.upperPositionLimit[6:8])
+        v = rng.normal(size=model.nv)
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_forward(mj, d)
+        M_mj = full_mass_matrix(mj, d)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        b = pin.nonLinearEffects(model, data, q, v)
+        worst = max(worst, np.abs(M_mj - M).max() / max(1.0, np.abs(M).max()),
+                    np.abs(d.qfrc_bias - b).max() / max(1.0, np.abs(b).max()))
+    return worst
+
+
+def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_steps: int = 1000,
+                  json_path: str | Path | None = None, progress=print) -> dict:
+    """Run the three comparisons and return (and optionally write) the results.
+
+    Parameters
+    ----------
+    steps : int
+        Plant steps per timed rollout (1 ms each).
+    repeats : int
+        Interleaved repeats per measurement; medians are reported.
+    batch : int
+        Rollouts in the batched-throughput measurement.
+    batch_steps : int
+        Steps per rollout in that measurement.
+    json_path : path, optional
+        Where to write the results as JSON.
+    progress : callable
+        Receives one line per stage.
+
+    Returns
+    -------
+    dict
+        Times (s) and ratios; ``speedup_vs_mujoco_rk4`` and
+        ``speedup_vs_python_pinocchio`` are ratios of medians of the
+        per-step times (> 1: uar-pin is faster).
+    """
+    import mujoco
+
+    from ..export.mjcf import full_mass_matrix, mjcf_from_model
+
+    rng = np.random.default_rng(0)
+    robot = load_robot()
+    options = PlantOptions(dt=1e-3)
+    plant = Plant.build(robot, options)
+    out: dict = {"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+                             "python": platform.python_version(), "casadi": ca.__version__,
+                             "pinocchio": pin.__version__, "mujoco": mujoco.__version__},
+                 "steps": steps, "repeats": repeats, "dt_s": options.dt}
+
+    # 1. forward dynamics
+    progress("compiling the generated ABA and the allocated RK4 plant (cached after the first run) ...")
+    F = dynamics_functions(robot)
+    n_states = 10_000
+    qs, vs, ts = (ca.MX.sym(s, 8, n_states) for s in ("q", "v", "tau"))
+    mp = ca.MX.sym("payload_mass", 1, n_states)
+    aba_batch = ca.Function("aba_batch", [qs, vs, ts, mp], [F["aba"].map(n_states)(qs, vs, ts, mp)])
+    aba_c = compile_functions([aba_batch], "uar_bench_aba")["aba_batch"]
+    Q = rng.uniform(-1, 1, (n_states, 8))
+    Q[:, 6:8] = rng.uniform(robot.model.lowerPositionLimit[6:8], robot.model.upperPositionLimit[6:8], (n_states, 2))
+    V, T = rng.normal(size=(n_states, 8)), rng.normal(size=(n_states, 8))
+    P = np.zeros(n_states)
+    (ddq_c,) = aba_c(Q, V, T, P)
+    model, data = robot.model, robot.model.createData()
+    ddq_pin = np.array([pin.aba(model, data, Q[k], V[k], T[k]) for k in range(200)])
+    agree = float(np.abs(ddq_c[:200] - ddq_pin).max() / np.abs(ddq_pin).max())
+    n_py = 2000
+
+    def pin_loop():
+        for k in range(n_py):
+            pin.aba(model, data, Q[k], V[k], T[k])
+
+    t = _interleaved({"generated": lambda: aba_c(Q, V, T, P), "pinocchio": pin_loop}, repeats)
+    fd = {"generated_ns_per_call": t["generated"] / n_states * 1e9,
+          "pinocchio_python_ns_per_call": t["pinocchio"] / n_py * 1e9,
+          "relative_difference": agree}
+    fd["speedup"] = fd["pinocchio_python_ns_per_call"] / fd["generated_ns_per_call"]
+    out["forward_dynamics"] = fd
+    progress(f"forward dynamics: generated {fd['generated_ns_per_call']:.0f} ns/call, pin.aba from Python "
+             f"{fd['pinocchio_python_ns_per_call']:.0f} ns/call -> {fd['speedup']:.1f}x")
+
+    # 2. plant RK4 step with allocation
+    engine = CompiledRollout(allocated_step(plant), plant.in_bounds, "uar_bench_plant")
+    hover_w = np.zeros(N_WRENCH_INPUTS)
+    hover_w[0] = robot.total_mass * robot.params.gravity
+    t_grid = np.arange(steps) * options.dt
+    for name, value in INPUT_DEFAULTS.items():    # the vehicle scales (1), shifted by the 6 - 4 thrust columns
+        hover_w[INPUT_INDEX[name].start - 2] = value
+    W = np.tile(hover_w, (steps, 1))
+    W[:, 1] = 0.05 * np.sin(2 * np.pi * t_grid)          # a gentle roll torque, so nothing is trivially constant
+    x0 = plant.hover_state(1.0)
+    ref = ReferencePlant(robot, options)
+    alloc = allocator(robot)
+    U_ref = np.zeros((steps, NU))
+    for name, value in INPUT_DEFAULTS.items():
+        U_ref[:, INPUT_INDEX[name]] = value
+    n_ref = max(200, steps // 10)
+
+    def python_loop():
+        x = x0.copy()
+        for k in range(n_ref):
+            # what a user writes: allocate with NumPy, then RK4 on pin.aba
+            f = np.clip(alloc.B_pinv @ W[k, 0:4], alloc.f_min, alloc.f_max)
+            U_ref[k, INPUT_INDEX["thrust_cmd"]] = f
+            U_ref[k, 6:] = W[k, 4:]
+            x = ref.step(x, U_ref[k])
+
+    mj = mujoco.MjModel.from_xml_string(mjcf_from_model(robot.model, timestep=options.dt, integrator="RK4"))
+    mismatch = _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix)
+    if mismatch > 1e-9:
+        raise RuntimeError(f"the generated MJCF disagrees with Pinocchio (relative {mismatch:.2e}): not timing it")
+    mj_data = mujoco.MjData(mj)
+    mj_data.qpos[:] = x0[:8]
+
+    def mujoco_steps():
+        mujoco.mj_step(mj, mj_data, nstep=steps)
+
+    n_mj_py = max(200, steps // 4)
+
+    def mujoco_python_loop():
+        for _ in range(n_mj_py):
+            mujoco.mj_step(mj, mj_data)
+
+    from ..sim.closedloop import ClosedLoop
+    from ..control.gains import default_gains
+
+    loop = ClosedLoop(robot, "ladrc", options)
+    r_cl = np.tile(np.array([0, 0, 1.0, 0, 0, 0, 0, 0]), (steps, 1))
+    r_cl[:, 0] = 0.2 * np.sin(0.5 * t_grid)                 # a slow x sweep: every loop is working
+    r_cl[:, 6] = -0.3 * (1 - np.cos(t_grid))
+    W_cl = loop.inputs(steps, reference=r_cl)
+    gains_cl = default_gains(robot, "ladrc")
+    x0_cl = loop.initial_state(gains_cl)
+    P_cl = loop.parameters(gains_cl)
+    engine.run(x0, W)  # warm up
+    loop.engine.run(x0_cl, W_cl, P_cl)
+    t = _interleaved({"uar": lambda: engine.run(x0, W), "closed_loop": lambda: loop.engine.run(x0_cl, W_cl, P_cl),
+                      "python": python_loop, "mujoco": mujoco_steps, "mujoco_python": mujoco_python_loop}, repeats)
+    step_us = {"uar_compiled_rk4_with_allocation": t["uar"] / steps * 1e6,
+               "python_pinocchio_rk4": t["python"] / n_ref * 1e6,
+               "uar_closed_loop_ladrc": t["closed_loop"] / steps * 1e6,
+               "mujoco_rk4_nstep": t["mujoco"] / steps * 1e6,
+               "mujoco_rk4_python_loop": t["mujoco_python"] / n_mj_py * 1e6}
+    out["plant_step_us"] = step_us
+    out["mujoco_model_check_relative"] = mismatch
+    out["speedup_vs_mujoco_rk4"] = step_us["mujoco_rk4_nstep"] / step_us["uar_compiled_rk4_with_allocation"]
+    out["speedup_vs_python_pinocchio"] = step_us["python_pinocchio_rk4"] / step_us["uar_compiled_rk4_with_allocation"]
+    out["closed_loop_speedup_vs_mujoco_rk4"] = step_us["mujoco_rk4_nstep"] / step_us["uar_closed_loop_ladrc"]
+    progress(f"plant RK4 step: uar-pin {step_us['uar_compiled_rk4_with_allocation']:.2f} us, "
+             f"MuJoCo {step_us['mujoco_rk4_nstep']:.2f} us (its C loop; {step_us['mujoco_rk4_python_loop']:.2f} us "
+             f"from Python), Python+Pinocchio {step_us['python_pinocchio_rk4']:.1f} us")
+    progress(f"  -> {out['speedup_vs_mujoco_rk4']:.1f}x faster than MuJoCo RK4, "
+             f"{out['speedup_vs_python_pinocchio']:.0f}x faster than the Python+Pinocchio loop")
+    progress(f"closed loop (plant RK4 + allocation + 8-channel LADRC cascade): "
+             f"{step_us['uar_closed_loop_ladrc']:.2f} us/step -> {out['closed_loop_speedup_vs_mujoco_rk4']:.1f}x "
+             "faster than MuJoCo's RK4 step alone")
+
+    # 4. batched throughput
+    Wb = np.tile(W[:batch_steps], (batch, 1, 1))
+    X0 = np.tile(x0, (batch, 1))
+    one = _median_time(lambda: engine.run_batch(X0[:1], Wb[:1]), repeats)
+    many = _median_time(lambda: engine.run_batch(X0, Wb), max(3, repeats // 2))
+    out["batched_env_steps_per_s"] = {"1_rollout": batch_steps / one, f"{batch}_rollouts": batch * batch_steps / many,
+                                      "workers": engine.workers}
+    progress(f"batched: 1 rollout {batch_steps / one / 1e6:.2f} M env-steps/s, {batch} rollouts "
+             f"{batch * batch_steps / many / 1e6:.2f} M env-steps/s on {engine.workers} threads")
+    if json_path is not None:
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_path).write_text(json.dumps(out, indent=2))
+        progress(f"wrote {json_path}")
+    return out

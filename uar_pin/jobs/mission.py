@@ -1,0 +1,283 @@
+"""``uar mission``: the paper's pick-and-place experiment (Section 5) as the toolkit's main job.
+
+The mission is a scenario file like any other (:data:`MISSION_CONFIG`,
+printed by ``uar mission --print-config``): take off from the ground to 1 m,
+fly to the pick point, grasp a 0.3 kg bottle, fly to the drop area, release
+it, return and land, while the arm follows Table 4. Its ``[mission]``
+section switches on the success criteria.
+
+The paper's Fig. 10 (the experiment's floor plan) is not available, so the
+geometry is this project's choice, documented here and in the config:
+
+* the ground is at hub height 0.3 m (the landing gear is not modelled: no
+  ground contact; "on the ground" is a reference height);
+* pick point: the hub hovers at (2, 0, 1) m, yaw 0; the bottle stands where
+  the end effector is there with the arm at Table 4's grasp pose
+  (eps1 = -60 deg, eps2 = 0): (2.1325, 0, 0.8235) m -- 13 cm ahead of and
+  18 cm below the hub;
+* drop area: a disc of radius 0.3 m around (2, 2) m;
+* timeline (s): take-off 1-5, fly to pick 6-16, grasp at 20 (the bottle is
+  held from 20 s; the hub hovers over it 16-25), fly to drop 25-33, release at
+  35 (hover 33-37), return 37-44, land 44.5-49, end 50. Table 4's knots
+  (5, 13, 21, 27, 50 s) put the arm out at 13-21 s and back by 27 s.
+
+Success criteria (all must hold; ``metrics.json`` says which failed):
+
+1. ``grasp``: the end effector is within ``grasp_tolerance`` (5 cm) of the
+   bottle at the grasp time;
+2. ``release``: at the release time the end effector (the bottle) is above
+   the drop area (horizontal distance to its centre <= ``drop_radius``);
+3. ``landed``: at the end the hub is within ``landing_tolerance`` (5 cm) of
+   the ground height and slower than ``landing_speed`` (0.1 m/s);
+4. ``attitude``: |roll| and |pitch| stay below ``max_tilt_deg`` (30 deg);
+5. ``no_divergence``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..scenario.metrics import channel_metrics, tracked_reference
+from ..robot.model import load_robot
+from ..scenario.spec import Scenario, load_scenario, parse_scenario
+from ..scenario.run import run_scenario, write_outputs
+from ..dynamics.twin import frame_functions
+
+__all__ = ["MISSION_CONFIG", "mission_scenario", "end_effector_positions", "evaluate_mission", "run_mission",
+           "CRITERIA"]
+
+CRITERIA = ("grasp", "release", "landed", "attitude", "no_divergence")
+
+MISSION_CONFIG = '''\
+# uar-pin pick-and-place mission (the paper's Section 5), a scenario file: uar simulate THIS.toml --out DIR.
+# SI units: m, rad, s, N, kg (keys ending in _deg are degrees). Geometry: see uar_pin/jobs/mission.py.
+
+[sim]
+duration = 50.0          # s
+dt = 0.001               # s, plant step
+seed = 0                 # noise seed
+
+[controller]
+kind = "ladrc"           # "ladrc" or "pid"
+gains = ""               # a gains TOML from `uar tune` ("" = built-in defaults)
+position_hold = "xyz"
+
+[initial]                # on the ground: hub 0.3 m up, arm as Table 4 starts
+z = 0.3
+eps2 = -0.5235987755982988
+
+[payload]                # the bottle
+mass = 0.3               # kg
+grasp_time = 20.0        # s, held from here ...
+release_time = 35.0      # s, ... to here
+
+[noise]
+input_variance = 0.01    # N^2, (N m)^2 on thrust and body torques (the paper's)
+arm_input_variance = 0.0
+measurement_std = 0.001  # m, rad on every measured coordinate
+
+[wind]
+force = [0.0, 0.0, 0.0]  # N
+
+[mission]
+bottle = [2.1325, 0.0, 0.8235]   # m: the end effector at the pick point with the arm at eps1 = -60 deg, eps2 = 0
+grasp_tolerance = 0.05   # m
+drop_center = [2.0, 2.0] # m
+drop_radius = 0.3        # m
+ground_height = 0.3      # m, hub height on the ground
+landing_tolerance = 0.05 # m
+landing_speed = 0.1      # m/s
+max_tilt_deg = 30.0      # deg, on roll and pitch
+
+[[reference.waypoints]]  # take off
+time = 1.0
+duration = 4.0
+z = 1.0
+
+[[reference.waypoints]]  # to the pick point
+time = 6.0
+duration = 10.0
+x = 2.0
+
+[[reference.waypoints]]  # to the drop area
+time = 25.0
+duration = 8.0
+y = 2.0
+
+[[reference.waypoints]]  # home
+time = 37.0
+duration = 7.0
+x = 0.0
+y = 0.0
+
+[[reference.waypoints]]  # land
+time = 44.5
+duration = 4.5
+z = 0.3
+
+[[reference.joints]]     # Table 4
+time = 5.0
+eps1_deg = 0.0
+eps2_deg = -30.0
+
+[[reference.joints]]
+time = 13.0
+eps1_deg = -60.0
+eps2_deg = 0.0
+
+[[reference.joints]]
+time = 21.0
+eps1_deg = -60.0
+eps2_deg = 0.0
+
+[[reference.joints]]
+time = 27.0
+eps1_deg = 0.0
+eps2_deg = -30.0
+
+[[reference.joints]]
+time = 50.0
+eps1_deg = 0.0
+eps2_deg = -30.0
+'''
+
+
+def mission_scenario(path: str | Path | None = None, kind: str | None = None) -> Scenario:
+    """The built-in mission, or the mission file at ``path``; ``kind`` overrides its controller."""
+    scn = load_scenario(path) if path is not None else parse_scenario(MISSION_CONFIG, "<built-in mission>")
+    if scn.mission is None:
+        from ..scenario.spec import ScenarioError
+        raise ScenarioError(f"{scn.source}: no [mission] section: expected the mission's success criteria "
+                            "(see `uar mission --print-config`)")
+    if kind is not None and kind != scn.kind:
+        import dataclasses
+        scn = dataclasses.replace(scn, kind=kind, gains_path="" if scn.gains_path and kind != scn.kind else
+                                  scn.gains_path)
+    return scn
+
+
+def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
+    """World positions (n, 3) of the end effector for the configurations ``q`` (n, 8), one vectorized call."""
+    f = frame_functions(robot, "ee")["placement"]
+    _, p = f.map(q.shape[0])(ca.DM(q.T))
+    return np.asarray(p).T
+
+
+def evaluate_mission(result, scn: Scenario, robot) -> dict:
+    """Success criteria (module docstring) and the mission metrics of one run."""
+    m = scn.mission
+    t, q, v = result.t, result.q, result.v
+    ee = end_effector_positions(robot, q)
+    out = {"criteria": {}, "success": False}
+
+    def at(time_s):
+        k = int(np.searchsorted(t, time_s))
+        return None if k >= len(t) else k
+
+    k = at(scn.grasp_time)
+    grasp_error = None if k is None else float(np.linalg.norm(ee[k] - np.asarray(m["bottle"])))
+    out["criteria"]["grasp"] = {"ok": grasp_error is not None and grasp_error <= m["grasp_tolerance"],
+                                "distance_m": grasp_error, "tolerance_m": m["grasp_tolerance"]}
+    k = at(scn.release_time)
+    drop_error = None if k is None else float(np.linalg.norm(ee[k, 0:2] - np.asarray(m["drop_center"])))
+    out["criteria"]["release"] = {"ok": drop_error is not None and drop_error <= m["drop_radius"],
+                                  "distance_m": drop_error, "radius_m": m["drop_radius"]}
+    end_ok = not result.diverged and abs(t[-1] - (scn.n_steps * scn.dt)) < 1.5 * scn.dt
+    height_error = float(abs(q[-1, 2] - m["ground_height"]))
+    speed = float(np.linalg.norm(v[-1, 0:3]))
+    out["criteria"]["landed"] = {"ok": end_ok and height_error <= m["landing_tolerance"] and
+                                 speed <= m["landing_speed"], "height_error_m": height_error, "speed_m_s": speed}
+    tilt = float(np.degrees(np.abs(q[:, 4:6]).max()))
+    out["criteria"]["attitude"] = {"ok": tilt < m["max_tilt_deg"], "max_tilt_deg": tilt,
+                                   "limit_deg": m["max_tilt_deg"]}
+    out["criteria"]["no_divergence"] = {"ok": not result.diverged, "diverged_at": result.divergence_time}
+    out["failed"] = [c for c in CRITERIA if not out["criteria"][c]["ok"]]
+    out["success"] = not out["failed"]
+    ref = tracked_reference(result)
+    out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(
+        ("x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2"))}
+    dt = np.diff(t, prepend=t[0])
+    u_app = result.xc[:, result.loop.cascade.index["u_app"]]
+    out["control_effort"] = {
+        "thrust_impulse_N_s": float(np.sum(result.thrust.sum(axis=1) * dt)),
+        "joint_torque_sq_integral": float(np.sum((result.arm_torque ** 2).sum(axis=1) * dt)),
+        "body_torque_sq_integral": float(np.sum((u_app[:, 3:6] ** 2).sum(axis=1) * dt))}
+    out["ee_path"] = ee
+    return out
+
+
+def _report(out: Path, runs: dict, wall: float) -> Path:
+    """Write report.md: metrics table (Table 3's RMSE and max error), criteria, and links to the figures."""
+    lines = ["# uar-pin pick-and-place mission", "",
+             f"Simulated 50 s of the paper's Section 5 experiment; wall time {wall:.1f} s.", ""]
+    kinds = list(runs)
+    lines += ["| metric | " + " | ".join(kinds) + " |", "| --- |" + " --- |" * len(kinds)]
+    for c in ("x", "y", "z"):
+        for key, unit in (("rmse", "m"), ("max_error", "m")):
+            lines.append(f"| {c} {key.replace('_', ' ')} ({unit}) | " +
+                         " | ".join(f"{runs[k]['tracking'][c][key]:.4f}" for k in kinds) + " |")
+    for c in ("yaw", "pitch", "roll", "eps1", "eps2"):
+        lines.append(f"| {c} rmse (deg) | " + " | ".join(
+            f"{math.degrees(runs[k]['tracking'][c]['rmse']):.3f}" for k in kinds) + " |")
+    lines.append("| saturation (% of attitude updates) | " + " | ".join(
+        f"{100 * runs[k]['saturation_fraction']:.1f}" for k in kinds) + " |")
+    for crit in CRITERIA:
+        lines.append(f"| {crit} | " + " | ".join("ok" if runs[k]["criteria"][crit]["ok"] else "**failed**"
+                                                  for k in kinds) + " |")
+    lines.append("| **success** | " + " | ".join("**yes**" if runs[k]["success"] else "**no**" for k in kinds) + " |")
+    lines += ["", "The paper's Table 3 is not a reference: its RMSE exceeds its maximum error on every axis "
+              "(x 10.155 > 3.778 m, y 1.575 > 0.243 m, z 2.471 > 0.277 m), which is impossible.", ""]
+    for k in kinds:
+        lines += [f"## {k}", ""]
+        for name, caption in (("replay.gif", "3D replay"), ("path3d.png", "3D path"),
+                              ("position.png", "positions (Fig. 13)"), ("attitude.png", "attitude (Fig. 14)"),
+                              ("velocity.png", "linear velocities (Fig. 15)"),
+                              ("angular_velocity.png", "angular velocities (Fig. 16)"),
+                              ("joints.png", "joint angles and torques (Fig. 17)"), ("actuators.png", "rotors")):
+            lines.append(f"![{caption}]({k}/{name})")
+        lines.append("")
+    path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
+                gif: bool = True, progress=print) -> dict:
+    """Fly the mission with each controller in ``kinds``; write metrics, trajectories, figures and report.md.
+
+    Returns
+    -------
+    dict
+        Per controller: the success criteria, tracking metrics and saturation.
+    """
+    from ..scenario.figures import mission_figures
+
+    start = time.perf_counter()
+    out = Path(out)
+    robot = load_robot()
+    runs = {}
+    for kind in kinds:
+        scn = mission_scenario(config, kind)
+        progress(f"flying the mission with {kind} ...")
+        result, metrics = run_scenario(scn, robot)
+        mission = evaluate_mission(result, scn, robot)
+        ee = mission.pop("ee_path")
+        metrics["mission"] = mission
+        folder = out / kind
+        write_outputs(result, metrics, folder, title=f"mission ({kind})")
+        mission_figures(result, scn, robot, ee, folder, title=f"mission ({kind})", gif=gif)
+        runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
+        verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
+        progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(
+            f"{mission['tracking'][c]['rmse']:.3f}" for c in ("x", "y", "z")) + " m")
+    wall = time.perf_counter() - start
+    report = _report(out, runs, wall)
+    (out / "summary.json").write_text(json.dumps(runs, indent=2, default=float))
+    progress(f"report: {report}")
+    return runs

@@ -1,0 +1,289 @@
+"""``uar montecarlo``: the mission under uncertainty, many times, with a success rate and its confidence.
+
+Each trial flies the mission (:mod:`uar_pin.mission`) with, drawn from its own
+seeded generator (trial ``i`` of seed ``s`` draws from ``default_rng([s, i])``,
+so a trial is the same whatever the order, the batch or the machine):
+
+* the true vehicle's masses and rotational inertias (``mass_scale``,
+  ``inertia_scale``, uniform in their ranges) -- the controller keeps its
+  nominal model;
+* the bottle's mass (``payload_mass``, uniform);
+* ``gusts`` wind gusts: random start in the flight, random duration, random
+  horizontal direction, amplitude up to ``gust_force``;
+* the noise sequences (input and measurement noise with the mission's
+  variances, a fresh seed per trial).
+
+Results are appended to ``trials.jsonl`` one line per trial as soon as it
+finishes, so an interrupted campaign resumes (``--resume``) with the trials
+it has not run. ``summary.json`` and ``distributions.png`` hold the success
+rate with a 95 % Wilson interval and the RMSE / maximum-error distributions.
+The paper's real flights succeeded in 5 of 16 trials (31.25 %).
+
+Trials run in batches through the compiled closed loop on all cores of this
+machine (threads: the C code runs without the GIL), or, with
+``scheduler="ADDRESS"``, on a Dask distributed cluster.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from .mission import CRITERIA, evaluate_mission, mission_scenario
+from ..scenario.spec import Gust, build_inputs, check_gains
+
+__all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "run_campaign", "wilson"]
+
+MC_CONFIG = '''\
+# uar-pin Monte-Carlo campaign over the mission (uar montecarlo --config THIS.toml). SI units.
+[montecarlo]
+mission = ""                 # mission TOML ("" = the built-in mission)
+seed = 0                     # campaign seed: trial i draws from default_rng([seed, i])
+mass_scale = [0.9, 1.1]      # true masses / nominal, uniform
+inertia_scale = [0.8, 1.25]  # true rotational inertias / nominal, uniform
+payload_mass = [0.25, 0.35]  # kg, the bottle, uniform
+gusts = 2                    # wind gusts per trial
+gust_force = 3.0             # N, largest gust (horizontal, random direction)
+gust_duration = [0.5, 2.0]   # s, uniform
+batch = 4                    # trials per compiled batch
+'''
+
+_KEYS = {"mission": "str", "seed": "int", "mass_scale": "range", "inertia_scale": "range", "payload_mass": "range",
+         "gusts": "int", "gust_force": "nonneg", "gust_duration": "range", "batch": "int"}
+
+
+class McError(ValueError):
+    """An invalid Monte-Carlo config; the message names file, key, value and expectation."""
+
+
+def load_mc_config(path: str | Path | None = None) -> dict:
+    """The campaign settings: the defaults of :data:`MC_CONFIG`, updated from ``path``'s ``[montecarlo]``."""
+    defaults = tomllib.loads(MC_CONFIG)["montecarlo"]
+    if path is None:
+        return dict(defaults, source="<built-in>")
+    try:
+        table = tomllib.loads(Path(path).read_text())
+    except OSError as exc:
+        raise McError(f"{path}: cannot read the Monte-Carlo config: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise McError(f"{path}: not valid TOML: {exc}") from None
+    if set(table) != {"montecarlo"}:
+        raise McError(f"{path}: sections {sorted(table)}: expected only [montecarlo]")
+    given = table["montecarlo"]
+    out = dict(defaults, source=str(path))
+    for key, raw in given.items():
+        if key not in _KEYS:
+            raise McError(f"{path}: [montecarlo] {key} = {raw!r}: unknown key: expected one of {sorted(_KEYS)}")
+        kind = _KEYS[key]
+        ok = {"str": isinstance(raw, str),
+              "int": isinstance(raw, int) and not isinstance(raw, bool) and raw >= (1 if key == "batch" else 0),
+              "nonneg": isinstance(raw, (int, float)) and not isinstance(raw, bool) and raw >= 0,
+              "range": isinstance(raw, list) and len(raw) == 2 and all(isinstance(x, (int, float)) for x in raw)
+              and 0 <= raw[0] <= raw[1]}[kind]
+        if not ok:
+            expected = {"str": "a string", "int": "an integer >= " + ("1" if key == "batch" else "0"),
+                        "nonneg": "a number >= 0", "range": "[low, high] with 0 <= low <= high"}[kind]
+            raise McError(f"{path}: montecarlo.{key} = {raw!r}: expected {expected}")
+        out[key] = raw
+    if out["mission"] and not Path(out["mission"]).is_absolute():
+        out["mission"] = str(Path(path).parent / out["mission"])
+    return out
+
+
+def trial_scenario(base, cfg: dict, index: int):
+    """The mission of trial ``index``, with its draws (module docstring); also returns the draws."""
+    rng = np.random.default_rng([int(cfg["seed"]), int(index)])
+    draws = {
+        "mass_scale": float(rng.uniform(*cfg["mass_scale"])),
+        "inertia_scale": float(rng.uniform(*cfg["inertia_scale"])),
+        "payload_mass": float(rng.uniform(*cfg["payload_mass"])),
+        "noise_seed": int(rng.integers(2 ** 31)),
+    }
+    gusts = []
+    for _ in range(int(cfg["gusts"])):
+        start = float(rng.uniform(2.0, max(2.0, base.duration - 5.0)))
+        direction = float(rng.uniform(0, 2 * np.pi))
+        amplitude = float(rng.uniform(0, cfg["gust_force"]))
+        gusts.append(Gust(start, float(rng.uniform(*cfg["gust_duration"])),
+                          (amplitude * math.cos(direction), amplitude * math.sin(direction), 0.0)))
+    draws["gusts"] = [dataclasses.asdict(g) for g in gusts]
+    scn = dataclasses.replace(base, mass_scale=draws["mass_scale"], inertia_scale=draws["inertia_scale"],
+                              payload_mass=draws["payload_mass"], seed=draws["noise_seed"],
+                              gusts=base.gusts + tuple(gusts))
+    return scn, draws
+
+
+def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
+    """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict per trial.
+
+    Self-contained (builds its robot and compiled loop), so that it also runs on a Dask worker.
+    """
+    from ..robot.model import load_robot
+    from ..scenario.run import closed_loop
+
+    robot = load_robot()
+    base = mission_scenario(cfg["mission"] or None, kind)
+    gains = check_gains(base, robot)
+    loop = closed_loop(robot, kind, base.dt)
+    if cfg.get("workers"):
+        loop.engine.workers = int(cfg["workers"])
+    scns, draws, X0, Ws = [], [], [], []
+    for i in indices:
+        scn, d = trial_scenario(base, cfg, i)
+        _, W = build_inputs(scn, loop)
+        scns.append(scn)
+        draws.append(d)
+        Ws.append(W)
+        X0.append(loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale))
+    P = np.tile(loop.parameters(gains), (len(scns), 1))
+    results = loop.run_batch(np.array(X0), np.array(Ws), P)
+    out = []
+    for i, scn, d, res in zip(indices, scns, draws, results):
+        ev = evaluate_mission(res, scn, robot)
+        out.append({"controller": kind, "trial": int(i), "draws": d, "success": ev["success"],
+                    "failed": ev["failed"],
+                    "rmse": {c: ev["tracking"][c]["rmse"] for c in ("x", "y", "z")},
+                    "max_error": {c: ev["tracking"][c]["max_error"] for c in ("x", "y", "z")},
+                    "max_tilt_deg": ev["criteria"]["attitude"]["max_tilt_deg"],
+                    "grasp_distance_m": ev["criteria"]["grasp"]["distance_m"],
+                    "saturation_fraction": res.saturation_fraction, "diverged_at": res.divergence_time})
+    return out
+
+
+def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial proportion."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _read(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        if line.strip():
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:      # a line cut by an interruption: that trial runs again
+                continue
+    return rows
+
+
+def _summary(rows: list[dict], kinds) -> dict:
+    out = {}
+    for kind in kinds:
+        mine = [r for r in rows if r["controller"] == kind]
+        n, k = len(mine), sum(r["success"] for r in mine)
+        lo, hi = wilson(k, n)
+        failed = {c: sum(c in r["failed"] for r in mine) for c in CRITERIA}
+        out[kind] = {"trials": n, "successes": k, "success_rate": k / n if n else None, "ci95": [lo, hi],
+                     "failures_by_criterion": failed,
+                     "rmse_median": {c: float(np.median([r["rmse"][c] for r in mine])) if n else None
+                                     for c in ("x", "y", "z")},
+                     "max_error_median": {c: float(np.median([r["max_error"][c] for r in mine])) if n else None
+                                          for c in ("x", "y", "z")}}
+    out["paper_real_flights"] = {"trials": 16, "successes": 5, "success_rate": 0.3125,
+                                 "ci95": list(wilson(5, 16))}
+    return out
+
+
+def _plot(rows, kinds, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(11, 6))
+    for col, c in enumerate(("x", "y", "z")):
+        for row, key in enumerate(("rmse", "max_error")):
+            ax = axes[row, col]
+            for kind in kinds:
+                vals = [r[key][c] * 100 for r in rows if r["controller"] == kind]
+                if vals:
+                    ax.hist(vals, bins=20, alpha=0.6, label=kind)
+            ax.set_xlabel(f"{c} {key.replace('_', ' ')} [cm]")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+    fig.suptitle("Monte-Carlo: tracking error distributions over the mission")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_campaign(trials: int, out: str | Path, kinds=("ladrc", "pid"), config: str | Path | None = None,
+                 resume: bool = False, scheduler: str | None = None, workers: int | None = None,
+                 progress: bool = True) -> dict:
+    """Run (or resume) a campaign of ``trials`` per controller; return the summary.
+
+    Parameters
+    ----------
+    trials : int
+        Trials per controller.
+    out : path
+        Folder for trials.jsonl, summary.json, distributions.png.
+    kinds : sequence of {"ladrc", "pid"}
+    config : path, optional
+        Monte-Carlo config (:data:`MC_CONFIG`).
+    resume : bool
+        Keep the trials already in ``out/trials.jsonl`` and run the rest; without it an existing file is an
+        error (nothing is overwritten).
+    scheduler : str, optional
+        Address of a Dask distributed scheduler to run the batches on.
+    workers : int, optional
+        Threads for the local batches (default: all cores).
+    """
+    from tqdm import tqdm
+
+    if trials < 1:
+        raise McError(f"trials = {trials}: expected at least 1")
+    cfg = load_mc_config(config)
+    mission_scenario(cfg["mission"] or None)          # a bad mission file fails here, before any trial
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "trials.jsonl"
+    if log.exists() and not resume:
+        raise McError(f"{log} exists: expected --resume to continue that campaign, or another --out")
+    done = {(r["controller"], r["trial"]) for r in _read(log)}
+    todo = [(kind, i) for kind in kinds for i in range(trials) if (kind, i) not in done]
+    batches = []
+    for kind in kinds:
+        idx = [i for k, i in todo if k == kind]
+        batches += [(kind, idx[j:j + cfg["batch"]]) for j in range(0, len(idx), cfg["batch"])]
+    start = time.perf_counter()
+    bar = tqdm(total=len(todo), desc="trials", unit="trial", disable=not progress)
+    cfg["workers"] = workers
+
+    def record(rows):
+        with log.open("a") as fh:
+            for r in rows:
+                fh.write(json.dumps(r, default=float) + "\n")
+        bar.update(len(rows))
+
+    if scheduler:
+        from distributed import Client, as_completed
+
+        with Client(scheduler) as client:
+            futures = [client.submit(run_trials, kind, idx, cfg, pure=False) for kind, idx in batches]
+            for fut in as_completed(futures):
+                record(fut.result())
+    else:
+        for kind, idx in batches:
+            record(run_trials(kind, idx, cfg))
+    bar.close()
+    rows = _read(log)
+    summary = _summary(rows, kinds)
+    summary["wall_time_s"] = time.perf_counter() - start
+    summary["config"] = {k: v for k, v in cfg.items()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    _plot(rows, kinds, out / "distributions.png")
+    return summary

@@ -1,0 +1,1 @@
+"""uar_pin.robot."""

@@ -1,0 +1,291 @@
+"""Vehicle parameters: frozen, validated dataclasses with units.
+
+The paper gives Table 1 (masses, inertias) and Table 2 (DH parameters, joint
+ranges); everything else a simulation needs (rotor arm length, thrust limits,
+where the arm is mounted, ...) is chosen once in ``data/uar_params.toml`` with
+its unit and reason. ``urdf/uar.urdf`` is generated from these parameters
+(:mod:`uar_pin.robot.urdf`), so no number is typed twice.
+
+Every field carries its unit in ``field.metadata["unit"]``. Loading rejects a
+missing key, an unknown key (a typo never becomes a silent default), a value
+of the wrong type or shape and a physically impossible value, with one
+message naming the file, the field, the value and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+__all__ = [
+    "ParameterError",
+    "BodyParams",
+    "RotorParams",
+    "LinkParams",
+    "ArmParams",
+    "VehicleParams",
+    "DEFAULT_PARAMS_PATH",
+    "load_params",
+    "default_params",
+    "check_inertia",
+]
+
+DEFAULT_PARAMS_PATH = resources.files("uar_pin.robot") / "data" / "uar_params.toml"
+
+
+class ParameterError(ValueError):
+    """A parameter file or value is invalid; the message names file, field, value and expectation."""
+
+
+def check_inertia(diag) -> str | None:
+    """Return why principal moments ``diag`` (kg m^2) are not a rigid body's, or None.
+
+    A rigid body's principal moments are positive and obey the triangle
+    inequality ``I_a + I_b >= I_c`` (the inertia tensor is positive definite
+    and physically realisable).
+    """
+    a, b, c = (float(x) for x in diag)
+    if min(a, b, c) <= 0.0:
+        return "positive principal moments"
+    for p, q, r in ((a, b, c), (b, c, a), (c, a, b)):
+        if p + q < r * (1.0 - 1e-12):
+            return "principal moments obeying the triangle inequality I_a + I_b >= I_c"
+    return None
+
+
+def _param(unit: str, doc: str, check: Callable[[Any], str | None] | None = None, shape: int | None = None):
+    return field(metadata={"unit": unit, "doc": doc, "check": check, "shape": shape})
+
+
+def _positive(x):
+    return None if x > 0.0 else "a value > 0"
+
+
+def _non_negative(x):
+    return None if x >= 0.0 else "a value >= 0"
+
+
+def _all_positive(xs):
+    return None if all(x > 0.0 for x in xs) else "all values > 0"
+
+
+def _unit_fraction(x):
+    return None if 0.0 <= x <= 1.0 else "a value in [0, 1]"
+
+
+def _spins(xs):
+    return None if all(x in (-1, 1) for x in xs) and sum(xs) == 0 else (
+        "six signs +1/-1, three of each (a yaw-balanced hexarotor)")
+
+
+@dataclass(frozen=True)
+class BodyParams:
+    """The hexarotor hub (Table 1)."""
+
+    mass: float = _param("kg", "hub mass, Table 1", _positive)
+    inertia: tuple[float, float, float] = _param(
+        "kg m^2", "(Ixx, Iyy, Izz) about the CoM in body axes, Table 1", check_inertia, 3)
+    size: tuple[float, float, float] = _param("m", "box drawn for the hub (visual only)", _all_positive, 3)
+
+
+@dataclass(frozen=True)
+class RotorParams:
+    """Rotor geometry and actuator limits (not in the paper; see DESIGN.md)."""
+
+    arm_length: float = _param("m", "l of Eq. 20: rotor centre to body centre", _positive)
+    height: float = _param("m", "rotor plane above the body CoM")
+    spin: tuple[int, int, int, int, int, int] = _param(
+        "1", "sign of each rotor's drag moment about body z (Eq. 20: + for 1,3,5)", _spins, 6)
+    thrust_coefficient: float = _param("N/(rad/s)^2", "k_f in f = k_f w^2", _positive)
+    drag_to_thrust: float = _param("m", "k_m/k_f: drag moment per newton of thrust", _positive)
+    thrust_min: float = _param("N", "least thrust of one rotor", _non_negative)
+    thrust_max: float = _param("N", "greatest thrust of one rotor", _positive)
+    motor_time_constant: float = _param("s", "first-order motor lag", _non_negative)
+    prop_radius: float = _param("m", "propeller radius (visual only)", _positive)
+
+
+@dataclass(frozen=True)
+class LinkParams:
+    """One arm link: Table 1 inertia, Table 2 standard DH row, joint limits."""
+
+    mass: float = _param("kg", "link mass, Table 1", _positive)
+    inertia: tuple[float, float, float] = _param(
+        "kg m^2", "(Ixx, Iyy, Izz) about the link CoM in DH frame i axes, Table 1", check_inertia, 3)
+    dh_a: float = _param("m", "DH link length a_i, Table 2", _non_negative)
+    dh_alpha_deg: float = _param("deg", "DH link twist alpha_i, Table 2")
+    dh_d: float = _param("m", "DH link offset d_i, Table 2")
+    com_fraction: float = _param("1", "CoM position from joint i (0) to joint i+1 (1)", _unit_fraction)
+    lower_deg: float = _param("deg", "joint lower limit, Table 2")
+    upper_deg: float = _param("deg", "joint upper limit, Table 2")
+    effort: float = _param("N m", "joint torque limit", _positive)
+    velocity: float = _param("rad/s", "joint speed limit", _positive)
+
+    @property
+    def lower(self) -> float:
+        """Joint lower limit, rad."""
+        return math.radians(self.lower_deg)
+
+    @property
+    def upper(self) -> float:
+        """Joint upper limit, rad."""
+        return math.radians(self.upper_deg)
+
+    @property
+    def dh_alpha(self) -> float:
+        """DH twist, rad."""
+        return math.radians(self.dh_alpha_deg)
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """The 2-DOF manipulator: mounting and its two links."""
+
+    base_position: tuple[float, float, float] = _param("m", "DH frame 0 origin in body axes", shape=3)
+    base_rpy_deg: tuple[float, float, float] = _param("deg", "DH frame 0 orientation (URDF roll, pitch, yaw)", shape=3)
+    link_radius: float = _param("m", "cylinder drawn for the links (visual only)", _positive)
+    limit_stiffness: float = _param("N m/rad", "joint-limit spring acting beyond a limit", _non_negative)
+    limit_damping: float = _param("N m s/rad", "joint-limit damper acting beyond a limit", _non_negative)
+    link1: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 1", "check": None, "shape": None})
+    link2: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 2", "check": None, "shape": None})
+
+    @property
+    def links(self) -> tuple[LinkParams, LinkParams]:
+        return (self.link1, self.link2)
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Everything the model needs that a URDF cannot say, plus what the URDF is generated from."""
+
+    gravity: float = _param("m/s^2", "gravitational acceleration (Eq. 15)", _positive)
+    body: BodyParams = field(default=None, metadata={"unit": "", "doc": "hub", "check": None, "shape": None})
+    rotors: RotorParams = field(default=None, metadata={"unit": "", "doc": "rotors", "check": None, "shape": None})
+    arm: ArmParams = field(default=None, metadata={"unit": "", "doc": "arm", "check": None, "shape": None})
+    source: str = field(default="<memory>", compare=False,
+                        metadata={"unit": "", "doc": "file read", "check": None, "shape": None, "internal": True})
+
+    @property
+    def total_mass(self) -> float:
+        """Hub plus both links, kg (no payload)."""
+        return self.body.mass + sum(link.mass for link in self.arm.links)
+
+
+def _build(cls, table: dict, where: str, path: str):
+    if not isinstance(table, dict):
+        raise ParameterError(f"{path}: {where} = {table!r}: expected a table of keys")
+    fields = [f for f in dataclasses.fields(cls) if not f.metadata.get("internal")]
+    names = {f.name for f in fields}
+    unknown = sorted(set(table) - names)
+    if unknown:
+        raise ParameterError(
+            f"{path}: [{where}] has unknown key {unknown[0]!r}: expected one of {sorted(names)}")
+    values = {}
+    for f in fields:
+        key = f"{where}.{f.name}" if where else f.name
+        if f.name not in table:
+            raise ParameterError(f"{path}: {key} is missing: expected {f.metadata['doc']} ({f.metadata['unit']})")
+        raw = table[f.name]
+        sub = _SUBTABLES.get((cls, f.name))
+        values[f.name] = _build(sub, raw, key, path) if sub else _coerce(raw, f, key, path)
+    return cls(**values)
+
+
+def _coerce(raw, f, key: str, path: str):
+    unit = f.metadata["unit"]
+    shape = f.metadata["shape"]
+    is_int = f.type.startswith("tuple[int") if isinstance(f.type, str) else False
+
+    def number(x):
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise ParameterError(f"{path}: {key} = {raw!r}: expected a finite number ({unit})")
+        if is_int and x != int(x):
+            raise ParameterError(f"{path}: {key} = {raw!r}: expected integers")
+        return int(x) if is_int else float(x)
+
+    if shape is None:
+        value = number(raw)
+    else:
+        if not isinstance(raw, list) or len(raw) != shape:
+            raise ParameterError(f"{path}: {key} = {raw!r}: expected a list of {shape} numbers ({unit})")
+        value = tuple(number(x) for x in raw)
+    check = f.metadata["check"]
+    if check is not None:
+        problem = check(value)
+        if problem:
+            raise ParameterError(f"{path}: {key} = {raw!r}: expected {problem} ({unit})")
+    return value
+
+
+_SUBTABLES = {
+    (VehicleParams, "body"): BodyParams,
+    (VehicleParams, "rotors"): RotorParams,
+    (VehicleParams, "arm"): ArmParams,
+    (ArmParams, "link1"): LinkParams,
+    (ArmParams, "link2"): LinkParams,
+}
+
+
+def _cross_checks(p: VehicleParams, path: str) -> None:
+    r = p.rotors
+    if r.thrust_min >= r.thrust_max:
+        raise ParameterError(
+            f"{path}: rotors.thrust_min = {r.thrust_min}: expected less than rotors.thrust_max = {r.thrust_max} (N)")
+    hover = p.total_mass * p.gravity / 6.0
+    if r.thrust_max <= hover:
+        raise ParameterError(
+            f"{path}: rotors.thrust_max = {r.thrust_max}: expected more than the hover thrust per rotor "
+            f"{hover:.3f} N (total mass {p.total_mass:.3f} kg)")
+    for i, link in enumerate(p.arm.links, start=1):
+        if link.lower_deg >= link.upper_deg:
+            raise ParameterError(
+                f"{path}: arm.link{i}.lower_deg = {link.lower_deg}: expected less than "
+                f"arm.link{i}.upper_deg = {link.upper_deg} (deg)")
+
+
+def load_params(path: str | Path | None = None) -> VehicleParams:
+    """Read and validate a vehicle parameter file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML file in the layout of ``uar_pin/robot/data/uar_params.toml``; the
+        packaged defaults when omitted.
+
+    Returns
+    -------
+    VehicleParams
+        Frozen parameters, SI units.
+
+    Raises
+    ------
+    ParameterError
+        Unreadable file, bad TOML, or a missing, unknown or invalid field.
+    """
+    if path is None:
+        text, name = DEFAULT_PARAMS_PATH.read_text(), "uar_params.toml (packaged)"
+    else:
+        name = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise ParameterError(f"{name}: cannot read the parameter file: {exc.strerror}") from None
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{name}: not valid TOML: {exc}") from None
+    params = _build(VehicleParams, table, "", name)
+    params = dataclasses.replace(params, source=name)
+    _cross_checks(params, name)
+    return params
+
+
+@functools.lru_cache(maxsize=1)
+def default_params() -> VehicleParams:
+    """The packaged parameters (read once; frozen, so sharing is safe)."""
+    return load_params(None)

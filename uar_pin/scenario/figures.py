@@ -1,0 +1,195 @@
+"""Figures of a closed-loop run (PNG, matplotlib's Agg backend: no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..control.gains import CHANNELS  # noqa: E402
+from .metrics import tracked_reference  # noqa: E402
+
+__all__ = ["scenario_figures", "mission_figures", "replay_gif"]
+
+_UNITS = {"x": "m", "y": "m", "z": "m"}
+
+
+def _grid(result, channels, ref, title, path, degrees):
+    """One panel per channel: the coordinate against the reference it tracked."""
+    scale = np.degrees(1.0) if degrees else 1.0
+    idx = [CHANNELS.index(c) for c in channels]
+    unit = "deg" if degrees else ("m" if channels[0] in _UNITS else "rad")
+    return _series(result.t, result.q[:, idx].T * scale, channels, unit, title, path, ref[:, idx].T * scale)
+
+
+def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
+    """Write position, attitude, arm, actuator and observer figures of ``result`` into ``out``; return the paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ref = tracked_reference(result)
+    paths = [
+        _grid(result, ("x", "y", "z"), ref, f"{title}: position", out / "position.png", False),
+        _grid(result, ("yaw", "pitch", "roll"), ref, f"{title}: attitude", out / "attitude.png", True),
+        _grid(result, ("eps1", "eps2"), ref, f"{title}: arm joints", out / "arm.png", True),
+    ]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for k in range(6):
+        a1.plot(result.t, result.thrust[:, k], lw=1, label=f"rotor {k + 1}")
+    a1.set_ylabel("rotor thrust [N]")
+    a1.legend(ncol=3, fontsize=8)
+    a1.grid(alpha=0.3)
+    for k, c in enumerate(("eps1", "eps2")):
+        a2.plot(result.t, result.arm_torque[:, k], lw=1, label=f"{c} torque")
+    a2.set_ylabel("joint torque [N m]")
+    a2.set_xlabel("t [s]")
+    a2.legend(fontsize=8)
+    a2.grid(alpha=0.3)
+    fig.suptitle(f"{title}: actuators (saturated {100 * result.saturation_fraction:.1f} % of attitude updates)")
+    fig.tight_layout()
+    fig.savefig(out / "actuators.png", dpi=110)
+    plt.close(fig)
+    paths.append(out / "actuators.png")
+    if result.loop.kind == "ladrc":
+        z = result.observer
+        fig, axes = plt.subplots(4, 2, figsize=(9, 8), sharex=True)
+        for ax, (i, c) in zip(axes.T.ravel(), enumerate(CHANNELS)):
+            ax.plot(result.t, z[:, i, 2], lw=1)
+            ax.set_ylabel(f"z3 {c}")
+            ax.grid(alpha=0.3)
+        for ax in axes[-1]:
+            ax.set_xlabel("t [s]")
+        fig.suptitle(f"{title}: LESO disturbance estimates z3 (channel accel. units: m/s^2, rad/s^2)")
+        fig.tight_layout()
+        fig.savefig(out / "observer.png", dpi=110)
+        plt.close(fig)
+        paths.append(out / "observer.png")
+    return paths
+
+
+def _series(t, ys, labels, ylabel, title, path, refs=None):
+    fig, axes = plt.subplots(len(ys), 1, figsize=(8, 2.2 * len(ys)), sharex=True, squeeze=False)
+    for k, (ax, y, label) in enumerate(zip(axes[:, 0], ys, labels)):
+        if refs is not None:
+            ax.plot(t, refs[k], "k--", lw=1, label="reference")
+        ax.plot(t, y, lw=1.2, label=label)
+        ax.set_ylabel(f"{label} [{ylabel}]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _robot_points(robot, q):
+    """Hub centre, rotor centres (6, 3) and the arm polyline (joint 1, joint 2, ee) in world coordinates."""
+    import pinocchio as pin
+
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    hub = data.oMf[robot.body_frame_id].translation.copy()
+    rotors = np.array([data.oMf[f].translation for f in robot.rotor_frame_ids])
+    arm = np.array([data.oMi[model.getJointId("arm_joint1")].translation,
+                    data.oMi[model.getJointId("arm_joint2")].translation,
+                    data.oMf[robot.ee_frame_id].translation])
+    return hub, rotors, arm
+
+
+def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gif: bool = True) -> list:
+    """Figs. 13-17 of the paper for a mission run, the 3D path, and a 3D replay (animated GIF)."""
+    out = Path(out)
+    t, q, v = result.t, result.q, result.v
+    ref = tracked_reference(result)
+    deg = np.degrees(1.0)
+    paths = [
+        _series(t, q[:, 0:3].T, ("x", "y", "z"), "m", f"{title}: position (Fig. 13)", out / "position.png",
+                ref[:, 0:3].T),
+        _series(t, q[:, 3:6].T * deg, ("yaw", "pitch", "roll"), "deg", f"{title}: attitude (Fig. 14)",
+                out / "attitude.png", ref[:, 3:6].T * deg),
+        _series(t, v[:, 0:3].T, ("dx/dt", "dy/dt", "dz/dt"), "m/s", f"{title}: linear velocity (Fig. 15)",
+                out / "velocity.png"),
+        _series(t, v[:, 3:6].T * deg, ("dyaw/dt", "dpitch/dt", "droll/dt"), "deg/s",
+                f"{title}: angular velocity (Fig. 16)", out / "angular_velocity.png"),
+    ]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 5), sharex=True)
+    for k, c in enumerate(("eps1", "eps2")):
+        axes[0, k].plot(t, ref[:, 6 + k] * deg, "k--", lw=1, label="reference (Table 4)")
+        axes[0, k].plot(t, q[:, 6 + k] * deg, lw=1.2, label=c)
+        axes[0, k].set_ylabel(f"{c} [deg]")
+        axes[0, k].legend(fontsize=8)
+        axes[1, k].plot(t, result.arm_torque[:, k], lw=1)
+        axes[1, k].set_ylabel(f"{c} torque [N m]")
+        axes[1, k].set_xlabel("t [s]")
+        for ax in axes[:, k]:
+            ax.grid(alpha=0.3)
+    fig.suptitle(f"{title}: joints (Fig. 17)")
+    fig.tight_layout()
+    fig.savefig(out / "joints.png", dpi=110)
+    plt.close(fig)
+    paths.append(out / "joints.png")
+
+    m = scn.mission
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*q[:, 0:3].T, lw=1.5, label="hub")
+    ax.plot(*ee.T, lw=1, label="end effector")
+    ax.plot(*ref[:, 0:3].T, "k--", lw=0.8, label="reference")
+    ax.scatter(*m["bottle"], color="tab:green", s=40, label="bottle")
+    a = np.linspace(0, 2 * np.pi, 60)
+    ax.plot(m["drop_center"][0] + m["drop_radius"] * np.cos(a), m["drop_center"][1] + m["drop_radius"] * np.sin(a),
+            np.zeros_like(a), color="tab:red", label="drop area")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{title}: 3D path")
+    fig.tight_layout()
+    fig.savefig(out / "path3d.png", dpi=110)
+    plt.close(fig)
+    paths.append(out / "path3d.png")
+    if gif:
+        paths.append(replay_gif(robot, t, q, ee, m, out / "replay.gif", title))
+    return paths
+
+
+def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60) -> Path:
+    """An animated GIF of the robot flying (hub, rotors coloured by spin, arm, the bottle while carried)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    picks = np.linspace(0, len(t) - 1, frames).astype(int)
+    spin = np.asarray(robot.params.rotors.spin)
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    lo = np.minimum(q[:, 0:3].min(axis=0), ee.min(axis=0)) - 0.4
+    hi = np.maximum(q[:, 0:3].max(axis=0), ee.max(axis=0)) + 0.4
+    span = (hi - lo).max()
+    centre = (hi + lo) / 2
+
+    def draw(k):
+        ax.cla()
+        i = picks[k]
+        hub, rotors, arm = _robot_points(robot, q[i])
+        for r, s in zip(rotors, spin):
+            ax.plot(*np.c_[hub, r], color="0.3", lw=1.5)
+            ax.scatter(*r, color="tab:blue" if s > 0 else "tab:red", s=25)
+        ax.plot(*np.vstack([hub, arm]).T, color="tab:orange", lw=2.5)
+        ax.plot(*q[:i + 1, 0:3].T, color="tab:blue", lw=0.8, alpha=0.6)
+        ax.scatter(*mission["bottle"], color="tab:green", s=30)
+        ax.set_xlim(centre[0] - span / 2, centre[0] + span / 2)
+        ax.set_ylim(centre[1] - span / 2, centre[1] + span / 2)
+        ax.set_zlim(max(0.0, centre[2] - span / 2), centre[2] + span / 2)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+        ax.set_title(f"{title}  t = {t[i]:.1f} s")
+
+    anim = FuncAnimation(fig, draw, frames=frames)
+    anim.save(path, writer=PillowWriter(fps=8))
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,57 @@
+"""``uar simulate``: one scenario on the compiled closed loop -> metrics.json, trajectory.npz, plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..sim.closedloop import ClosedLoop, ClosedLoopResult
+from .metrics import scenario_metrics, tracked_reference
+from ..robot.model import load_robot
+from ..sim.plant import PlantOptions
+from .spec import Scenario, build_inputs, check_gains
+
+__all__ = ["run_scenario", "write_outputs"]
+
+_LOOPS: dict = {}
+
+
+def closed_loop(robot, kind: str, dt: float) -> ClosedLoop:
+    """The compiled closed loop for this robot, controller and step (built once per process)."""
+    key = (robot.urdf_text, robot.params, robot.root, robot.payload_mass, kind, dt)  # what the compiled loop depends on
+    if key not in _LOOPS:
+        _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt))
+    return _LOOPS[key]
+
+
+def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
+    """Simulate ``scn``; return the result and its metrics (:func:`uar_pin.metrics.scenario_metrics`)."""
+    robot = robot or load_robot()
+    gains = check_gains(scn, robot)
+    loop = closed_loop(robot, scn.kind, scn.dt)
+    _, W = build_inputs(scn, loop)
+    x0 = loop.initial_state(gains, scn.q0(), payload_mass=scn.payload_mass if scn.grasp_time <= 0 else 0.0,
+                            mass_scale=scn.mass_scale)
+    result = loop.run(x0, W, gains)
+    metrics = scenario_metrics(result, scn.steps)
+    metrics["controller"] = scn.kind
+    metrics["scenario"] = scn.source
+    return result, metrics
+
+
+def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "") -> list[Path]:
+    """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths."""
+    from .figures import scenario_figures
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False, default=float))
+    n = len(result.t)
+    np.savez_compressed(
+        out / "trajectory.npz", t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),
+        rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
+        observer=result.observer, inputs=result.W[:max(n - 1, 0)],
+        channels=np.array(["x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2"]))
+    return [out / "metrics.json", out / "trajectory.npz"] + scenario_figures(result, out, title)

@@ -1,0 +1,196 @@
+"""The closed loop -- cascade + allocation + plant -- as one compiled C rollout.
+
+State (``nx = 22 + n_controller + 1``): the plant state, the controller state
+(:class:`uar_pin.control.cascade.Cascade`) and a counter of attitude updates
+at which some limit acted (for ``saturation_fraction``).
+
+Inputs per plant step (:data:`W_INDEX`, defaults in :data:`W_DEFAULTS`):
+
+* ``reference`` (8): x, y, z (m), yaw, pitch, roll, eps1, eps2 (rad); with
+  ``horizontal = 1`` the pitch and roll entries are *added* to the position
+  loop's references, with ``horizontal = 0`` they are the references;
+* ``reference_rate``, ``reference_accel`` (8 each): their time derivatives,
+  for the controllers' feed-forward (zero for steps and holds);
+* ``tau_D`` (8), ``wind`` (3), ``payload_mass``, ``mass_scale``,
+  ``inertia_scale``: as for the plant (:mod:`uar_pin.plant`);
+* ``input_noise`` (6): added to the actuator commands ``[F (N), tau_x,
+  tau_y, tau_z (N m, body), tau_eps1, tau_eps2 (N m)]`` after the controller
+  (mapped to the rotors through the mixer's inverse) -- an unknown input
+  disturbance, as the paper's "noise in the input ports";
+* ``measurement_noise`` (8): added to the measured q;
+* ``horizontal`` (1 or 0): position hold in x and y on or off.
+
+The controller sees only the measured q (plus noise): its observers estimate
+the rates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..control.cascade import N_PARAM, Cascade, CascadeOptions
+from ..control.gains import CHANNELS, CascadeGains
+from ..robot.model import Robot
+from .plant import INPUT_INDEX, NX, Plant, PlantOptions
+from .rollout import CompiledRollout, RolloutResult, input_array, make_result
+
+__all__ = ["ClosedLoop", "ClosedLoopResult", "W_INDEX", "W_DEFAULTS", "NW"]
+
+
+def _index(sizes):
+    out, k = {}, 0
+    for name, n in sizes:
+        out[name] = slice(k, k + n)
+        k += n
+    return out, k
+
+
+W_INDEX, NW = _index([("reference", 8), ("reference_rate", 8), ("reference_accel", 8), ("tau_D", 8), ("wind", 3), ("payload_mass", 1), ("mass_scale", 1),
+                      ("inertia_scale", 1), ("input_noise", 6), ("measurement_noise", 8), ("horizontal", 1)])
+W_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0, "horizontal": 1.0}
+
+
+@dataclass
+class ClosedLoopResult(RolloutResult):
+    """A closed-loop rollout: plant states plus the controller's (see :class:`RolloutResult`).
+
+    Attributes
+    ----------
+    W : ndarray (n, NW)
+        The inputs of the run (references, disturbances, noise).
+    loop : ClosedLoop
+        The closed loop that produced it (for the state layout).
+    """
+
+    W: np.ndarray | None = None
+    loop: "ClosedLoop | None" = None
+
+    @property
+    def xc(self) -> np.ndarray:
+        """Controller states (n + 1, n_controller); row k + 1 holds what was computed at step k and applied
+        over [t_k, t_k+1] (held commands, the inputs ``u_app`` fed to the observers at the next update)."""
+        return self.x[:, NX:NX + self.loop.cascade.n_state]
+
+    @property
+    def reference(self) -> np.ndarray:
+        """Reference input at each state's time (n + 1, 8); the last row repeats."""
+        W = self.W[:len(self.t)] if len(self.t) <= len(self.W) else self.W
+        ref = W[:, W_INDEX["reference"]]
+        return np.vstack([ref, ref[-1:]])[:len(self.t)]
+
+    @property
+    def attitude_reference(self) -> np.ndarray:
+        """Pitch and roll references the position loop sent (n + 1, 2), rad."""
+        return self.xc[:, self.loop.cascade.index["ref_att"]]
+
+    @property
+    def thrust_cmd(self) -> np.ndarray:
+        """Rotor thrust commands held over each step (n + 1, 6), N (before input noise)."""
+        return self.xc[:, self.loop.cascade.index["hold"]][:, 0:6]
+
+    @property
+    def arm_torque(self) -> np.ndarray:
+        """Joint torque commands (n + 1, 2), N m."""
+        return self.xc[:, self.loop.cascade.index["hold"]][:, 6:8]
+
+    @property
+    def observer(self) -> np.ndarray:
+        """Observer states (n + 1, 8, 3): LADRC ``z1, z2, z3`` per channel (PID: integral, derivative, last y)."""
+        return self.loop.cascade.observer(self.xc)
+
+    @property
+    def saturation_fraction(self) -> float:
+        """Fraction of attitude updates at which a limit acted: allocation, total thrust, joint torque or tilt."""
+        updates = max(1, int(np.ceil((len(self.t) - 1) / self.loop.cascade.options.attitude_divider)))
+        return float(self.x[-1, -1]) / updates
+
+
+class ClosedLoop:
+    """Cascade + plant of one robot, compiled once; gains and vehicle changes need no recompile.
+
+    Parameters
+    ----------
+    robot : Robot
+        Euler root; the controller's nominal model and (scaled by the inputs) the plant.
+    kind : {"ladrc", "pid"}
+    plant_options : PlantOptions, optional
+    cascade_options : CascadeOptions, optional
+        Its ``dt`` is taken from the plant options.
+    """
+
+    def __init__(self, robot: Robot, kind: str = "ladrc", plant_options: PlantOptions | None = None,
+                 cascade_options: CascadeOptions | None = None):
+        if cascade_options is not None and cascade_options.kind != kind:
+            raise ValueError(f"cascade_options.kind = {cascade_options.kind!r} but kind = {kind!r}: expected the same")
+        self.plant = Plant.build(robot, plant_options)
+        base = cascade_options or CascadeOptions(kind=kind)
+        self.cascade = Cascade.build(robot, CascadeOptions(kind=kind, dt=self.plant.options.dt,
+                                                           attitude_divider=base.attitude_divider,
+                                                           position_divider=base.position_divider,
+                                                           max_tilt=base.max_tilt))
+        self.kind = kind
+        self.dt = self.plant.options.dt
+        nc = self.cascade.n_state
+        self.nx = NX + nc + 1
+        # one function per controller case (position + attitude update, attitude update, hold) calling the one
+        # plant step; an MX switch on the step counter picks the case, so the C code does the controller work
+        # only at the steps where a loop runs, and holds a single copy of the plant's code
+        cases = []
+        for k, case in enumerate(self.cascade.cases):
+            x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
+            xp, xc, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc]
+            y = xp[0:8] + w[W_INDEX["measurement_noise"]]
+            refs = ca.vertcat(w[W_INDEX["reference"]], w[W_INDEX["reference_rate"]], w[W_INDEX["reference_accel"]])
+            xc_next, f_cmd, tau_arm, sat = case(xc, y, refs, w[W_INDEX["horizontal"]], p)
+            noise = w[W_INDEX["input_noise"]]
+            parts = {"thrust_cmd": f_cmd + ca.mtimes(ca.DM(self.cascade.allocator.B_pinv), noise[0:4]),
+                     "arm_torque": tau_arm + noise[4:6]}
+            parts.update({name: w[W_INDEX[name]] for name in ("tau_D", "wind", "payload_mass", "mass_scale",
+                                                               "inertia_scale")})
+            u = ca.vertcat(*[parts[name] for name in sorted(INPUT_INDEX, key=lambda n: INPUT_INDEX[n].start)])
+            x_next = ca.vertcat(self.plant.step(xp, u), xc_next, sat_count + sat)
+            cases.append(ca.Function(f"closed_loop_{kind}_case{k}", [x, w, p], [x_next]))
+        switch = ca.Function.conditional(f"closed_loop_{kind}_switch", cases[:2], cases[2])
+        xm, wm, pm = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
+        which = self.cascade.case_index(xm[NX + self.cascade.index["counter"].start])
+        self.step = ca.Function(f"closed_loop_{kind}_step", [xm, wm, pm], [switch(which, xm, wm, pm)],
+                                ["x", "w", "p"], ["x_next"])
+        in_bounds = ca.Function("closed_loop_in_bounds", [xm], [self.plant.in_bounds(xm[0:NX])])
+        self.engine = CompiledRollout(self.step, in_bounds, f"uar_closed_loop_{kind}")
+
+    def inputs(self, n_steps: int, **signals) -> np.ndarray:
+        """Input array (n_steps, NW) from named signals (:data:`W_INDEX`); others take :data:`W_DEFAULTS` or 0."""
+        return input_array(n_steps, W_INDEX, W_DEFAULTS, signals)
+
+    def initial_state(self, gains: CascadeGains, q0=None, payload_mass: float = 0.0,
+                      mass_scale: float = 1.0) -> np.ndarray:
+        """At rest at ``q0`` (default hover at z = 1 m), rotors at hover thrust, controller initialised."""
+        xp = self.plant.hover_state(1.0, payload_mass, mass_scale)
+        if q0 is not None:
+            xp[0:8] = q0
+        xc = self.cascade.initial_state(xp[0:8], gains)
+        return np.concatenate([xp, xc, [0.0]])
+
+    def parameters(self, gains: CascadeGains) -> np.ndarray:
+        """The parameter vector of a gain set (passed once per rollout)."""
+        return self.cascade.parameters(gains)
+
+    def run(self, x0: np.ndarray, W: np.ndarray, gains: CascadeGains, t0: float = 0.0) -> ClosedLoopResult:
+        """One closed-loop rollout from ``x0`` under inputs ``W`` (n, NW) with ``gains``."""
+        W = np.asarray(W, dtype=float)
+        X, bad = self.engine.run(x0, W, self.parameters(gains))
+        return make_result(X, bad, t0, self.dt, cls=ClosedLoopResult, W=W, loop=self)
+
+    def run_batch(self, X0: np.ndarray, W: np.ndarray, P: np.ndarray, t0: float = 0.0) -> list[ClosedLoopResult]:
+        """Many closed-loop rollouts on all cores: ``X0`` (b, nx), ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM)."""
+        W = np.asarray(W, dtype=float)
+        X, bad = self.engine.run_batch(X0, W, P)
+        return [make_result(X[i], bad[i], t0, self.dt, cls=ClosedLoopResult, W=W[i], loop=self)
+                for i in range(X.shape[0])]
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        return CHANNELS

@@ -1,0 +1,261 @@
+"""The plant: rigid-body dynamics + rotor actuation + payload + disturbances, one CasADi definition.
+
+State ``x`` (22, :data:`STATE_INDEX`): ``q`` (8, Eq. 1), ``v = dq/dt`` (8), and
+the six rotor thrusts ``f`` (N) that the first-order motor lag integrates.
+
+Input ``u`` per step (20, :data:`INPUT_INDEX`), held over the step:
+
+* ``thrust_cmd`` (6, N): rotor thrust commands, clipped to
+  ``[thrust_min, thrust_max]`` (the rotors cannot do more);
+* ``arm_torque`` (2, N m): joint torques on eps1, eps2;
+* ``tau_D`` (8): the external generalized disturbance of Eq. 10, in the
+  units of each coordinate (N on x, y, z; N m on psi, theta, phi, eps1, eps2);
+* ``wind`` (3, N): a force on the hub's centre of mass, world axes;
+* ``payload_mass`` (kg): the point mass held at ``ee`` (0 before a grasp);
+* ``mass_scale``, ``inertia_scale`` (1): the true vehicle against the
+  parameters -- every body's mass and rotational inertia multiplied by these
+  (1 for the nominal robot), so that robustness studies need no recompile.
+
+Generalized forces are **exact at any attitude**: the rotors' body wrench
+(:func:`uar_pin.allocation.wrench_matrix`) is mapped through the hub's
+body-frame Jacobian, ``tau = J_B^T w_B`` (DESIGN.md). The paper's small-angle
+map of Eqs. 21-22 is :func:`paper_generalized_force`; it is what the
+controller inverts, and a test shows the two agree to first order near hover.
+
+Joint limits are enforced physically by a one-sided spring-damper acting only
+beyond a limit, ``tau = -k (q - q_lim) - d dq`` with ``arm.limit_stiffness``
+and ``arm.limit_damping`` (20 N m/rad and 0.5 N m s/rad: with joint 2's
+effective inertia of ~1e-3 kg m^2 a contact mode of ~144 rad/s, i.e.
+omega h = 0.14 at the 1 ms step, well inside RK4's accurate range).
+
+Integration is fixed-step RK4 (default) or semi-implicit Euler, both
+generated from the CasADi twin. The plant uses the Euler root (the paper's
+coordinates); ZYX angles are singular at pitch +-90 deg, which a rollout
+treats as divergence (``max_pitch_deg``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..dynamics import twin
+from ..control.allocation import wrench_matrix
+from ..dynamics.kinematics import euler_rate_matrix, rotation_zyx
+from ..robot.model import Robot, rotor_geometry
+from ..core.ops import clip
+from ..robot.urdf import EE_FRAME
+
+__all__ = [
+    "PlantError",
+    "PlantOptions",
+    "Plant",
+    "STATE_INDEX",
+    "INPUT_INDEX",
+    "NX",
+    "NU",
+    "INPUT_DEFAULTS",
+    "paper_generalized_force",
+]
+
+NX = 22
+NU = 22
+STATE_INDEX = {"q": slice(0, 8), "v": slice(8, 16), "thrust": slice(16, 22)}
+INPUT_INDEX = {"thrust_cmd": slice(0, 6), "arm_torque": slice(6, 8), "tau_D": slice(8, 16),
+               "wind": slice(16, 19), "payload_mass": slice(19, 20), "mass_scale": slice(20, 21),
+               "inertia_scale": slice(21, 22)}
+INPUT_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0}  # every other input defaults to 0
+INTEGRATORS = ("rk4", "semi_implicit_euler")
+
+
+class PlantError(ValueError):
+    """Invalid plant options or a robot the plant cannot simulate."""
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """Numerical options of the plant (physical constants live in the parameter file).
+
+    Attributes
+    ----------
+    dt : float
+        Plant step, s.
+    integrator : {"rk4", "semi_implicit_euler"}
+        Fixed-step scheme; inputs are held over the step.
+    motor_lag : bool
+        First-order lag of ``rotors.motor_time_constant`` between thrust
+        command and thrust; off: the thrust is the (clipped) command.
+    joint_limits : bool
+        The spring-damper beyond the arm's limits.
+    gravity : bool
+        Gravity on (off for the conservation tests).
+    max_position : float
+        m; a rollout is diverged when |x|, |y| or |z| exceeds it.
+    max_speed : float
+        m/s, on each of dx, dy, dz.
+    max_rate : float
+        rad/s, on each Euler-angle and joint rate.
+    max_pitch_deg : float
+        deg, on |pitch| (theta): ZYX Euler angles are singular at 90 deg.
+        Roll and yaw are free (a flip is a mission failure, not a numerical one).
+    """
+
+    dt: float = 0.001
+    integrator: str = "rk4"
+    motor_lag: bool = True
+    joint_limits: bool = True
+    gravity: bool = True
+    max_position: float = 1e3
+    max_speed: float = 100.0
+    max_rate: float = 100.0
+    max_pitch_deg: float = 85.0
+
+    def __post_init__(self):
+        if self.integrator not in INTEGRATORS:
+            raise PlantError(f"integrator={self.integrator!r}: expected one of {INTEGRATORS}")
+        for name in ("dt", "max_position", "max_speed", "max_rate", "max_pitch_deg"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise PlantError(f"{name}={value!r}: expected a finite number > 0")
+        if self.max_pitch_deg >= 90.0:
+            raise PlantError(f"max_pitch_deg={self.max_pitch_deg!r}: expected < 90 (ZYX is singular at 90 deg)")
+
+
+def paper_generalized_force(q, wrench, arm_torque):
+    """Eqs. 21-22: generalized force from ``[F, tau_phi, tau_theta, tau_psi]`` (body) and arm torques.
+
+    ``tau = [N F; T^T R_B tau_B; tau_arm]`` with the small-angle thrust
+    direction ``N = [theta cos psi + phi sin psi, theta sin psi - phi cos psi, 1]``
+    (Eq. 22). Accepts CasADi or NumPy values; returns a CasADi column (8).
+    """
+    psi, theta, phi = q[3], q[4], q[5]
+    N = ca.vertcat(theta * ca.cos(psi) + phi * ca.sin(psi), theta * ca.sin(psi) - phi * ca.cos(psi), 1)
+    tau_B = ca.vertcat(wrench[1], wrench[2], wrench[3])
+    T = euler_rate_matrix(psi, theta, phi)
+    R = rotation_zyx(psi, theta, phi)
+    return ca.vertcat(N * wrench[0], ca.mtimes([T.T, R, tau_B]), arm_torque[0], arm_torque[1])
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The plant of one robot, as CasADi functions.
+
+    Build with ``Plant.build(robot, options)``.
+
+    Attributes
+    ----------
+    robot : Robot
+    options : PlantOptions
+    ode : casadi.Function
+        ``ode(x, u) -> dx/dt``.
+    step : casadi.Function
+        ``step(x, u) -> x_next`` over ``options.dt``.
+    generalized_force : casadi.Function
+        ``generalized_force(x, u) -> tau`` (8): everything but the rigid-body terms.
+    in_bounds : casadi.Function
+        ``in_bounds(x) -> 1`` when ``x`` is finite and inside the options' bounds, else 0
+        (NaN-safe: every comparison with NaN is false).
+    """
+
+    robot: Robot
+    options: PlantOptions
+    ode: ca.Function = field(repr=False)
+    step: ca.Function = field(repr=False)
+    generalized_force: ca.Function = field(repr=False)
+    in_bounds: ca.Function = field(repr=False)
+
+    @staticmethod
+    def build(robot: Robot, options: PlantOptions | None = None) -> "Plant":
+        options = options or PlantOptions()
+        if robot.root != "euler":
+            raise PlantError(f"root={robot.root!r}: the plant integrates the Euler root "
+                             "(load_robot(root='euler'))")
+        p = robot.params
+        model = robot.model.copy()
+        if not options.gravity:
+            model.gravity = type(model.gravity)(np.zeros(3), np.zeros(3))
+        x = ca.SX.sym("x", NX)
+        u = ca.SX.sym("u", NU)
+        q, v, f = x[STATE_INDEX["q"]], x[STATE_INDEX["v"]], x[STATE_INDEX["thrust"]]
+        mp = u[INPUT_INDEX["payload_mass"]][0]
+        # the payload mass is an input: remove what the robot's model holds, add the symbolic one
+        from ..robot.model import payload_inertia
+        joint, inertia = payload_inertia(model, EE_FRAME, 1.0)
+        cmodel = twin.Model(model, [(joint, inertia.lever, mp - robot.payload_mass)],
+                            mass_scale=u[INPUT_INDEX["mass_scale"]][0], inertia_scale=u[INPUT_INDEX["inertia_scale"]][0])
+        data = cmodel.createData()
+
+        r = p.rotors
+        f_cmd = clip(u[INPUT_INDEX["thrust_cmd"]], r.thrust_min, r.thrust_max)
+        lag = options.motor_lag and r.motor_time_constant > 0.0
+        thrust = f if lag else f_cmd
+        W = ca.DM(wrench_matrix(rotor_geometry(robot), r.drag_to_thrust))
+        body = robot.body_frame_id
+        # Nothing in the dynamics depends on where the robot is (uniform gravity, forces at the hub):
+        # evaluate them at x = y = z = 0, so the generated code carries no position terms at all.
+        q_dyn = ca.vertcat(0, 0, 0, q[3:8])
+        J_B = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL)
+        J_W = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        tau = ca.mtimes(J_B.T, ca.mtimes(W, thrust))                       # rotors, exact
+        tau += ca.mtimes(J_W[0:3, :].T, u[INPUT_INDEX["wind"]])            # wind on the hub CoM
+        tau += u[INPUT_INDEX["tau_D"]]                                     # Eq. 10's tau_D
+        arm = ca.vertcat(*([0] * 6), u[INPUT_INDEX["arm_torque"]])
+        tau += arm
+        if options.joint_limits:
+            limits = []
+            for k, link in enumerate(p.arm.links):
+                qk, vk = q[6 + k], v[6 + k]
+                above = -p.arm.limit_stiffness * (qk - link.upper) - p.arm.limit_damping * vk
+                below = -p.arm.limit_stiffness * (qk - link.lower) - p.arm.limit_damping * vk
+                limits.append(ca.if_else(qk > link.upper, above, ca.if_else(qk < link.lower, below, 0.0)))
+            tau += ca.vertcat(*([0] * 6), *limits)
+        ddq = twin.aba(cmodel, data, q_dyn, v, tau)
+        df = (f_cmd - f) / r.motor_time_constant if lag else ca.SX.zeros(6, 1)
+        xdot = ca.vertcat(v, ddq, df)
+        ode = ca.Function("plant_ode", [x, u], [xdot], ["x", "u"], ["xdot"])
+        gforce = ca.Function("generalized_force", [x, u], [tau], ["x", "u"], ["tau"])
+
+        h = options.dt
+        if options.integrator == "rk4":
+            k1 = ode(x, u)
+            k2 = ode(x + h / 2 * k1, u)
+            k3 = ode(x + h / 2 * k2, u)
+            k4 = ode(x + h * k3, u)
+            x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        else:  # semi-implicit Euler: velocities first, positions with the new velocities
+            a = ode(x, u)
+            v_next = v + h * a[8:16]
+            x_next = ca.vertcat(q + h * v_next, v_next, f + h * a[16:22])
+        if not lag:
+            x_next[16:22] = f_cmd
+        step = ca.Function("plant_step", [x, u], [x_next], ["x", "u"], ["x_next"])
+
+        tilt = math.radians(options.max_pitch_deg)
+        checks = ([ca.fabs(q[k]) < options.max_position for k in range(3)]
+                  + [ca.fabs(q[4]) < tilt]
+                  + [ca.fabs(q[k]) < 1e3 for k in (3, 5, 6, 7)]
+                  + [ca.fabs(v[k]) < options.max_speed for k in range(3)]
+                  + [ca.fabs(v[k]) < options.max_rate for k in range(3, 8)]
+                  + [ca.fabs(f[k]) < 1e6 for k in range(6)])
+        ok = checks[0]
+        for c in checks[1:]:
+            ok = ca.logic_and(ok, c)
+        in_bounds = ca.Function("in_bounds", [x], [ca.if_else(ok, 1.0, 0.0)], ["x"], ["ok"])
+        return Plant(robot=robot, options=options, ode=ode, step=step, generalized_force=gforce,
+                     in_bounds=in_bounds)
+
+    def hover_state(self, z: float = 1.0, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
+        """State (22) at rest at height ``z`` (m), arm at zero, rotors at the hover thrust with this payload."""
+        x = np.zeros(NX)
+        x[2] = z
+        x[STATE_INDEX["thrust"]] = self.hover_thrust(payload_mass, mass_scale)
+        return x
+
+    def hover_thrust(self, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
+        """Per-rotor thrust (6, N) that holds the level robot with the arm at zero: weight / 6."""
+        base = self.robot.total_mass - self.robot.payload_mass
+        g = self.robot.params.gravity if self.options.gravity else 0.0
+        return np.full(6, (mass_scale * base + payload_mass) * g / 6.0)

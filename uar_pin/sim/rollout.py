@@ -1,0 +1,358 @@
+"""Whole rollouts in generated C: the time loop never runs in Python.
+
+A :class:`CompiledRollout` takes a CasADi step ``step(x, u[, p]) -> x_next``
+and a guard ``in_bounds(x)``, generates their C, and compiles them once
+(:mod:`uar_pin.compile`, cached) together with a small hand-written C loop
+over time: one call from Python runs a whole rollout on NumPy buffers, with
+no copy per step; batches of rollouts run on all cores in threads (the C code
+runs without the GIL). Parameters ``p`` (a gain set, ...) are passed once per
+rollout, not per step.
+
+Divergence: after every step the guard evaluates ``in_bounds(x_next)``
+(finite and inside the plant's physical bounds). The loop stops at the first
+state that fails; the result keeps everything computed before it and reports
+the time and the state at which it diverged (:class:`RolloutResult`).
+
+The plant API a notebook uses::
+
+    sim = Simulator(load_robot(), PlantOptions(dt=1e-3))
+    U = sim.inputs(n_steps, thrust_cmd=..., payload_mass=payload_schedule(...))
+    result = sim.rollout(sim.plant.hover_state(), U)
+    result.t, result.q, result.v, result.thrust
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .compile import load_library
+from ..robot.model import Robot
+from .plant import INPUT_DEFAULTS, INPUT_INDEX, STATE_INDEX, Plant, PlantOptions
+
+__all__ = ["CompiledRollout", "RolloutResult", "Simulator", "payload_schedule", "DivergenceError", "make_result",
+           "input_array", "driver_source"]
+
+
+class DivergenceError(RuntimeError):
+    """Raised by :meth:`RolloutResult.raise_if_diverged`; carries the partial result."""
+
+    def __init__(self, message: str, result: "RolloutResult"):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass
+class RolloutResult:
+    """States of one rollout (possibly cut short by divergence).
+
+    Attributes
+    ----------
+    t : ndarray (n + 1,)
+        Time of each state, s; ``t[0]`` is the initial state.
+    x : ndarray (n + 1, nx)
+        States, the initial one first.
+    diverged : bool
+    divergence_time : float or None
+        Time (s) of the first state that was non-finite or out of bounds.
+    divergence_state : ndarray or None
+        That state (it may hold NaN or inf).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    diverged: bool = False
+    divergence_time: float | None = None
+    divergence_state: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Generalized coordinates (n + 1, 8): x, y, z (m), psi, theta, phi, eps1, eps2 (rad)."""
+        return self.x[:, STATE_INDEX["q"]]
+
+    @property
+    def v(self) -> np.ndarray:
+        """Their rates (n + 1, 8), m/s and rad/s."""
+        return self.x[:, STATE_INDEX["v"]]
+
+    @property
+    def thrust(self) -> np.ndarray:
+        """Rotor thrusts (n + 1, 6), N."""
+        return self.x[:, STATE_INDEX["thrust"]]
+
+    def message(self) -> str:
+        if not self.diverged:
+            return "no divergence"
+        s = self.divergence_state
+        return (f"rollout diverged at t = {self.divergence_time:.4f} s: q = {np.array2string(s[:8], precision=4)}, "
+                f"v = {np.array2string(s[8:16], precision=4)} (kept {len(self.t) - 1} good steps)")
+
+    def raise_if_diverged(self) -> "RolloutResult":
+        if self.diverged:
+            raise DivergenceError(self.message(), self)
+        return self
+
+
+def payload_schedule(t: np.ndarray, mass: float, grasp_time: float = math.inf,
+                     release_time: float = math.inf) -> np.ndarray:
+    """Payload mass at each time ``t`` (s): ``mass`` (kg) from ``grasp_time`` until ``release_time``."""
+    t = np.asarray(t, dtype=float)
+    if not (mass >= 0.0 and math.isfinite(mass)):
+        raise ValueError(f"payload mass={mass!r}: expected a finite mass >= 0 kg")
+    if release_time < grasp_time:
+        raise ValueError(f"release_time={release_time!r}: expected >= grasp_time={grasp_time!r} s")
+    return np.where((t >= grasp_time) & (t < release_time), mass, 0.0)
+
+
+def input_array(n_steps: int, index: dict, defaults: dict, signals: dict) -> np.ndarray:
+    """An (n_steps, width) input array from named signals laid out by ``index`` (name -> slice).
+
+    A signal is a constant (scalar or vector) or an array over time (n_steps, width); signals not
+    given take ``defaults`` or zero. Unknown names and wrong shapes are errors naming the signal.
+    """
+    width_all = max(sl.stop for sl in index.values())
+    U = np.zeros((n_steps, width_all))
+    for name, value in defaults.items():
+        U[:, index[name]] = value
+    for name, value in signals.items():
+        if name not in index:
+            raise ValueError(f"input {name!r}: expected one of {list(index)}")
+        sl = index[name]
+        width = sl.stop - sl.start
+        value = np.asarray(value, dtype=float)
+        if value.ndim == 1 and value.shape[0] == n_steps and width == 1:
+            value = value[:, None]
+        try:
+            U[:, sl] = np.broadcast_to(value, (n_steps, width))
+        except ValueError:
+            raise ValueError(f"input {name!r} has shape {value.shape}: expected ({width},) or "
+                             f"({n_steps}, {width})") from None
+    return U
+
+
+def make_result(X: np.ndarray, first_bad: int, t0: float, dt: float, cls=RolloutResult, **extra) -> RolloutResult:
+    """A result from the states of one rollout, cut before its first bad state (``first_bad``, -1 if none)."""
+    t = t0 + np.arange(X.shape[0]) * dt
+    if first_bad < 0:
+        return cls(t=t, x=X, **extra)
+    k = int(first_bad)
+    return cls(t=t[:k], x=X[:k], diverged=True, divergence_time=float(t[k]), divergence_state=X[k].copy(), **extra)
+
+
+_DRIVER = r"""
+/* Rollout driver for {name}: the time loop over the generated step, written by uar_pin.rollout. */
+#include <string.h>
+typedef long long int casadi_int;
+int {step}(const double** arg, double** res, casadi_int* iw, double* w, int mem);
+int {bounds}(const double** arg, double** res, casadi_int* iw, double* w, int mem);
+
+/* Roll x0 through n steps of inputs W (n x nw, row per step) with parameters P.
+   keep_all: X holds all n + 1 states (row per state); otherwise X holds the last state only.
+   Returns n when every state passed the guard, otherwise -k for the first state k that failed it
+   (with keep_all, rows 0 .. k are filled; row k is the failed state). */
+long long {name}_rollout(const double* x0, const double* W, const double* P, long long n, int keep_all,
+                          double* X, double* spare, casadi_int* iw, double* w) {{
+    const long long nx = {nx}, nw = {nw};
+    const double* arg[{sz_arg}];   /* CasADi's functions use the space after their own arguments */
+    double* res[{sz_res}];
+    double ok = 0.0;
+    double* cur = X;
+    double* next = keep_all ? X + nx : spare;
+    memcpy(X, x0, sizeof(double) * nx);
+    for (long long k = 0; k < n; ++k) {{
+        arg[0] = cur; arg[1] = W + k * nw; arg[2] = P;
+        res[0] = next;
+        if ({step}(arg, res, iw, w, 0)) return -(k + 1);
+        arg[0] = next; res[0] = &ok;
+        {bounds}(arg, res, iw, w, 0);
+        if (!(ok > 0.5)) {{
+            if (!keep_all) memcpy(X, next, sizeof(double) * nx);
+            return -(k + 1);
+        }}
+        if (keep_all) {{ cur = next; next += nx; }}
+        else {{ double* t = cur; cur = next; next = t; }}
+    }}
+    if (!keep_all && cur != X) memcpy(X, cur, sizeof(double) * nx);
+    return n;
+}}
+"""
+
+
+def driver_source(name: str, step: ca.Function, bounds: ca.Function) -> str:
+    """C source of the time loop ``{name}_rollout`` around the generated ``step(x, u[, p])`` and ``bounds(x)``."""
+    return _DRIVER.format(name=name, step=step.name(), bounds=bounds.name(), nx=step.size1_in(0),
+                          nw=step.size1_in(1), sz_arg=max(step.sz_arg(), bounds.sz_arg(), 3),
+                          sz_res=max(step.sz_res(), bounds.sz_res(), 1))
+
+
+class CompiledRollout:
+    """Rollouts of ``step`` in C: a hand-written time loop around the generated step and guard.
+
+    Parameters
+    ----------
+    step : casadi.Function
+        ``step(x[nx], u[nu]) -> x_next`` or ``step(x, u, p[np]) -> x_next``
+        with parameters ``p`` that are the same at every step (gains, ...).
+    in_bounds : casadi.Function
+        ``in_bounds(x) -> 1.0`` when x is acceptable, else 0.0 (NaN-safe).
+    name : str
+        Library name in the compile cache.
+
+    The loop calls the step with pointers into the caller's arrays -- no
+    copies, no per-step Python -- checks the guard after every step, and
+    stops at the first state that fails it.
+    """
+
+    def __init__(self, step: ca.Function, in_bounds: ca.Function, name: str):
+        self.nx = step.size1_in(0)
+        self.nu = step.size1_in(1)
+        self.np = step.size1_in(2) if step.n_in() > 2 else 0
+        if step.n_in() == 2:   # give every step the same signature: (x, u, p)
+            x, u, p = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.nu), ca.MX.sym("p", 0)
+            step = ca.Function(f"{name}_step", [x, u, p], [step(x, u)])
+        else:
+            args = step.mx_in()
+            step = ca.Function(f"{name}_step", args, [step(*args)])
+        args = in_bounds.mx_in()
+        bounds = ca.Function(f"{name}_bounds", args, [in_bounds(*args)])
+        lib, compiled = load_library([step, bounds], name, extra_source=driver_source(name, step, bounds))
+        self._work = [compiled[step.name()], compiled[bounds.name()]]
+        self._fn = getattr(lib, f"{name}_rollout")
+        dptr = ctypes.POINTER(ctypes.c_double)
+        self._fn.argtypes = [dptr, dptr, dptr, ctypes.c_longlong, ctypes.c_int, dptr, dptr,
+                             ctypes.POINTER(ctypes.c_longlong), dptr]
+        self._fn.restype = ctypes.c_longlong
+        self.sz_iw = max(f.sz_iw for f in self._work)
+        self.sz_w = max(f.sz_w for f in self._work)
+        self._local = threading.local()
+        self.workers = max(1, os.cpu_count() or 1)
+        self.library = compiled[step.name()].library
+
+    def _buffers(self):
+        local = self._local
+        if not hasattr(local, "w"):
+            local.iw = np.empty(max(self.sz_iw, 1), dtype=np.int64)
+            local.w = np.empty(max(self.sz_w, 1))
+            local.spare = np.empty(self.nx)
+        return local
+
+    def _one(self, x0: np.ndarray, U: np.ndarray, P: np.ndarray, out: np.ndarray, keep_all: bool) -> int:
+        """Fill ``out`` ((n + 1, nx), or (nx,) for the final state only); return the first bad state or -1."""
+        buf = self._buffers()
+        dptr = ctypes.POINTER(ctypes.c_double)
+        status = self._fn(x0.ctypes.data_as(dptr), U.ctypes.data_as(dptr), P.ctypes.data_as(dptr), U.shape[0],
+                          int(keep_all), out.ctypes.data_as(dptr), buf.spare.ctypes.data_as(dptr),
+                          buf.iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)), buf.w.ctypes.data_as(dptr))
+        return -1 if status == U.shape[0] else int(-status)
+
+    def run(self, x0: np.ndarray, U: np.ndarray, P: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Roll ``x0`` (nx) through ``U`` (n, nu) with parameters ``P`` (np): states (n + 1, nx), first bad state.
+
+        The first bad state is -1 when every state passed the guard; otherwise
+        the rows after it are unused (NaN).
+        """
+        X, bad = self.run_batch(np.asarray(x0, dtype=float)[None], np.asarray(U, dtype=float)[None],
+                                None if P is None else np.asarray(P, dtype=float)[None])
+        return X[0], int(bad[0])
+
+    def run_batch(self, X0: np.ndarray, U: np.ndarray, P: np.ndarray | None = None,
+                  keep: str = "all") -> tuple[np.ndarray, np.ndarray]:
+        """Many rollouts on all cores.
+
+        Parameters
+        ----------
+        X0 : (b, nx)
+        U : (b, n, nu)
+        P : (b, np), optional
+            Per-rollout parameters (gain sets, ...).
+        keep : {"all", "final"}
+            Return every state (b, n + 1, nx), or only the last (b, nx) --
+            for tuning, where only a cost accumulated in the state matters.
+
+        Returns
+        -------
+        states, first_bad : ndarray, ndarray (b,) of int
+            ``first_bad[i]`` is -1, or the index of rollout i's first state that
+            failed the guard (the rollout stopped there).
+        """
+        X0 = np.ascontiguousarray(X0, dtype=float)
+        U = np.ascontiguousarray(U, dtype=float)
+        if U.ndim != 3 or X0.shape != (U.shape[0], self.nx) or U.shape[2] != self.nu:
+            raise ValueError(f"X0 {X0.shape} and U {U.shape}: expected (b, {self.nx}) and (b, n, {self.nu})")
+        if not np.all(np.isfinite(X0)):
+            raise ValueError("initial state holds NaN or inf: expected finite values")
+        b, n, _ = U.shape
+        if P is None:
+            if self.np:
+                raise ValueError(f"this rollout takes {self.np} parameters per rollout: expected P of shape (b, np)")
+            P = np.zeros((b, 1))
+        P = np.ascontiguousarray(P, dtype=float)
+        if P.shape[0] != b or (self.np and P.shape[1] != self.np):
+            raise ValueError(f"P {P.shape}: expected ({b}, {self.np})")
+        keep_all = keep == "all"
+        if keep not in ("all", "final"):
+            raise ValueError(f"keep={keep!r}: expected 'all' or 'final'")
+        states = np.full((b, n + 1, self.nx) if keep_all else (b, self.nx), np.nan)
+        bad = np.full(b, -1, dtype=np.int64)
+
+        def one(i):
+            bad[i] = self._one(X0[i], U[i], P[i], states[i], keep_all)
+
+        if b == 1 or self.workers == 1:
+            for i in range(b):
+                one(i)
+        else:
+            with ThreadPoolExecutor(self.workers) as pool:
+                list(pool.map(one, range(b)))
+        return states, bad
+
+
+class Simulator:
+    """The compiled plant of one robot: build once, roll out many times.
+
+    Parameters
+    ----------
+    robot : Robot
+        Euler root.
+    options : PlantOptions, optional
+    """
+
+    def __init__(self, robot: Robot, options: PlantOptions | None = None):
+        self.plant = Plant.build(robot, options)
+        self.options = self.plant.options
+        self.engine = CompiledRollout(self.plant.step, self.plant.in_bounds, "uar_plant")
+
+    @property
+    def dt(self) -> float:
+        return self.options.dt
+
+    def inputs(self, n_steps: int, **signals) -> np.ndarray:
+        """Input array (n_steps, 22) from named signals (:data:`uar_pin.plant.INPUT_INDEX`).
+
+        Each signal is a constant (scalar or vector) or an array over time
+        (n_steps, width); unnamed signals take :data:`uar_pin.plant.INPUT_DEFAULTS`
+        (1 for the vehicle scales) or zero.
+        """
+        return input_array(n_steps, INPUT_INDEX, INPUT_DEFAULTS, signals)
+
+    def times(self, n_steps: int) -> np.ndarray:
+        """Start time of each of ``n_steps`` steps, s."""
+        return np.arange(n_steps) * self.dt
+
+
+    def rollout(self, x0: np.ndarray, U: np.ndarray, t0: float = 0.0) -> RolloutResult:
+        """One rollout: initial state ``x0`` (22) at time ``t0`` (s), inputs ``U`` (n, 22) -> :class:`RolloutResult`."""
+        X, bad = self.engine.run(x0, U)
+        return make_result(X, bad, t0, self.dt)
+
+    def rollout_batch(self, X0: np.ndarray, U: np.ndarray, t0: float = 0.0) -> list[RolloutResult]:
+        """Many rollouts on all cores: ``X0`` (b, 22), ``U`` (b, n, 20), all starting at ``t0`` (s) -> results."""
+        X, bad = self.engine.run_batch(X0, U)
+        return [make_result(X[i], bad[i], t0, self.dt) for i in range(X.shape[0])]
