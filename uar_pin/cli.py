@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+from .core.errors import UsageError
+
 __all__ = ["main"]
 
 
@@ -153,10 +155,6 @@ def _tune(args) -> int:
           f"{res.wall_time:.1f} s")
     print(f"wrote {len(res.paths)} files to {args.out} (gains for uar simulate / uar mission: {args.out}/gains.toml)")
     return 0
-
-
-class UsageError(ValueError):
-    """Wrong combination of command-line arguments."""
 
 
 def _parser() -> argparse.ArgumentParser:

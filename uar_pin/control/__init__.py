@@ -1,7 +1,15 @@
-"""Controllers: LESO/LADRC (Eqs. 23-34), the PID baseline, the cascade of Fig. 3, stability analysis."""
+"""The controllers: the discrete LESO (``leso``, Eqs. 25-31), gains and their defaults (``gains``),
+the multi-rate cascade of Fig. 3 with LADRC and PID channels (``cascade``), the saturating rotor
+allocation (``allocation``, Eq. 20 inverted) and the sampled-loop stability analysis
+(``stability``, Section 4.1).
 
-from .gains import CHANNELS, CascadeGains, GainsError, LadrcGains, PidGains, default_gains, load_gains
-from .cascade import Cascade, CascadeOptions
+May import: ``uar_pin.dynamics``, ``uar_pin.robot``, ``uar_pin.core``.
+"""
 
-__all__ = ["CHANNELS", "Cascade", "CascadeGains", "CascadeOptions", "GainsError", "LadrcGains", "PidGains",
-           "default_gains", "load_gains"]
+from ..core.lazy import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "CHANNELS": ".gains", "CascadeGains": ".gains", "GainsError": ".gains", "LadrcGains": ".gains",
+    "PidGains": ".gains", "default_gains": ".gains", "load_gains": ".gains",
+    "Cascade": ".cascade", "CascadeOptions": ".cascade", "Allocator": ".allocation", "allocator": ".allocation",
+})

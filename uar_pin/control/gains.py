@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.errors import UarError
 __all__ = ["CHANNELS", "LOOPS", "GainsError", "LadrcGains", "PidGains", "CascadeGains", "default_gains",
            "load_gains", "nominal_b0", "DEFAULT_WC", "DEFAULT_WO_RATIO"]
 
@@ -52,7 +53,7 @@ DEFAULT_WO_RATIO = {"position": 5.0, "attitude": 10.0, "arm": 10.0}
 PID_FILTER_RATIO = 10.0  # derivative filter pole at this multiple of wc
 
 
-class GainsError(ValueError):
+class GainsError(UarError):
     """An invalid gain value or gains file; the message names file, key, value and expectation."""
 
 

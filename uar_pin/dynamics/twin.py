@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from ..core.errors import UarError
 from . import spatial as sp
 
 __all__ = [
@@ -57,7 +58,7 @@ __all__ = [
 ]
 
 
-class UnsupportedJointError(ValueError):
+class UnsupportedJointError(UarError):
     """The model has a joint type the twin does not transcribe."""
 
 

@@ -664,7 +664,7 @@ def write_embedded(out_dir: str | Path, robot: Robot | None = None, kind: str = 
 # ---------------------------------------------------------------------------------------------------------------
 # trace replay (tests, target runs)
 
-HARNESS_DIR = Path(__file__).resolve().parent.parent / "codegen" / "embedded"
+HARNESS_DIR = Path(__file__).resolve().parents[2] / "codegen" / "embedded"
 
 
 def write_trace(out_dir: str | Path, y0, Y, R, H, DT) -> list[Path]:

@@ -76,6 +76,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 
+from ..core.errors import UarError
 __all__ = ["mjcf_from_model", "MjcfError", "full_mass_matrix"]
 
 MJMINVAL = 1e-15  # MuJoCo's threshold for the mass and principal inertia of a moving body
@@ -86,7 +87,7 @@ _SUPPORTED = ("JointModelPX/PY/PZ, JointModelRX/RY/RZ, JointModelPrismaticUnalig
               "JointModelRevoluteUnaligned (single-DOF joints with q = displacement)")
 
 
-class MjcfError(ValueError):
+class MjcfError(UarError):
     """A Pinocchio model that has no MuJoCo twin with identical dynamics; the message says which part and why."""
 
 

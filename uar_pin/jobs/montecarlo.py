@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.errors import UarError
 from .mission import CRITERIA, evaluate_mission, mission_scenario
 from ..scenario.spec import Gust, build_inputs, check_gains
 
@@ -58,7 +59,7 @@ _KEYS = {"mission": "str", "seed": "int", "mass_scale": "range", "inertia_scale"
          "gusts": "int", "gust_force": "nonneg", "gust_duration": "range", "batch": "int"}
 
 
-class McError(ValueError):
+class McError(UarError):
     """An invalid Monte-Carlo config; the message names file, key, value and expectation."""
 
 

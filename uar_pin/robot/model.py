@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..core.errors import UarError
 from .params import VehicleParams, check_inertia, default_params
 from .urdf import ARM_JOINT_NAMES, BODY_LINK, EE_FRAME, ROTOR_NAMES, urdf_text
 
@@ -51,7 +52,7 @@ _EULER_JOINTS = (
 _KNOWN_JOINT_TYPES = {"revolute", "continuous", "prismatic", "fixed", "floating", "planar"}
 
 
-class ModelError(ValueError):
+class ModelError(UarError):
     """A URDF is unreadable or not the robot expected; the message names file, element, expectation."""
 
 

@@ -23,6 +23,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
 
+from ..core.errors import UarError
 __all__ = [
     "ParameterError",
     "BodyParams",
@@ -39,7 +40,7 @@ __all__ = [
 DEFAULT_PARAMS_PATH = resources.files("uar_pin.robot") / "data" / "uar_params.toml"
 
 
-class ParameterError(ValueError):
+class ParameterError(UarError):
     """A parameter file or value is invalid; the message names file, field, value and expectation."""
 
 

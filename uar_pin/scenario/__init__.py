@@ -1,1 +1,13 @@
-"""uar_pin.scenario."""
+"""Scenarios: the scenario file and its validation (``spec``), reference trajectories
+(``trajectory``: Table 4 cubics, minimum-jerk moves), running one on the closed loop (``run``),
+metrics (``metrics``: RMSE, ITAE, settling, overshoot) and figures (``figures``).
+
+May import: ``uar_pin.sim`` and everything below it.
+"""
+
+from ..core.lazy import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "Scenario": ".spec", "load_scenario": ".spec", "parse_scenario": ".spec", "ScenarioError": ".spec",
+    "run_scenario": ".run", "write_outputs": ".run", "scenario_metrics": ".metrics",
+})

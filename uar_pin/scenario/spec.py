@@ -24,13 +24,14 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
+from ..core.errors import UarError
 from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, load_gains
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
            "load_scenario", "parse_scenario", "build_inputs", "reference_signals", "MISSION_KEYS"]
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UarError):
     """An invalid scenario file; the message names file, key, value and expectation."""
 
 

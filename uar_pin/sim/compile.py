@@ -27,6 +27,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
+from ..core.errors import UarError
 __all__ = ["CompileError", "CFunction", "cache_dir", "find_compiler", "compile_functions", "load_library",
            "generate_c", "DEFAULT_FLAGS"]
 
@@ -35,7 +36,7 @@ __all__ = ["CompileError", "CFunction", "cache_dir", "find_compiler", "compile_f
 DEFAULT_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-fno-math-errno")
 
 
-class CompileError(RuntimeError):
+class CompileError(UarError):
     """No C compiler, or the compiler rejected the generated code."""
 
 

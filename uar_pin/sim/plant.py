@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..core.errors import UarError
 from ..dynamics import twin
 from ..control.allocation import wrench_matrix
 from ..dynamics.kinematics import euler_rate_matrix, rotation_zyx
@@ -71,7 +72,7 @@ INPUT_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0}  # every other input 
 INTEGRATORS = ("rk4", "semi_implicit_euler")
 
 
-class PlantError(ValueError):
+class PlantError(UarError):
     """Invalid plant options or a robot the plant cannot simulate."""
 
 

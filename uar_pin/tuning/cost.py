@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
+from ..core.errors import UarError
 from ..control.gains import (
     CHANNELS,
     DEFAULT_WO_RATIO,
@@ -61,7 +62,7 @@ __all__ = ["TuningError", "DEFAULT_CONFIG", "TuningConfig", "LoopConfig", "TuneS
            "load_config", "print_config", "SearchSpace", "TuningProblem", "tuning_problem"]
 
 
-class TuningError(ValueError):
+class TuningError(UarError):
     """An invalid tuning config or tuning request; the message names file, key, value and what was expected."""
 
 
