@@ -22,7 +22,7 @@ def _model(args) -> int:
     import numpy as np
     import pinocchio as pin
 
-    from .robot.model import load_robot, rotor_geometry, validate_urdf
+    from .robot.model import load_robot, validate_urdf
     from .robot.params import load_params
     from .robot.urdf import urdf_text
 
@@ -38,20 +38,23 @@ def _model(args) -> int:
     model = robot.model
     data = model.createData()
     pin.framesForwardKinematics(model, data, robot.neutral())
-    geo = rotor_geometry(robot)
+    geo = robot.rotors.geometry
     ee = data.oMf[robot.body_frame_id].actInv(data.oMf[robot.ee_frame_id]).translation
     print(f"URDF          {robot.urdf_source}")
     print(f"parameters    {params.source}")
     print(f"root          {robot.root}: nq = {model.nq}, nv = {model.nv}, q = [{', '.join(robot.coordinate_names)}]")
     masses = validate_urdf(robot.urdf_text, robot.urdf_source).link_masses
     print("link masses   " + ", ".join(f"{name} {m:.3f} kg" for name, m in masses.items() if m > 0))
-    print(f"total mass    {robot.total_mass:.3f} kg (hover thrust {robot.total_mass * params.gravity:.2f} N)")
+    print(f"total mass    {robot.total_mass:.3f} kg (hover thrust {robot.weight:.2f} N, "
+          f"{robot.nominal.hover_thrust[0]:.3f} N per rotor)")
     print("rotors        #  x [m]    y [m]    z [m]    l [m]   azimuth [deg]  spin")
     for i, (pos, l, az, s) in enumerate(zip(geo.positions, geo.arm_lengths, geo.azimuths_deg, geo.spin), start=1):
         print(f"              {i}  {pos[0]:+.4f}  {pos[1]:+.4f}  {pos[2]:+.4f}  {l:.4f}  {az:6.1f}         {int(s):+d}")
-    lims = ", ".join(f"{np.degrees(lo):.0f}..{np.degrees(hi):.0f} deg" for lo, hi in
-                     zip(model.lowerPositionLimit[-2:], model.upperPositionLimit[-2:]))
-    print(f"arm joints    eps1, eps2 in {lims}; ee at [{', '.join(f'{x:+.4f}' for x in ee)}] m in body axes at q = 0")
+    j = robot.joints
+    lims = ", ".join(f"{np.degrees(lo):.0f}..{np.degrees(hi):.0f} deg" for lo, hi in zip(j.lower, j.upper))
+    print(f"arm joints    {', '.join(j.coordinates)} in {lims}; ee at [{', '.join(f'{x:+.4f}' for x in ee)}] m "
+          "in body axes at q = 0")
+    print("nominal b0    " + ", ".join(f"{c} {b:.4g}" for c, b in robot.nominal.b0.items()))
     print(f"check         ok ({time.perf_counter() - args.start:.2f} s)")
     return 0
 

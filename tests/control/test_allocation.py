@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import uar_pin
-from uar_pin.control.allocation import allocator, eq20_mixer
+from uar_pin.control.allocation import allocator
+from uar_pin.robot.rotors import eq20_mixer
 
 
 @pytest.fixture(scope="module")

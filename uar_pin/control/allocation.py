@@ -1,6 +1,6 @@
-"""Rotor allocation: the hexarotor mixer (Eq. 20), its inverse, and saturation.
+"""Rotor allocation: the inverse of the mixer (Eq. 20), with saturation.
 
-The mixer maps the six rotor thrusts ``f`` (N) to the wrench the controller
+The mixer (``robot.rotors.mixer``, :mod:`uar_pin.robot.rotors`) maps the rotor thrusts ``f`` (N) to the wrench the controller
 commands, ``[F, tau_phi, tau_theta, tau_psi] = B f`` (N, N m, body axes): total
 thrust along body z and the body torques about x (roll), y (pitch) and z
 (yaw). It is built from the rotor frames of the URDF (positions ``r_i``,
@@ -35,36 +35,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..robot.model import Robot, RotorGeometry, rotor_geometry
+from ..robot.model import Robot
 from ..core.ops import clip, maximum, minimum, vmax, vmin
 
-__all__ = ["wrench_matrix", "mixer_matrix", "eq20_mixer", "Allocator", "allocator"]
-
-
-def wrench_matrix(geometry: RotorGeometry, drag_to_thrust: float) -> np.ndarray:
-    """6 x 6 map from rotor thrusts (N) to the body wrench ``[force (N); torque (N m)]`` at the hub's CoM."""
-    W = np.zeros((6, 6))
-    for i, (r, a, s) in enumerate(zip(geometry.positions, geometry.axes, geometry.spin)):
-        W[0:3, i] = a
-        W[3:6, i] = np.cross(r, a) + s * drag_to_thrust * a
-    return W
-
-
-def mixer_matrix(geometry: RotorGeometry, drag_to_thrust: float) -> np.ndarray:
-    """4 x 6 mixer ``B``: ``[F, tau_phi, tau_theta, tau_psi] = B f`` (the rows z, x, y, z of the wrench)."""
-    return wrench_matrix(geometry, drag_to_thrust)[[2, 3, 4, 5]]
-
-
-def eq20_mixer(arm_length: float, drag_to_thrust: float) -> np.ndarray:
-    """Eq. 20 of the paper, literally, with ``tau_mi = c f_i``: 4 x 6."""
-    l, c = arm_length, drag_to_thrust
-    s30, s60 = np.sin(np.pi / 6), np.sin(np.pi / 3)
-    return np.array([
-        [1, 1, 1, 1, 1, 1],
-        [s30 * l, l, s30 * l, -s30 * l, -l, -s30 * l],   # (f1 + f3 - f4 - f6) sin(pi/6) l + (f2 - f5) l
-        [-s60 * l, 0, s60 * l, s60 * l, 0, -s60 * l],    # (f3 + f4 - f1 - f6) sin(pi/3) l
-        [c, -c, c, -c, c, -c],                           # tau_m1 + tau_m3 + tau_m5 - tau_m2 - tau_m4 - tau_m6
-    ], dtype=float)
+__all__ = ["Allocator", "allocator"]
 
 
 @dataclass(frozen=True)
@@ -73,8 +47,8 @@ class Allocator:
 
     Attributes
     ----------
-    B : ndarray (4, 6)
-        Mixer (Eq. 20).
+    B : ndarray (4, n)
+        Mixer (Eq. 20 for the paper's robot): ``robot.rotors.mixer``.
     f_min, f_max : float
         Per-rotor thrust limits, N.
     """
@@ -89,7 +63,7 @@ class Allocator:
         return np.linalg.pinv(self.B)
 
     def expression(self, w):
-        """Thrusts (6) and a saturation flag (1 when any limit acted) for a wrench ``w`` (4), as CasADi expressions."""
+        """Thrusts (n) and a saturation flag (1 when any limit acted) for a wrench ``w`` (4), as CasADi expressions."""
         P = self.B_pinv
         w = ca.vertcat(*[w[k] for k in range(4)])
         f_T = ca.mtimes(ca.DM(P[:, [0]]), w[0])
@@ -104,7 +78,7 @@ class Allocator:
         shift = maximum(lower, minimum(0.0, upper))
         u = u + shift
         room = [ca.if_else(f_y[i] > 1e-12, (self.f_max - u[i]) / f_y[i],
-                           ca.if_else(f_y[i] < -1e-12, (self.f_min - u[i]) / f_y[i], 1.0)) for i in range(6)]
+                           ca.if_else(f_y[i] < -1e-12, (self.f_min - u[i]) / f_y[i], 1.0)) for i in range(self.B.shape[1])]
         scale_y = clip(vmin(ca.vertcat(*room)), 0.0, 1.0)
         f = clip(u + scale_y * f_y, self.f_min, self.f_max)
         saturated = ca.logic_or(ca.logic_or(scale_rp < 1.0, ca.fabs(shift) > 1e-12), scale_y < 1.0)
@@ -112,7 +86,7 @@ class Allocator:
 
     @functools.cached_property
     def function(self) -> ca.Function:
-        """``allocate(w[4]) -> (f[6] N, saturated)`` as a ``casadi.Function``."""
+        """``allocate(w[4]) -> (f[n] N, saturated)`` as a ``casadi.Function``."""
         w = ca.SX.sym("w", 4)
         f, sat = self.expression(w)
         return ca.Function("allocate", [w], [f, sat], ["wrench"], ["thrust", "saturated"])
@@ -124,6 +98,6 @@ class Allocator:
 
 
 def allocator(robot: Robot) -> Allocator:
-    """The allocator of ``robot``: mixer from its rotor frames, limits from its parameters."""
-    r = robot.params.rotors
-    return Allocator(B=mixer_matrix(rotor_geometry(robot), r.drag_to_thrust), f_min=r.thrust_min, f_max=r.thrust_max)
+    """The allocator of ``robot``: its mixer and per-rotor thrust limits (``robot.rotors``)."""
+    r = robot.rotors
+    return Allocator(B=r.mixer, f_min=r.thrust_min, f_max=r.thrust_max)

@@ -57,7 +57,9 @@ import numpy as np
 
 from .allocation import Allocator, allocator
 from ..dynamics.kinematics import body_rate_matrix, body_rate_matrix_inverse
+from ..dynamics.twin import gravity_torque
 from ..core.ops import clip, maximum
+from ..robot.urdf import ARM_JOINT_NAMES, ROTOR_NAMES
 from .gains import CHANNELS, LOOPS, CascadeGains, GainsError
 from .leso import discrete_gain, leso_update
 
@@ -66,7 +68,9 @@ __all__ = ["CascadeOptions", "Cascade", "N_OBS", "N_GAIN", "N_PARAM"]
 N_OBS = 3    # observer (or PID) states per channel
 N_GAIN = 4   # gain entries per channel
 N_DER = 3    # derived constants per channel
-N_PARAM = 8 * (N_GAIN + N_DER)
+NC = len(CHANNELS)   # channels: one per coordinate of q (the robot's count)
+N_PARAM = NC * (N_GAIN + N_DER)
+N_ROTORS, N_JOINTS = len(ROTOR_NAMES), len(ARM_JOINT_NAMES)
 POS = [CHANNELS.index(c) for c in LOOPS["position"]]
 ATT = [CHANNELS.index(c) for c in LOOPS["attitude"]]
 ARM = [CHANNELS.index(c) for c in LOOPS["arm"]]
@@ -113,11 +117,15 @@ class CascadeOptions:
 
 
 def _layout() -> dict[str, slice]:
-    sizes = [("obs", 8 * N_OBS), ("u_cmd", 8), ("u_app", 8), ("ref_att", 2), ("hold", 8), ("counter", 1)]
+    sizes = [("obs", NC * N_OBS), ("u_cmd", NC), ("u_app", NC), ("ref_att", 2), ("hold", N_ROTORS + N_JOINTS),
+             ("counter", 1)]
     out, k = {}, 0
     for name, n in sizes:
         out[name] = slice(k, k + n)
         k += n
+    # the held actuator commands: rotor thrusts, then joint torques
+    out["hold_thrust"] = slice(out["hold"].start, out["hold"].start + N_ROTORS)
+    out["hold_torque"] = slice(out["hold_thrust"].stop, out["hold"].stop)
     return out
 
 
@@ -132,14 +140,14 @@ class Cascade:
         constants derived from them (observer gains for the loop's period,
         derivative-filter coefficients) -- passed to every step.
     init : casadi.Function
-        ``init(y0[8], p) -> xc0``: the controller state at rest at the
+        ``init(y0[NC], p) -> xc0``: the controller state at rest at the
         measured pose ``y0``, hover commands held, observers warm (the z
         channel's disturbance estimate starts at ``-g``, the joints' at their
         gravity torque at ``y0``, so nothing sags at the start).
     step : casadi.Function
-        ``step(xc, y[8], r[24], horizontal, p) -> (xc_next, thrust_cmd[6] (N),
+        ``step(xc, y[NC], r[3 NC], horizontal, p) -> (xc_next, thrust_cmd[rotors] (N),
         arm_torque[2] (N m), saturated)``, called at every plant step; ``r``
-        holds the references (8), their rates (8) and accelerations (8); a
+        holds the references (NC), their rates (NC) and accelerations (NC); a
         switch on the step counter runs one of :attr:`cases`.
     cases : tuple of casadi.Function
         The step specialised to "position and attitude update", "attitude
@@ -171,22 +179,21 @@ class Cascade:
         options = options or CascadeOptions()
         alloc = allocator(robot)
         idx = _layout()
-        p = robot.params
-        weight = (robot.total_mass - robot.payload_mass) * p.gravity
-        effort = np.array([link.effort for link in p.arm.links])
-        f_total_max = 6 * p.rotors.thrust_max
+        nominal = robot.nominal
+        weight = nominal.weight
+        effort = robot.joints.effort
+        n_rotors = robot.rotors.count
+        f_total_max = robot.rotors.total_thrust_max
         # nominal rotational inertia of the whole robot in body axes at hover, and the attitude channels'
         # nominal b0: M_att(0) = W0^T I_B W0 with W0 the body-rate matrix at zero attitude
-        import pinocchio as pin
-        M0 = pin.crba(robot.model, robot.model.createData(), pin.neutral(robot.model))
-        M0 = np.triu(M0) + np.triu(M0, 1).T
+        M0 = nominal.M
         W0 = np.asarray(ca.DM(body_rate_matrix(0.0, 0.0, 0.0)))
-        I_B = np.linalg.inv(W0).T @ M0[3:6, 3:6] @ np.linalg.inv(W0)
-        D = 1.0 / np.diag(M0[3:6, 3:6])
+        I_B = np.linalg.inv(W0).T @ M0[ATT][:, ATT] @ np.linalg.inv(W0)
+        D = 1.0 / np.diag(M0[ATT][:, ATT])
         b0_nominal = 1.0 / np.diag(M0)        # for the PID's acceleration feed-forward
 
         # ---- parameters and initial state ----------------------------------------------
-        G = ca.SX.sym("gains", 8, N_GAIN)
+        G = ca.SX.sym("gains", NC, N_GAIN)
         derived = []
         for i, c in enumerate(CHANNELS):
             h = options.period(c)
@@ -195,19 +202,19 @@ class Cascade:
             else:
                 tf = G[i, 3]
                 derived += [tf / (tf + h), 1.0 / (tf + h), 0.0]                  # derivative filter
-        params = ca.Function("cascade_params", [G], [ca.vertcat(ca.reshape(G.T, 8 * N_GAIN, 1), *derived)],
+        params = ca.Function("cascade_params", [G], [ca.vertcat(ca.reshape(G.T, NC * N_GAIN, 1), *derived)],
                              ["gains"], ["p"])
-        y0 = ca.SX.sym("y0", 8)
+        y0 = ca.SX.sym("y0", NC)
         p = ca.SX.sym("p", N_PARAM)
-        gains = ca.reshape(p[0:8 * N_GAIN], N_GAIN, 8)
+        gains = ca.reshape(p[0:NC * N_GAIN], N_GAIN, NC)
         # the inputs that hold the robot at rest at y0: the weight on z, the arm's gravity torque on the joints
-        from ..dynamics.twin import dynamics_functions
-        gravity = dynamics_functions(robot.model)["G"](ca.vertcat(0, 0, 0, y0[3:8]))
-        hover_u = [0.0] * 8
+        gravity = gravity_torque(robot.model, ca.vertcat(0, 0, 0, y0[ATT[0]:]))
+        hover_u = [0.0] * NC
         hover_u[CHANNELS.index("z")] = weight
-        hover_u[6], hover_u[7] = gravity[6], gravity[7]
+        for i in ARM:
+            hover_u[i] = gravity[i]
         obs = []
-        for i in range(8):
+        for i in range(NC):
             if options.kind == "ladrc":
                 obs += [y0[i], 0.0, -gains[2, i] * hover_u[i]]     # f = -b0 u at rest: -g on z, gravity on the arm
             else:
@@ -216,7 +223,7 @@ class Cascade:
         xc[idx["obs"]] = ca.vertcat(*obs)
         xc[idx["u_cmd"]] = ca.vertcat(*hover_u)
         xc[idx["u_app"]] = ca.vertcat(*hover_u)
-        xc[idx["hold"]] = ca.vertcat(*([weight / 6.0] * 6), hover_u[6], hover_u[7])
+        xc[idx["hold"]] = ca.vertcat(*nominal.hover_thrust, *[hover_u[i] for i in ARM])
         init = ca.Function("cascade_init", [y0, p], [xc], ["y0", "p"], ["xc0"])
 
         # ---- step -------------------------------------------------------------------------
@@ -224,13 +231,13 @@ class Cascade:
         # the step counter with a switch, so the generated C computes a loop only at the steps where it runs.
         def build(pos_update: bool, att_update: bool, name: str) -> ca.Function:
             x = ca.SX.sym("xc", idx["counter"].stop)
-            y, r_all = ca.SX.sym("y", 8), ca.SX.sym("r", 24)
-            r, r_dot, r_ddot = r_all[0:8], r_all[8:16], r_all[16:24]
+            y, r_all = ca.SX.sym("y", NC), ca.SX.sym("r", 3 * NC)
+            r, r_dot, r_ddot = r_all[0:NC], r_all[NC:2 * NC], r_all[2 * NC:3 * NC]
             horizontal = ca.SX.sym("horizontal")
             p = ca.SX.sym("p", N_PARAM)
-            gains = ca.reshape(p[0:8 * N_GAIN], N_GAIN, 8)
-            der = ca.reshape(p[8 * N_GAIN:], N_DER, 8)
-            obs = ca.reshape(x[idx["obs"]], N_OBS, 8)
+            gains = ca.reshape(p[0:NC * N_GAIN], N_GAIN, NC)
+            der = ca.reshape(p[NC * N_GAIN:], N_DER, NC)
+            obs = ca.reshape(x[idx["obs"]], N_OBS, NC)
             u_cmd, u_app = x[idx["u_cmd"]], x[idx["u_app"]]
 
             def channel(i, ref, applied, ref_dot=0.0, ref_ddot=0.0):
@@ -258,11 +265,11 @@ class Cascade:
                 u = kp * e + ki * integral + kd * (ref_dot - deriv) + ref_ddot / b0_nominal[i]
                 return ca.vertcat(integral, deriv, y[i]), u
 
-            psi, theta, phi = y[3], y[4], y[5]
+            psi, theta, phi = (y[i] for i in ATT)        # yaw, pitch, roll: q's ZYX angles (Eq. 1)
             cps, sps = ca.cos(psi), ca.sin(psi)
-            new_obs = [obs[:, i] for i in range(8)]
-            new_cmd = [u_cmd[i] for i in range(8)]
-            new_app = [u_app[i] for i in range(8)]
+            new_obs = [obs[:, i] for i in range(NC)]
+            new_cmd = [u_cmd[i] for i in range(NC)]
+            new_app = [u_app[i] for i in range(NC)]
             ref_att = x[idx["ref_att"]]                 # pitch, roll references held from the last position update
             hold = x[idx["hold"]]
             saturated = ca.SX(0.0)
@@ -286,7 +293,8 @@ class Cascade:
 
             if att_update:
                 # attitude: references from the position loop plus the reference input
-                refs = {3: r[3], 4: ref_att[0] + r[4], 5: ref_att[1] + r[5]}
+                iyaw, ipitch, iroll = ATT
+                refs = {iyaw: r[iyaw], ipitch: ref_att[0] + r[ipitch], iroll: ref_att[1] + r[iroll]}
                 u_att = []
                 for i in ATT:
                     new_obs[i], new_cmd[i] = channel(i, refs[i], u_app[i], r_dot[i], r_ddot[i])
@@ -319,7 +327,7 @@ class Cascade:
 
             x_next = ca.vertcat(ca.vertcat(*new_obs), ca.vertcat(*new_cmd), ca.vertcat(*new_app), ref_att, hold,
                                 ca.fmod(x[idx["counter"]] + 1, options.position_divider))
-            return ca.Function(name, [x, y, r_all, horizontal, p], [x_next, hold[0:6], hold[6:8], saturated],
+            return ca.Function(name, [x, y, r_all, horizontal, p], [x_next, hold[0:N_ROTORS], hold[N_ROTORS:], saturated],
                                ["xc", "y", "r", "horizontal", "p"],
                                ["xc_next", "thrust_cmd", "arm_torque", "saturated"])
 
@@ -343,10 +351,10 @@ class Cascade:
         return np.asarray(self.params(gains.matrix())).ravel()
 
     def initial_state(self, y0, gains: CascadeGains) -> np.ndarray:
-        """Controller state (numeric) at rest at the measured pose ``y0`` (8) with ``gains``."""
+        """Controller state (numeric) at rest at the measured pose ``y0`` (NC) with ``gains``."""
         return np.asarray(self.init(np.asarray(y0, dtype=float), self.parameters(gains))).ravel()
 
     def observer(self, xc: np.ndarray) -> np.ndarray:
-        """Observer states (..., 8, 3) from controller states (..., n): LADRC ``[z1, z2, z3]`` per channel."""
+        """Observer states (..., NC, 3) from controller states (..., n): LADRC ``[z1, z2, z3]`` per channel."""
         xc = np.asarray(xc)
-        return xc[..., self.index["obs"]].reshape(*xc.shape[:-1], 8, N_OBS)
+        return xc[..., self.index["obs"]].reshape(*xc.shape[:-1], NC, N_OBS)

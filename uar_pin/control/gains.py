@@ -43,11 +43,10 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import UarError
+from ..robot.model import CHANNELS, LOOPS
 __all__ = ["CHANNELS", "LOOPS", "GainsError", "LadrcGains", "PidGains", "CascadeGains", "default_gains",
            "load_gains", "nominal_b0", "DEFAULT_WC", "DEFAULT_WO_RATIO"]
 
-CHANNELS = ("x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2")
-LOOPS = {"position": ("x", "y", "z"), "attitude": ("yaw", "pitch", "roll"), "arm": ("eps1", "eps2")}
 DEFAULT_WC = {"x": 2.5, "y": 2.5, "z": 3.0, "yaw": 5.0, "pitch": 10.0, "roll": 10.0, "eps1": 15.0, "eps2": 15.0}
 DEFAULT_WO_RATIO = {"position": 5.0, "attitude": 10.0, "arm": 10.0}
 PID_FILTER_RATIO = 10.0  # derivative filter pole at this multiple of wc
@@ -139,13 +138,9 @@ class CascadeGains:
 
 
 def nominal_b0(robot) -> dict[str, float]:
-    """``b0`` per channel from the nominal model at hover (arm at zero): the inverse diagonal of M."""
-    import pinocchio as pin
-
-    model = robot.model
-    M = pin.crba(model, model.createData(), pin.neutral(model))
-    M = np.triu(M) + np.triu(M, 1).T
-    return {c: float(1.0 / M[i, i]) for i, c in enumerate(CHANNELS)}
+    """``b0`` per channel from the nominal model at hover (arm at zero): ``robot.nominal.b0``, the inverse
+    diagonal of M (:mod:`uar_pin.robot.nominal`)."""
+    return dict(robot.nominal.b0)
 
 
 def default_gains(robot, kind: str = "ladrc", wo_ratio: float | dict | None = None) -> CascadeGains:

@@ -50,6 +50,7 @@ __all__ = [
     "rnea",
     "nonLinearEffects",
     "computeGeneralizedGravity",
+    "gravity_torque",
     "crba",
     "aba",
     "computeCoriolisMatrix",
@@ -524,6 +525,16 @@ def _robot_parts(robot_or_model):
     # the robot's model may already hold a numeric payload: remove it, the input replaces it
     points = [(joint, lever, mp - robot.payload_mass)]
     return robot.model, points, mp
+
+
+def gravity_torque(model: pin.Model, q) -> ca.SX:
+    """Generalized gravity ``G(q)`` (nv) of a ``pinocchio.Model`` as an expression in ``q`` (SX or numbers).
+
+    The one term a controller needs from the dynamics (e.g. the arm's gravity torque at the
+    measured pose), without building every :func:`dynamics_functions`.
+    """
+    cmodel = Model(model)
+    return computeGeneralizedGravity(cmodel, cmodel.createData(), q)
 
 
 def dynamics_functions(robot_or_model) -> dict[str, ca.Function]:

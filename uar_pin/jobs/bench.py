@@ -169,7 +169,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     # 2. plant RK4 step with allocation
     engine = CompiledRollout(allocated_step(plant), plant.in_bounds, "uar_bench_plant")
     hover_w = np.zeros(N_WRENCH_INPUTS)
-    hover_w[0] = robot.total_mass * robot.params.gravity
+    hover_w[0] = robot.weight
     t_grid = np.arange(steps) * options.dt
     for name, value in INPUT_DEFAULTS.items():    # the vehicle scales (1), shifted by the 6 - 4 thrust columns
         hover_w[INPUT_INDEX[name].start - 2] = value

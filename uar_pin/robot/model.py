@@ -26,7 +26,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.errors import UarError
+from .nominal import ArmJoints, NominalModel, nominal_model
 from .params import VehicleParams, check_inertia, default_params
+from .rotors import RotorGeometry, RotorSet
 from .urdf import ARM_JOINT_NAMES, BODY_LINK, EE_FRAME, ROTOR_NAMES, urdf_text
 
 __all__ = [
@@ -34,6 +36,8 @@ __all__ = [
     "Robot",
     "UrdfSummary",
     "EULER_COORDINATES",
+    "CHANNELS",
+    "LOOPS",
     "ROOTS",
     "validate_urdf",
     "load_robot",
@@ -44,6 +48,10 @@ __all__ = [
 ]
 
 EULER_COORDINATES = ("x", "y", "z", "psi", "theta", "phi", "eps1", "eps2")
+# the controller's channels, one per coordinate of the Euler root in q's order (Eq. 1), grouped into the
+# cascade's loops (Fig. 3); the angles are named as a flight stack names them
+CHANNELS = ("x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2")
+LOOPS = {"position": ("x", "y", "z"), "attitude": ("yaw", "pitch", "roll"), "arm": ("eps1", "eps2")}
 ROOTS = ("euler", "freeflyer")
 _EULER_JOINTS = (
     ("x", pin.JointModelPX), ("y", pin.JointModelPY), ("z", pin.JointModelPZ),
@@ -279,6 +287,15 @@ class Robot:
         The URDF the model was built from.
     urdf_source : str
         Its file name, or a note that it was generated from the parameters.
+    rotors : RotorSet
+        Rotor frames, geometry, spin, coefficients, limits, the wrench and mixer matrices.
+    joints : ArmJoints
+        The arm's joints: names, coordinates, limits, efforts, the limit spring-damper.
+    nominal : NominalModel
+        The controller's model at hover: M, G, weight, b0 per channel, hover thrusts.
+
+    Everything downstream (plant, allocation, cascade, gains, scenarios, metrics,
+    figures, code generation) reads these; none of it recomputes a robot fact.
     """
 
     model: pin.Model
@@ -287,6 +304,36 @@ class Robot:
     payload_mass: float
     urdf_text: str = field(repr=False)
     urdf_source: str
+    rotors: RotorSet = field(repr=False)
+    joints: ArmJoints = field(repr=False)
+    nominal: NominalModel = field(repr=False)
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The controller's channels, in q's order on the Euler root: x y z yaw pitch roll, then the joints."""
+        return CHANNELS
+
+    @property
+    def loops(self) -> dict:
+        """The cascade's loops and their channels: ``{"position": (...), "attitude": (...), "arm": (...)}``."""
+        return LOOPS
+
+    @property
+    def gravity(self) -> float:
+        """Gravitational acceleration, m/s^2."""
+        return self.params.gravity
+
+    @property
+    def weight(self) -> float:
+        """Weight of the vehicle without its payload, N."""
+        return self.nominal.weight
+
+    def hover_thrust(self, payload_mass: float = 0.0, mass_scale: float = 1.0, gravity: bool = True) -> np.ndarray:
+        """Per-rotor thrust (n,) N that holds the level robot, arm at zero, with ``payload_mass`` (kg) held and
+        every body's mass times ``mass_scale``: the weight shared equally by the rotors (vertical thrust axes)."""
+        g = self.gravity if gravity else 0.0
+        total = mass_scale * (self.total_mass - self.payload_mass) + payload_mass
+        return np.full(self.rotors.count, total * g / self.rotors.count)
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
@@ -297,15 +344,25 @@ class Robot:
 
     @property
     def rotor_frame_ids(self) -> tuple[int, ...]:
-        return tuple(self.model.getFrameId(n) for n in ROTOR_NAMES)
+        return tuple(self.model.getFrameId(n) for n in self.rotors.names)
+
+    @property
+    def body_frame(self) -> str:
+        """The hub's link (its origin is the hub's CoM; body axes)."""
+        return BODY_LINK
+
+    @property
+    def payload_frame(self) -> str:
+        """The frame at which the payload is held (the end effector)."""
+        return EE_FRAME
 
     @property
     def ee_frame_id(self) -> int:
-        return self.model.getFrameId(EE_FRAME)
+        return self.model.getFrameId(self.payload_frame)
 
     @property
     def body_frame_id(self) -> int:
-        return self.model.getFrameId(BODY_LINK)
+        return self.model.getFrameId(self.body_frame)
 
     @property
     def payload_joint(self) -> int:
@@ -364,56 +421,49 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
             reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
             raise ModelError(f"{source}: cannot read the URDF: {reason}") from None
     validate_urdf(text, source)
-    if root == "euler":
-        model = reroot_euler(pin.buildModelFromXML(text))
-    else:
-        model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
-    model.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity]), np.zeros(3))
-    if payload_mass > 0.0:
-        joint, inertia = payload_inertia(model, EE_FRAME, payload_mass)
-        model.inertias[joint] = model.inertias[joint] + inertia
+
+    def build(on_root: str) -> pin.Model:
+        if on_root == "euler":
+            m = reroot_euler(pin.buildModelFromXML(text))
+        else:
+            m = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+        m.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity]), np.zeros(3))
+        if payload_mass > 0.0:
+            joint, inertia = payload_inertia(m, EE_FRAME, payload_mass)
+            m.inertias[joint] = m.inertias[joint] + inertia
+        return m
+
+    model = build(root)
+    r = params.rotors
+    rotors = RotorSet.build(ROTOR_NAMES, _read_rotor_geometry(model, BODY_LINK, ROTOR_NAMES, r.spin), r.drag_to_thrust,
+                            r.thrust_min, r.thrust_max, r.motor_time_constant)
+    # the arm's limits as the URDF states them (Pinocchio read them into the model)
+    ids = [model.getJointId(name) for name in ARM_JOINT_NAMES]
+    iq = [model.joints[i].idx_q for i in ids]
+    iv = [model.joints[i].idx_v for i in ids]
+    joints = ArmJoints(names=ARM_JOINT_NAMES, coordinates=EULER_COORDINATES[6:],
+                       lower=np.array(model.lowerPositionLimit[iq]), upper=np.array(model.upperPositionLimit[iq]),
+                       effort=np.array(model.effortLimit[iv]), velocity=np.array(model.velocityLimit[iv]),
+                       limit_stiffness=params.arm.limit_stiffness, limit_damping=params.arm.limit_damping)
+    # the controller's channels are the Euler root's coordinates: its nominal model is taken there
+    euler = model if root == "euler" else build("euler")
+    weight = (float(sum(i.mass for i in model.inertias)) - payload_mass) * params.gravity
+    nominal = nominal_model(euler, CHANNELS, weight, rotors.count)
     return Robot(model=model, params=params, root=root, payload_mass=float(payload_mass),
-                 urdf_text=text, urdf_source=source)
-
-
-@dataclass(frozen=True)
-class RotorGeometry:
-    """Rotor placement read from a robot's frames, in body axes at the neutral pose.
-
-    Attributes
-    ----------
-    positions : ndarray (6, 3)
-        Rotor centres relative to the hub's CoM (the ``base_link`` origin), m.
-    axes : ndarray (6, 3)
-        Unit thrust directions (each rotor frame's z axis).
-    spin : ndarray (6,)
-        Sign of each rotor's drag moment about its thrust axis (parameters).
-    """
-
-    positions: np.ndarray
-    axes: np.ndarray
-    spin: np.ndarray
-
-    @property
-    def arm_lengths(self) -> np.ndarray:
-        """Distance of each rotor centre from the body z axis, m (l of Eq. 20)."""
-        return np.hypot(self.positions[:, 0], self.positions[:, 1])
-
-    @property
-    def azimuths_deg(self) -> np.ndarray:
-        """Azimuth of each rotor from body x towards body y, deg."""
-        return np.degrees(np.arctan2(self.positions[:, 1], self.positions[:, 0])) % 360.0
+                 urdf_text=text, urdf_source=source, rotors=rotors, joints=joints, nominal=nominal)
 
 
 def rotor_geometry(robot: Robot) -> RotorGeometry:
-    """Rotor positions and thrust axes of ``robot`` in body axes (from its URDF frames)."""
-    model = robot.model
+    """Rotor positions and thrust axes of ``robot`` in body axes (as read once into ``robot.rotors.geometry``)."""
+    return robot.rotors.geometry
+
+
+def _read_rotor_geometry(model: pin.Model, body: str, rotors, spin) -> RotorGeometry:
+    """Rotor positions and thrust axes from the rotor frames, in body axes at the neutral pose."""
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
-    oMb = data.oMf[robot.body_frame_id]
-    placements = [oMb.actInv(data.oMf[f]) for f in robot.rotor_frame_ids]
-    return RotorGeometry(
-        positions=np.array([M.translation for M in placements]),
-        axes=np.array([M.rotation[:, 2] for M in placements]),
-        spin=np.array(robot.params.rotors.spin, dtype=float),
-    )
+    oMb = data.oMf[model.getFrameId(body)]
+    placements = [oMb.actInv(data.oMf[model.getFrameId(name)]) for name in rotors]
+    return RotorGeometry(positions=np.array([M.translation for M in placements]),
+                         axes=np.array([M.rotation[:, 2] for M in placements]),
+                         spin=np.array(spin, dtype=float))

@@ -1,6 +1,6 @@
 """The closed loop -- cascade + allocation + plant -- as one compiled C rollout.
 
-State (``nx = 22 + n_controller + 1``): the plant state, the controller state
+State (``nx = NX + n_controller + 1``): the plant state, the controller state
 (:class:`uar_pin.control.cascade.Cascade`) and a counter of attitude updates
 at which some limit acted (for ``saturation_fraction``).
 
@@ -13,7 +13,7 @@ Inputs per plant step (:data:`W_INDEX`, defaults in :data:`W_DEFAULTS`):
   for the controllers' feed-forward (zero for steps and holds);
 * ``tau_D`` (8), ``wind`` (3), ``payload_mass``, ``mass_scale``,
   ``inertia_scale``: as for the plant (:mod:`uar_pin.plant`);
-* ``input_noise`` (6): added to the actuator commands ``[F (N), tau_x,
+* ``input_noise`` (4 + joints; :data:`NOISE_INDEX`): added to the actuator commands ``[F (N), tau_x,
   tau_y, tau_z (N m, body), tau_eps1, tau_eps2 (N m)]`` after the controller
   (mapped to the rotors through the mixer's inverse) -- an unknown input
   disturbance, as the paper's "noise in the input ports";
@@ -34,22 +34,18 @@ import numpy as np
 from ..control.cascade import N_PARAM, Cascade, CascadeOptions
 from ..control.gains import CHANNELS, CascadeGains
 from ..robot.model import Robot
-from .plant import INPUT_INDEX, NX, Plant, PlantOptions
+from .plant import INPUT_INDEX, NX, STATE_INDEX, Plant, PlantOptions, layout
 from .rollout import CompiledRollout, RolloutResult, input_array, make_result
 
-__all__ = ["ClosedLoop", "ClosedLoopResult", "W_INDEX", "W_DEFAULTS", "NW"]
+__all__ = ["ClosedLoop", "ClosedLoopResult", "W_INDEX", "W_DEFAULTS", "NW", "NOISE_INDEX"]
 
-
-def _index(sizes):
-    out, k = {}, 0
-    for name, n in sizes:
-        out[name] = slice(k, k + n)
-        k += n
-    return out, k
-
-
-W_INDEX, NW = _index([("reference", 8), ("reference_rate", 8), ("reference_accel", 8), ("tau_D", 8), ("wind", 3), ("payload_mass", 1), ("mass_scale", 1),
-                      ("inertia_scale", 1), ("input_noise", 6), ("measurement_noise", 8), ("horizontal", 1)])
+_NC = len(CHANNELS)                                          # one channel per coordinate of q
+_NJ = INPUT_INDEX["arm_torque"].stop - INPUT_INDEX["arm_torque"].start
+# the input noise: on the controller's wrench [F, tau_x, tau_y, tau_z] and on the joint torques
+NOISE_INDEX, _NNOISE = layout([("wrench", 4), ("arm_torque", _NJ)])
+W_INDEX, NW = layout([("reference", _NC), ("reference_rate", _NC), ("reference_accel", _NC), ("tau_D", _NC),
+                      ("wind", 3), ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1),
+                      ("input_noise", _NNOISE), ("measurement_noise", _NC), ("horizontal", 1)])
 W_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0, "horizontal": 1.0}
 
 
@@ -76,7 +72,7 @@ class ClosedLoopResult(RolloutResult):
 
     @property
     def reference(self) -> np.ndarray:
-        """Reference input at each state's time (n + 1, 8); the last row repeats."""
+        """Reference input at each state's time (n + 1, channels); the last row repeats."""
         W = self.W[:len(self.t)] if len(self.t) <= len(self.W) else self.W
         ref = W[:, W_INDEX["reference"]]
         return np.vstack([ref, ref[-1:]])[:len(self.t)]
@@ -88,17 +84,17 @@ class ClosedLoopResult(RolloutResult):
 
     @property
     def thrust_cmd(self) -> np.ndarray:
-        """Rotor thrust commands held over each step (n + 1, 6), N (before input noise)."""
-        return self.xc[:, self.loop.cascade.index["hold"]][:, 0:6]
+        """Rotor thrust commands held over each step (n + 1, rotors), N (before input noise)."""
+        return self.xc[:, self.loop.cascade.index["hold_thrust"]]
 
     @property
     def arm_torque(self) -> np.ndarray:
-        """Joint torque commands (n + 1, 2), N m."""
-        return self.xc[:, self.loop.cascade.index["hold"]][:, 6:8]
+        """Joint torque commands (n + 1, joints), N m."""
+        return self.xc[:, self.loop.cascade.index["hold_torque"]]
 
     @property
     def observer(self) -> np.ndarray:
-        """Observer states (n + 1, 8, 3): LADRC ``z1, z2, z3`` per channel (PID: integral, derivative, last y)."""
+        """Observer states (n + 1, channels, 3): LADRC ``z1, z2, z3`` per channel (PID: integral, derivative, last y)."""
         return self.loop.cascade.observer(self.xc)
 
     @property
@@ -142,12 +138,12 @@ class ClosedLoop:
         for k, case in enumerate(self.cascade.cases):
             x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
             xp, xc, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc]
-            y = xp[0:8] + w[W_INDEX["measurement_noise"]]
+            y = xp[STATE_INDEX["q"]] + w[W_INDEX["measurement_noise"]]
             refs = ca.vertcat(w[W_INDEX["reference"]], w[W_INDEX["reference_rate"]], w[W_INDEX["reference_accel"]])
             xc_next, f_cmd, tau_arm, sat = case(xc, y, refs, w[W_INDEX["horizontal"]], p)
             noise = w[W_INDEX["input_noise"]]
-            parts = {"thrust_cmd": f_cmd + ca.mtimes(ca.DM(self.cascade.allocator.B_pinv), noise[0:4]),
-                     "arm_torque": tau_arm + noise[4:6]}
+            parts = {"thrust_cmd": f_cmd + ca.mtimes(ca.DM(self.cascade.allocator.B_pinv), noise[NOISE_INDEX["wrench"]]),
+                     "arm_torque": tau_arm + noise[NOISE_INDEX["arm_torque"]]}
             parts.update({name: w[W_INDEX[name]] for name in ("tau_D", "wind", "payload_mass", "mass_scale",
                                                                "inertia_scale")})
             u = ca.vertcat(*[parts[name] for name in sorted(INPUT_INDEX, key=lambda n: INPUT_INDEX[n].start)])
@@ -158,7 +154,7 @@ class ClosedLoop:
         which = self.cascade.case_index(xm[NX + self.cascade.index["counter"].start])
         self.step = ca.Function(f"closed_loop_{kind}_step", [xm, wm, pm], [switch(which, xm, wm, pm)],
                                 ["x", "w", "p"], ["x_next"])
-        in_bounds = ca.Function("closed_loop_in_bounds", [xm], [self.plant.in_bounds(xm[0:NX])])
+        in_bounds = ca.Function("closed_loop_in_bounds", [xm], [self.plant.in_bounds(xm[:NX])])
         self.engine = CompiledRollout(self.step, in_bounds, f"uar_closed_loop_{kind}")
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
@@ -168,10 +164,10 @@ class ClosedLoop:
     def initial_state(self, gains: CascadeGains, q0=None, payload_mass: float = 0.0,
                       mass_scale: float = 1.0) -> np.ndarray:
         """At rest at ``q0`` (default hover at z = 1 m), rotors at hover thrust, controller initialised."""
-        xp = self.plant.hover_state(1.0, payload_mass, mass_scale)
+        xp = self.plant.hover_state(payload_mass=payload_mass, mass_scale=mass_scale)
         if q0 is not None:
-            xp[0:8] = q0
-        xc = self.cascade.initial_state(xp[0:8], gains)
+            xp[STATE_INDEX["q"]] = q0
+        xc = self.cascade.initial_state(xp[STATE_INDEX["q"]], gains)
         return np.concatenate([xp, xc, [0.0]])
 
     def parameters(self, gains: CascadeGains) -> np.ndarray:

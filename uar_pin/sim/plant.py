@@ -3,7 +3,7 @@
 State ``x`` (22, :data:`STATE_INDEX`): ``q`` (8, Eq. 1), ``v = dq/dt`` (8), and
 the six rotor thrusts ``f`` (N) that the first-order motor lag integrates.
 
-Input ``u`` per step (20, :data:`INPUT_INDEX`), held over the step:
+Input ``u`` per step (22, :data:`INPUT_INDEX`), held over the step:
 
 * ``thrust_cmd`` (6, N): rotor thrust commands, clipped to
   ``[thrust_min, thrust_max]`` (the rotors cannot do more);
@@ -17,7 +17,7 @@ Input ``u`` per step (20, :data:`INPUT_INDEX`), held over the step:
   (1 for the nominal robot), so that robustness studies need no recompile.
 
 Generalized forces are **exact at any attitude**: the rotors' body wrench
-(:func:`uar_pin.allocation.wrench_matrix`) is mapped through the hub's
+(``robot.rotors.wrench``, :mod:`uar_pin.robot.rotors`) is mapped through the hub's
 body-frame Jacobian, ``tau = J_B^T w_B`` (DESIGN.md). The paper's small-angle
 map of Eqs. 21-22 is :func:`paper_generalized_force`; it is what the
 controller inverts, and a test shows the two agree to first order near hover.
@@ -44,11 +44,10 @@ import numpy as np
 
 from ..core.errors import UarError
 from ..dynamics import twin
-from ..control.allocation import wrench_matrix
-from ..dynamics.kinematics import euler_rate_matrix, rotation_zyx
-from ..robot.model import Robot, rotor_geometry
 from ..core.ops import clip
-from ..robot.urdf import EE_FRAME
+from ..dynamics.kinematics import euler_rate_matrix, rotation_zyx
+from ..robot.model import EULER_COORDINATES, Robot, payload_inertia
+from ..robot.urdf import ARM_JOINT_NAMES, ROTOR_NAMES
 
 __all__ = [
     "PlantError",
@@ -59,15 +58,29 @@ __all__ = [
     "NX",
     "NU",
     "INPUT_DEFAULTS",
+    "Q_INDEX",
+    "layout",
     "paper_generalized_force",
 ]
 
-NX = 22
-NU = 22
-STATE_INDEX = {"q": slice(0, 8), "v": slice(8, 16), "thrust": slice(16, 22)}
-INPUT_INDEX = {"thrust_cmd": slice(0, 6), "arm_torque": slice(6, 8), "tau_D": slice(8, 16),
-               "wind": slice(16, 19), "payload_mass": slice(19, 20), "mass_scale": slice(20, 21),
-               "inertia_scale": slice(21, 22)}
+
+
+def layout(sizes) -> tuple[dict, int]:
+    """``({name: slice}, total)`` of consecutive blocks ``[(name, size), ...]`` of a flat vector."""
+    index, k = {}, 0
+    for name, n in sizes:
+        index[name] = slice(k, k + n)
+        k += n
+    return index, k
+
+
+# sized from the robot description's counts (the paper's robot: nq = nv = 8, six rotors, two joints)
+_NQ, _NR, _NJ = len(EULER_COORDINATES), len(ROTOR_NAMES), len(ARM_JOINT_NAMES)
+STATE_INDEX, NX = layout([("q", _NQ), ("v", _NQ), ("thrust", _NR)])
+INPUT_INDEX, NU = layout([("thrust_cmd", _NR), ("arm_torque", _NJ), ("tau_D", _NQ), ("wind", 3),
+                          ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1)])
+Q_INDEX = {"position": slice(0, 3), "attitude": slice(3, 6), "joints": slice(6, _NQ),
+           "psi": 3, "theta": 4, "phi": 5}   # blocks of q (and of v) on the Euler root
 INPUT_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0}  # every other input defaults to 0
 INTEGRATORS = ("rk4", "semi_implicit_euler")
 
@@ -132,12 +145,12 @@ def paper_generalized_force(q, wrench, arm_torque):
     direction ``N = [theta cos psi + phi sin psi, theta sin psi - phi cos psi, 1]``
     (Eq. 22). Accepts CasADi or NumPy values; returns a CasADi column (8).
     """
-    psi, theta, phi = q[3], q[4], q[5]
+    psi, theta, phi = q[Q_INDEX["psi"]], q[Q_INDEX["theta"]], q[Q_INDEX["phi"]]
     N = ca.vertcat(theta * ca.cos(psi) + phi * ca.sin(psi), theta * ca.sin(psi) - phi * ca.cos(psi), 1)
     tau_B = ca.vertcat(wrench[1], wrench[2], wrench[3])
     T = euler_rate_matrix(psi, theta, phi)
     R = rotation_zyx(psi, theta, phi)
-    return ca.vertcat(N * wrench[0], ca.mtimes([T.T, R, tau_B]), arm_torque[0], arm_torque[1])
+    return ca.vertcat(N * wrench[0], ca.mtimes([T.T, R, tau_B]), *[arm_torque[k] for k in range(_NJ)])
 
 
 @dataclass(frozen=True)
@@ -174,7 +187,10 @@ class Plant:
         if robot.root != "euler":
             raise PlantError(f"root={robot.root!r}: the plant integrates the Euler root "
                              "(load_robot(root='euler'))")
-        p = robot.params
+        if (robot.model.nq, robot.rotors.count, robot.joints.count) != (_NQ, _NR, _NJ):
+            raise PlantError(f"{robot.urdf_source}: nq = {robot.model.nq}, {robot.rotors.count} rotors, "
+                             f"{robot.joints.count} arm joints: the plant is sized for nq = {_NQ}, {_NR} rotors, "
+                             f"{_NJ} joints")
         model = robot.model.copy()
         if not options.gravity:
             model.gravity = type(model.gravity)(np.zeros(3), np.zeros(3))
@@ -183,38 +199,38 @@ class Plant:
         q, v, f = x[STATE_INDEX["q"]], x[STATE_INDEX["v"]], x[STATE_INDEX["thrust"]]
         mp = u[INPUT_INDEX["payload_mass"]][0]
         # the payload mass is an input: remove what the robot's model holds, add the symbolic one
-        from ..robot.model import payload_inertia
-        joint, inertia = payload_inertia(model, EE_FRAME, 1.0)
+        joint, inertia = payload_inertia(model, robot.payload_frame, 1.0)
         cmodel = twin.Model(model, [(joint, inertia.lever, mp - robot.payload_mass)],
                             mass_scale=u[INPUT_INDEX["mass_scale"]][0], inertia_scale=u[INPUT_INDEX["inertia_scale"]][0])
         data = cmodel.createData()
 
-        r = p.rotors
+        r = robot.rotors
         f_cmd = clip(u[INPUT_INDEX["thrust_cmd"]], r.thrust_min, r.thrust_max)
         lag = options.motor_lag and r.motor_time_constant > 0.0
         thrust = f if lag else f_cmd
-        W = ca.DM(wrench_matrix(rotor_geometry(robot), r.drag_to_thrust))
+        W = ca.DM(r.wrench)
         body = robot.body_frame_id
         # Nothing in the dynamics depends on where the robot is (uniform gravity, forces at the hub):
         # evaluate them at x = y = z = 0, so the generated code carries no position terms at all.
-        q_dyn = ca.vertcat(0, 0, 0, q[3:8])
+        q_dyn = ca.vertcat(0, 0, 0, q[Q_INDEX["attitude"].start:])
         J_B = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL)
         J_W = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         tau = ca.mtimes(J_B.T, ca.mtimes(W, thrust))                       # rotors, exact
         tau += ca.mtimes(J_W[0:3, :].T, u[INPUT_INDEX["wind"]])            # wind on the hub CoM
         tau += u[INPUT_INDEX["tau_D"]]                                     # Eq. 10's tau_D
-        arm = ca.vertcat(*([0] * 6), u[INPUT_INDEX["arm_torque"]])
-        tau += arm
+        n_base = Q_INDEX["joints"].start
+        tau += ca.vertcat(*([0] * n_base), u[INPUT_INDEX["arm_torque"]])
         if options.joint_limits:
+            j = robot.joints
             limits = []
-            for k, link in enumerate(p.arm.links):
-                qk, vk = q[6 + k], v[6 + k]
-                above = -p.arm.limit_stiffness * (qk - link.upper) - p.arm.limit_damping * vk
-                below = -p.arm.limit_stiffness * (qk - link.lower) - p.arm.limit_damping * vk
-                limits.append(ca.if_else(qk > link.upper, above, ca.if_else(qk < link.lower, below, 0.0)))
-            tau += ca.vertcat(*([0] * 6), *limits)
+            for k in range(j.count):
+                qk, vk = q[n_base + k], v[n_base + k]
+                above = -j.limit_stiffness * (qk - j.upper[k]) - j.limit_damping * vk
+                below = -j.limit_stiffness * (qk - j.lower[k]) - j.limit_damping * vk
+                limits.append(ca.if_else(qk > j.upper[k], above, ca.if_else(qk < j.lower[k], below, 0.0)))
+            tau += ca.vertcat(*([0] * n_base), *limits)
         ddq = twin.aba(cmodel, data, q_dyn, v, tau)
-        df = (f_cmd - f) / r.motor_time_constant if lag else ca.SX.zeros(6, 1)
+        df = (f_cmd - f) / r.motor_time_constant if lag else ca.SX.zeros(r.count, 1)
         xdot = ca.vertcat(v, ddq, df)
         ode = ca.Function("plant_ode", [x, u], [xdot], ["x", "u"], ["xdot"])
         gforce = ca.Function("generalized_force", [x, u], [tau], ["x", "u"], ["tau"])
@@ -228,19 +244,20 @@ class Plant:
             x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         else:  # semi-implicit Euler: velocities first, positions with the new velocities
             a = ode(x, u)
-            v_next = v + h * a[8:16]
-            x_next = ca.vertcat(q + h * v_next, v_next, f + h * a[16:22])
+            v_next = v + h * a[STATE_INDEX["v"]]
+            x_next = ca.vertcat(q + h * v_next, v_next, f + h * a[STATE_INDEX["thrust"]])
         if not lag:
-            x_next[16:22] = f_cmd
+            x_next[STATE_INDEX["thrust"]] = f_cmd
         step = ca.Function("plant_step", [x, u], [x_next], ["x", "u"], ["x_next"])
 
         tilt = math.radians(options.max_pitch_deg)
-        checks = ([ca.fabs(q[k]) < options.max_position for k in range(3)]
-                  + [ca.fabs(q[4]) < tilt]
-                  + [ca.fabs(q[k]) < 1e3 for k in (3, 5, 6, 7)]
-                  + [ca.fabs(v[k]) < options.max_speed for k in range(3)]
-                  + [ca.fabs(v[k]) < options.max_rate for k in range(3, 8)]
-                  + [ca.fabs(f[k]) < 1e6 for k in range(6)])
+        pos, att, th = Q_INDEX["position"], Q_INDEX["attitude"], Q_INDEX["theta"]
+        checks = ([ca.fabs(q[k]) < options.max_position for k in range(pos.start, pos.stop)]
+                  + [ca.fabs(q[th]) < tilt]
+                  + [ca.fabs(q[k]) < 1e3 for k in range(att.start, _NQ) if k != th]
+                  + [ca.fabs(v[k]) < options.max_speed for k in range(pos.start, pos.stop)]
+                  + [ca.fabs(v[k]) < options.max_rate for k in range(att.start, _NQ)]
+                  + [ca.fabs(f[k]) < 1e6 for k in range(r.count)])
         ok = checks[0]
         for c in checks[1:]:
             ok = ca.logic_and(ok, c)
@@ -249,14 +266,13 @@ class Plant:
                      in_bounds=in_bounds)
 
     def hover_state(self, z: float = 1.0, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
-        """State (22) at rest at height ``z`` (m), arm at zero, rotors at the hover thrust with this payload."""
+        """State (NX) at rest at height ``z`` (m), arm at zero, rotors at the hover thrust with this payload."""
         x = np.zeros(NX)
-        x[2] = z
+        x[STATE_INDEX["q"]][2] = z
         x[STATE_INDEX["thrust"]] = self.hover_thrust(payload_mass, mass_scale)
         return x
 
     def hover_thrust(self, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
-        """Per-rotor thrust (6, N) that holds the level robot with the arm at zero: weight / 6."""
-        base = self.robot.total_mass - self.robot.payload_mass
-        g = self.robot.params.gravity if self.options.gravity else 0.0
-        return np.full(6, (mass_scale * base + payload_mass) * g / 6.0)
+        """Per-rotor thrust (n_rotors, N) that holds the level robot with the arm at zero
+        (:meth:`uar_pin.robot.model.Robot.hover_thrust`; zero with gravity off)."""
+        return self.robot.hover_thrust(payload_mass, mass_scale, gravity=self.options.gravity)

@@ -12,10 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..control.allocation import wrench_matrix
-from ..robot.model import Robot, payload_inertia, rotor_geometry
-from .plant import INPUT_INDEX, NX, STATE_INDEX, PlantOptions
-from ..robot.urdf import EE_FRAME
+from ..robot.model import Robot, payload_inertia
+from .plant import INPUT_INDEX, NX, Q_INDEX, STATE_INDEX, PlantOptions
 
 __all__ = ["ReferencePlant"]
 
@@ -30,21 +28,21 @@ class ReferencePlant:
         if not self.options.gravity:
             self.model.gravity = pin.Motion(np.zeros(3), np.zeros(3))
         self.data = self.model.createData()
-        self.joint, unit = payload_inertia(self.model, EE_FRAME, 1.0)
+        self.joint, unit = payload_inertia(self.model, robot.payload_frame, 1.0)
         self.lever = unit.lever.copy()
         # the payload-free inertia of the joint that carries ee
         self.base_inertias = [Y.copy() for Y in self.model.inertias]
         self.base_inertias[self.joint] = self.base_inertias[self.joint] + pin.Inertia(
             -robot.payload_mass, self.lever, np.zeros((3, 3)))
-        r = robot.params.rotors
-        self.W = wrench_matrix(rotor_geometry(robot), r.drag_to_thrust)
+        r = robot.rotors
+        self.W = r.wrench
         self.f_min, self.f_max, self.tau_m = r.thrust_min, r.thrust_max, r.motor_time_constant
         self.lag = self.options.motor_lag and self.tau_m > 0.0
         self.body = robot.body_frame_id
         self._inertia_key = None
 
     def ode(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """dx/dt (22) at state x (22) and input u (22)."""
+        """dx/dt (NX) at state x (NX) and input u (NU)."""
         model, data = self.model, self.data
         q, v, f = x[STATE_INDEX["q"]], x[STATE_INDEX["v"]], x[STATE_INDEX["thrust"]]
         mp = u[INPUT_INDEX["payload_mass"]][0]
@@ -60,16 +58,17 @@ class ReferencePlant:
         J_B = pin.computeFrameJacobian(model, data, q, self.body, pin.LOCAL)
         J_W = pin.computeFrameJacobian(model, data, q, self.body, pin.LOCAL_WORLD_ALIGNED)
         tau = J_B.T @ (self.W @ thrust) + J_W[0:3].T @ u[INPUT_INDEX["wind"]] + u[INPUT_INDEX["tau_D"]]
-        tau[6:8] += u[INPUT_INDEX["arm_torque"]]
+        arm = Q_INDEX["joints"]
+        tau[arm] += u[INPUT_INDEX["arm_torque"]]
         if self.options.joint_limits:
-            arm = self.robot.params.arm
-            for k, link in enumerate(arm.links):
-                if q[6 + k] > link.upper:
-                    tau[6 + k] += -arm.limit_stiffness * (q[6 + k] - link.upper) - arm.limit_damping * v[6 + k]
-                elif q[6 + k] < link.lower:
-                    tau[6 + k] += -arm.limit_stiffness * (q[6 + k] - link.lower) - arm.limit_damping * v[6 + k]
+            j = self.robot.joints
+            for k, i in enumerate(range(arm.start, arm.stop)):
+                if q[i] > j.upper[k]:
+                    tau[i] += -j.limit_stiffness * (q[i] - j.upper[k]) - j.limit_damping * v[i]
+                elif q[i] < j.lower[k]:
+                    tau[i] += -j.limit_stiffness * (q[i] - j.lower[k]) - j.limit_damping * v[i]
         ddq = pin.aba(model, data, q, v, tau)
-        df = (f_cmd - f) / self.tau_m if self.lag else np.zeros(6)
+        df = (f_cmd - f) / self.tau_m if self.lag else np.zeros(self.W.shape[1])
         return np.concatenate([v, ddq, df])
 
     def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -83,14 +82,15 @@ class ReferencePlant:
             x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         else:
             a = self.ode(x, u)
-            v_next = x[8:16] + h * a[8:16]
-            x_next = np.concatenate([x[0:8] + h * v_next, v_next, x[16:22] + h * a[16:22]])
+            iq, iv, it = STATE_INDEX["q"], STATE_INDEX["v"], STATE_INDEX["thrust"]
+            v_next = x[iv] + h * a[iv]
+            x_next = np.concatenate([x[iq] + h * v_next, v_next, x[it] + h * a[it]])
         if not self.lag:
-            x_next[16:22] = np.clip(u[INPUT_INDEX["thrust_cmd"]], self.f_min, self.f_max)
+            x_next[STATE_INDEX["thrust"]] = np.clip(u[INPUT_INDEX["thrust_cmd"]], self.f_min, self.f_max)
         return x_next
 
     def rollout(self, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """States (n + 1, 22) from x0 under U (n, 20): the Python loop over time steps."""
+        """States (n + 1, NX) from x0 under U (n, NU): the Python loop over time steps."""
         X = np.empty((U.shape[0] + 1, NX))
         X[0] = x0
         for k in range(U.shape[0]):

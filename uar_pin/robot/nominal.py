@@ -1,0 +1,106 @@
+"""The controller's nominal model of a robot, and its arm joints -- computed once, at load time.
+
+The nominal model is the robot level at hover with the arm at zero (the
+neutral pose of the Euler root, ``q = 0`` but for the position, which nothing
+depends on): the mass matrix ``M`` (Pinocchio's ``crba``), the generalized
+gravity ``G`` (``computeGeneralizedGravity``), the weight, the hover thrusts
+and each channel's ``b0`` -- the gain from the channel's input to its
+coordinate's acceleration that the LESO assumes (Eq. 24). Today's rule is the
+inverse diagonal of ``M`` at hover, ``b0_j = 1 / M_jj`` (the channels are
+decoupled at hover for the paper's robot; the attitude loop decouples the
+rest through the nominal inertia, see :mod:`uar_pin.control.cascade`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["ArmJoints", "NominalModel", "nominal_model"]
+
+
+@dataclass(frozen=True)
+class ArmJoints:
+    """The arm's joints, in chain order from the hub.
+
+    Attributes
+    ----------
+    names : tuple of str
+        URDF joint names.
+    coordinates : tuple of str
+        Their coordinates' names in q (the channels of the arm loop).
+    lower, upper : ndarray (m,)
+        Position limits, rad.
+    effort : ndarray (m,)
+        Torque limits, N m.
+    velocity : ndarray (m,)
+        Speed limits, rad/s.
+    limit_stiffness : float
+        N m/rad, the one-sided spring acting beyond a limit (the plant's joint stops).
+    limit_damping : float
+        N m s/rad, the damper acting with it.
+    """
+
+    names: tuple
+    coordinates: tuple
+    lower: np.ndarray
+    upper: np.ndarray
+    effort: np.ndarray
+    velocity: np.ndarray
+    limit_stiffness: float
+    limit_damping: float
+
+    @property
+    def count(self) -> int:
+        """Number of arm joints."""
+        return len(self.names)
+
+
+@dataclass(frozen=True)
+class NominalModel:
+    """The robot at hover (level, arm at zero) as the controller models it.
+
+    Attributes
+    ----------
+    M : ndarray (nv, nv)
+        Mass matrix at hover on the Euler root (kg, kg m, kg m^2 by coordinate).
+    gravity_torque : ndarray (nv,)
+        Generalized gravity ``G`` at hover (N on x, y, z; N m on the angles and joints).
+    weight : float
+        Weight of the vehicle without payload, N.
+    hover_thrust : ndarray (n_rotors,)
+        Per-rotor thrust that holds the weight, N (shared equally: thrust axes vertical).
+    b0 : dict
+        Per channel, the input-to-acceleration gain of Eq. 24: ``1 / M_jj`` (1/kg or 1/(kg m^2)).
+    """
+
+    M: np.ndarray = field(repr=False)
+    gravity_torque: np.ndarray = field(repr=False)
+    weight: float
+    hover_thrust: np.ndarray
+    b0: dict
+
+
+def nominal_model(euler_model: pin.Model, channels, weight: float, n_rotors: int) -> NominalModel:
+    """The :class:`NominalModel` of a robot from its Euler-root Pinocchio model.
+
+    Parameters
+    ----------
+    euler_model : pinocchio.Model
+        The robot on the Euler root (``q = [x, y, z, psi, theta, phi, joints]``), payload included.
+    channels : sequence of str
+        The channel of each coordinate, in q's order.
+    weight : float
+        Weight without payload, N.
+    n_rotors : int
+    """
+    data = euler_model.createData()
+    q0 = pin.neutral(euler_model)
+    M = pin.crba(euler_model, data, q0)
+    M = np.triu(M) + np.triu(M, 1).T
+    G = np.array(pin.computeGeneralizedGravity(euler_model, data, q0))
+    return NominalModel(M=M, gravity_torque=G, weight=float(weight),
+                        hover_thrust=np.full(n_rotors, weight / n_rotors),
+                        b0={c: float(1.0 / M[i, i]) for i, c in enumerate(channels)})
