@@ -163,7 +163,7 @@ def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     picks = np.linspace(0, len(t) - 1, frames).astype(int)
-    spin = np.asarray(robot.params.rotors.spin)
+    spin = robot.rotors.spin
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
     lo = np.minimum(q[:, 0:3].min(axis=0), ee.min(axis=0)) - 0.4
