@@ -58,16 +58,13 @@ import numpy as np
 from .allocation import Allocator, allocator
 from ..dynamics.kinematics import body_rate_matrix, body_rate_matrix_inverse
 from ..dynamics.twin import gravity_torque
-from ..core.ops import clip, maximum
+from ..core.ops import clip
 from ..robot.urdf import ARM_JOINT_NAMES, ROTOR_NAMES
 from .gains import CHANNELS, LOOPS, CascadeGains, GainsError
-from .leso import discrete_gain, leso_update
+from .kinds import N_DER, N_GAIN, N_OBS, controller_kind
 
 __all__ = ["CascadeOptions", "Cascade", "N_OBS", "N_GAIN", "N_PARAM"]
 
-N_OBS = 3    # observer (or PID) states per channel
-N_GAIN = 4   # gain entries per channel
-N_DER = 3    # derived constants per channel
 NC = len(CHANNELS)   # channels: one per coordinate of q (the robot's count)
 N_PARAM = NC * (N_GAIN + N_DER)
 N_ROTORS, N_JOINTS = len(ROTOR_NAMES), len(ARM_JOINT_NAMES)
@@ -82,7 +79,8 @@ class CascadeOptions:
 
     Attributes
     ----------
-    kind : {"ladrc", "pid"}
+    kind : str
+        A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`: "ladrc", "pid").
     dt : float
         Plant step, s (the controller's clock).
     attitude_divider, position_divider : int
@@ -98,8 +96,7 @@ class CascadeOptions:
     max_tilt: float = 0.5
 
     def __post_init__(self):
-        if self.kind not in ("ladrc", "pid"):
-            raise GainsError(f"kind = {self.kind!r}: expected 'ladrc' or 'pid'")
+        controller_kind(self.kind)
         if self.position_divider % self.attitude_divider:
             raise GainsError(f"position_divider = {self.position_divider}: expected a multiple of "
                              f"attitude_divider = {self.attitude_divider}")
@@ -177,6 +174,7 @@ class Cascade:
     @staticmethod
     def build(robot, options: CascadeOptions | None = None) -> "Cascade":
         options = options or CascadeOptions()
+        kind = controller_kind(options.kind)
         alloc = allocator(robot)
         idx = _layout()
         nominal = robot.nominal
@@ -196,12 +194,7 @@ class Cascade:
         G = ca.SX.sym("gains", NC, N_GAIN)
         derived = []
         for i, c in enumerate(CHANNELS):
-            h = options.period(c)
-            if options.kind == "ladrc":
-                derived += [discrete_gain(G[i, 0], h)[k] for k in range(3)]      # Lc from wo
-            else:
-                tf = G[i, 3]
-                derived += [tf / (tf + h), 1.0 / (tf + h), 0.0]                  # derivative filter
+            derived += kind.derived(G[i, :], options.period(c))   # e.g. LADRC's observer gain, PID's filter
         params = ca.Function("cascade_params", [G], [ca.vertcat(ca.reshape(G.T, NC * N_GAIN, 1), *derived)],
                              ["gains"], ["p"])
         y0 = ca.SX.sym("y0", NC)
@@ -215,10 +208,7 @@ class Cascade:
             hover_u[i] = gravity[i]
         obs = []
         for i in range(NC):
-            if options.kind == "ladrc":
-                obs += [y0[i], 0.0, -gains[2, i] * hover_u[i]]     # f = -b0 u at rest: -g on z, gravity on the arm
-            else:
-                obs += [hover_u[i] / gains[1, i], 0.0, y0[i]]      # the integral that holds the robot at rest
+            obs += kind.initial(y0[i], hover_u[i], gains[:, i])   # at rest, holding hover_u
         xc = ca.SX.zeros(idx["counter"].stop, 1)
         xc[idx["obs"]] = ca.vertcat(*obs)
         xc[idx["u_cmd"]] = ca.vertcat(*hover_u)
@@ -241,29 +231,10 @@ class Cascade:
             u_cmd, u_app = x[idx["u_cmd"]], x[idx["u_app"]]
 
             def channel(i, ref, applied, ref_dot=0.0, ref_ddot=0.0):
-                """New observer states and commanded input of channel i; ``applied``: its input of the last period.
-
-                ``ref_dot``, ``ref_ddot``: the reference's rate and acceleration (feed-forward; 0 for steps).
-                """
-                h = options.period(CHANNELS[i])
-                if options.kind == "ladrc":
-                    wc, b0 = gains[1, i], gains[2, i]
-                    z = leso_update(obs[:, i], y[i], applied, der[:, i], b0, h)
-                    # Eq. 33, with the reference's rate and acceleration fed forward (zero for a step: Eq. 33)
-                    u0 = wc ** 2 * (ref - z[0]) + 2 * wc * (ref_dot - z[1]) + ref_ddot
-                    return z, (u0 - z[2]) / b0                                # Eq. 32
-                kp, ki, kd = gains[0, i], gains[1, i], gains[2, i]
-                integral, deriv, y_prev = obs[0, i], obs[1, i], obs[2, i]
-                e = ref - y[i]
-                deriv = der[0, i] * deriv + der[1, i] * (y[i] - y_prev)       # filtered dy/dt (backward Euler)
-                # clamping anti-windup: freeze while a limit cut the command and the error pushes further into
-                # it; the dead band is relative (1e-6 of the input), so rounding -- even in float -- never trips it
-                excess = u_cmd[i] - applied
-                band = 1e-6 * maximum(1.0, ca.fabs(applied))
-                frozen = ca.logic_or(ca.logic_and(excess > band, e > 0), ca.logic_and(excess < -band, e < 0))
-                integral = ca.if_else(frozen, integral, integral + h * e)
-                u = kp * e + ki * integral + kd * (ref_dot - deriv) + ref_ddot / b0_nominal[i]
-                return ca.vertcat(integral, deriv, y[i]), u
+                """New states and commanded input of channel i (the kind's law); ``applied``: its input of the
+                last period; ``ref_dot``, ``ref_ddot``: the reference's rate and acceleration (0 for steps)."""
+                return kind.update(obs[:, i], y[i], applied, ref, ref_dot, ref_ddot, gains[:, i], der[:, i],
+                                   options.period(CHANNELS[i]), u_cmd[i], b0_nominal[i])
 
             psi, theta, phi = (y[i] for i in ATT)        # yaw, pitch, roll: q's ZYX angles (Eq. 1)
             cps, sps = ca.cos(psi), ca.sin(psi)

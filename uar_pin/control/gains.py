@@ -42,94 +42,44 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.errors import UarError
 from ..robot.model import CHANNELS, LOOPS
+from .kinds import GainsError, controller_kind
+from .ladrc import LadrcGains
+from .pid import PID_FILTER_RATIO, PidGains
+
 __all__ = ["CHANNELS", "LOOPS", "GainsError", "LadrcGains", "PidGains", "CascadeGains", "default_gains",
            "load_gains", "nominal_b0", "DEFAULT_WC", "DEFAULT_WO_RATIO"]
 
 DEFAULT_WC = {"x": 2.5, "y": 2.5, "z": 3.0, "yaw": 5.0, "pitch": 10.0, "roll": 10.0, "eps1": 15.0, "eps2": 15.0}
 DEFAULT_WO_RATIO = {"position": 5.0, "attitude": 10.0, "arm": 10.0}
-PID_FILTER_RATIO = 10.0  # derivative filter pole at this multiple of wc
-
-
-class GainsError(UarError):
-    """An invalid gain value or gains file; the message names file, key, value and expectation."""
-
-
-def _check_positive(where: str, name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise GainsError(f"{where}{name} = {value!r}: expected a finite number > 0")
-    return float(value)
-
-
-@dataclass(frozen=True)
-class LadrcGains:
-    """LADRC gains of one channel: ``wo``, ``wc`` (rad/s) and ``b0`` (channel units)."""
-
-    wo: float
-    wc: float
-    b0: float
-
-    def validated(self, where: str = "") -> "LadrcGains":
-        return LadrcGains(*(_check_positive(where, f.name, getattr(self, f.name)) for f in fields(self)))
-
-    def vector(self) -> list[float]:
-        return [self.wo, self.wc, self.b0, 0.0]
-
-
-@dataclass(frozen=True)
-class PidGains:
-    """PID gains of one channel: ``kp``, ``ki``, ``kd`` (channel units) and the derivative filter ``tf`` (s)."""
-
-    kp: float
-    ki: float
-    kd: float
-    tf: float
-
-    def validated(self, where: str = "") -> "PidGains":
-        return PidGains(*(_check_positive(where, f.name, getattr(self, f.name)) for f in fields(self)))
-
-    @staticmethod
-    def from_bandwidth(wc: float, b0: float) -> "PidGains":
-        """Three closed-loop poles at ``-wc`` on ``y'' = b0 u``: ``(s + wc)^3``."""
-        return PidGains(kp=3 * wc ** 2 / b0, ki=wc ** 3 / b0, kd=3 * wc / b0, tf=1.0 / (PID_FILTER_RATIO * wc))
-
-    def vector(self) -> list[float]:
-        return [self.kp, self.ki, self.kd, self.tf]
-
-
 @dataclass(frozen=True)
 class CascadeGains:
-    """Gains of the whole cascade: ``kind`` ("ladrc" or "pid") and one gain set per channel."""
+    """Gains of the whole cascade: a controller ``kind`` (:mod:`uar_pin.control.kinds`) and one gain set per
+    channel."""
 
     kind: str
     channels: dict
 
     def __post_init__(self):
-        if self.kind not in ("ladrc", "pid"):
-            raise GainsError(f"kind = {self.kind!r}: expected 'ladrc' or 'pid'")
+        controller_kind(self.kind)
         missing = [c for c in CHANNELS if c not in self.channels]
         if missing:
             raise GainsError(f"channels {missing} have no gains: expected all of {CHANNELS}")
 
     def matrix(self) -> np.ndarray:
-        """Gains as an (8, 4) array in channel order (LADRC: wo, wc, b0, 0; PID: kp, ki, kd, tf)."""
+        """Gains as a (channels, N_GAIN) array in channel order (LADRC: wo, wc, b0, 0; PID: kp, ki, kd, tf)."""
         return np.array([self.channels[c].vector() for c in CHANNELS])
 
     def to_toml(self) -> str:
         """The gains as a TOML file (readable by :func:`load_gains`)."""
-        units = {"x": "N", "y": "N", "z": "N"}
+        kind = controller_kind(self.kind)
         lines = [f'kind = "{self.kind}"', ""]
         for c in CHANNELS:
             g = self.channels[c]
-            unit = units.get(c, "N m")
+            unit = "N" if c in LOOPS["position"] else "N m"         # the channel's input: a force or a torque
             lines.append(f"[{c}]")
-            if self.kind == "ladrc":
-                lines += [f"wo = {float(g.wo)!r}  # rad/s, observer bandwidth", f"wc = {float(g.wc)!r}  # rad/s, controller bandwidth",
-                          f"b0 = {float(g.b0)!r}  # ({c}'' per {unit})"]
-            else:
-                lines += [f"kp = {float(g.kp)!r}  # {unit} per unit error", f"ki = {float(g.ki)!r}  # {unit} per unit error s",
-                          f"kd = {float(g.kd)!r}  # {unit} s per unit error", f"tf = {float(g.tf)!r}  # s, derivative filter"]
+            lines += [f"{name} = {float(getattr(g, name))!r}  # {kind.units[name].format(c=c, u=unit)}"
+                      for name in kind.gain_fields()]
             lines.append("")
         return "\n".join(lines)
 
@@ -144,7 +94,8 @@ def nominal_b0(robot) -> dict[str, float]:
 
 
 def default_gains(robot, kind: str = "ladrc", wo_ratio: float | dict | None = None) -> CascadeGains:
-    """The built-in gains (module docstring) for ``robot``: LADRC, or the bandwidth-matched PID.
+    """The built-in gains (module docstring) for ``robot`` and a controller ``kind`` (LADRC, the
+    bandwidth-matched PID, or any registered kind: its ``default(wc, wo_ratio, b0)``).
 
     ``wo_ratio``: ``wo / wc``, one number for every loop or a dict by loop
     (``"position"``, ``"attitude"``, ``"arm"``); :data:`DEFAULT_WO_RATIO` by default.
@@ -156,12 +107,8 @@ def default_gains(robot, kind: str = "ladrc", wo_ratio: float | dict | None = No
     elif wo_ratio is not None:
         ratios = {loop: float(wo_ratio) for loop in LOOPS}
     loop_of = {c: loop for loop, chans in LOOPS.items() for c in chans}
-    if kind == "ladrc":
-        return CascadeGains("ladrc", {c: LadrcGains(ratios[loop_of[c]] * DEFAULT_WC[c], DEFAULT_WC[c], b0[c])
-                                      for c in CHANNELS})
-    if kind == "pid":
-        return CascadeGains("pid", {c: PidGains.from_bandwidth(DEFAULT_WC[c], b0[c]) for c in CHANNELS})
-    raise GainsError(f"kind = {kind!r}: expected 'ladrc' or 'pid'")
+    law = controller_kind(kind)
+    return CascadeGains(kind, {c: law.default(DEFAULT_WC[c], ratios[loop_of[c]], b0[c]) for c in CHANNELS})
 
 
 def load_gains(path: str | Path, robot=None) -> CascadeGains:

@@ -1,0 +1,117 @@
+"""The controller kinds: one registry, one file per kind.
+
+A kind is everything the rest of the toolkit needs to know about a channel
+controller of the cascade: its gain set (a frozen dataclass with units), its
+default gains for a channel of bandwidth ``wc``, the three states it keeps
+per channel, the constants derived from its gains for the loop's period, its
+update law, and how a tuner moves its gains. :mod:`uar_pin.control.ladrc`
+and :mod:`uar_pin.control.pid` are the two kinds; **adding a controller is
+one file defining** ``KIND = ControllerKind(...)`` **and one line in**
+:data:`_MODULES`. Nothing else branches on a kind's name.
+
+This module imports nothing heavy, so the ``uar`` command can list the kinds
+(:data:`KIND_NAMES`) before it loads CasADi.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from dataclasses import dataclass, fields
+from typing import Callable
+
+from ..core.errors import UarError
+
+__all__ = ["GainsError", "ControllerKind", "KIND_NAMES", "controller_kind", "positive_gain", "N_OBS", "N_GAIN",
+           "N_DER"]
+
+# the registry: kind name -> module that defines ``KIND`` (imported when the kind is first used)
+_MODULES = {
+    "ladrc": ".ladrc",
+    "pid": ".pid",
+}
+KIND_NAMES = tuple(_MODULES)
+
+N_OBS = 3    # states a kind keeps per channel (LADRC: the observer's z; PID: integral, derivative, last y)
+N_GAIN = 4   # gain entries per channel (the gain set's fields, padded with zeros)
+N_DER = 3    # constants derived from a channel's gains for its loop's period
+
+
+class GainsError(UarError):
+    """An invalid gain value or gains file; the message names file, key, value and expectation."""
+
+
+def positive_gain(where: str, name: str, value) -> float:
+    """``value`` as a float, or a :class:`GainsError` naming ``where`` + ``name`` unless finite and > 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise GainsError(f"{where}{name} = {value!r}: expected a finite number > 0")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class ControllerKind:
+    """One kind of channel controller (see the module docstring).
+
+    Attributes
+    ----------
+    name : str
+        Registry key, as written in files (``kind = "ladrc"``).
+    title : str
+        For plots and reports.
+    gains : type
+        Frozen dataclass of one channel's gains, with ``validated(where)`` and ``vector()`` (:data:`N_GAIN`
+        floats).
+    units : dict
+        ``{field: comment}``: the unit (and meaning) written beside each gain in gains files; ``{c}`` is
+        replaced by the channel, ``{u}`` by its input's unit.
+    default : callable
+        ``default(wc, wo_ratio, b0) -> gains``: the built-in gains of a channel of bandwidth ``wc`` (rad/s).
+    derived : callable
+        ``derived(g, h) -> [N_DER expressions]``: constants of the gain row ``g`` (N_GAIN) for period ``h`` (s).
+    initial : callable
+        ``initial(y0, u0, g) -> [N_OBS expressions]``: states at rest at measurement ``y0`` holding input ``u0``.
+    update : callable
+        ``update(s, y, applied, ref, ref_dot, ref_ddot, g, d, h, u_cmd, b0_nominal) -> (s_next (N_OBS), u)``:
+        one sample of the channel: states ``s``, measurement ``y``, the input applied over the last period,
+        the reference and its rate and acceleration, gains ``g``, derived ``d``, the period ``h``, the last
+        commanded input and the nominal ``b0`` (for feed-forward).
+    tuning_keys : tuple of str
+        The three factors a tuner moves per channel (``tuning.cost``).
+    factors_to_gains : callable
+        ``factors_to_gains(default_gains, factors) -> gains``.
+    default_factor : callable
+        ``default_factor(default_gains, key) -> float``: the factor that gives the default back.
+    factor_bounds : callable
+        ``factor_bounds(default_gains, lo, hi) -> {gain: [lo, hi]}`` in the gains' own units.
+    state_doc, gain_doc, gain_names_doc, derived_doc : str
+        What the states, gain entries and derived constants are (generated C comments).
+    """
+
+    name: str
+    title: str
+    gains: type
+    units: dict
+    default: Callable
+    derived: Callable
+    initial: Callable
+    update: Callable
+    tuning_keys: tuple
+    factors_to_gains: Callable
+    default_factor: Callable
+    factor_bounds: Callable
+    state_doc: str
+    gain_doc: str
+    gain_names_doc: str
+    derived_doc: str
+
+    def gain_fields(self) -> tuple[str, ...]:
+        """The gain set's field names, in file order."""
+        return tuple(f.name for f in fields(self.gains))
+
+
+def controller_kind(name, where: str = "") -> ControllerKind:
+    """The registered kind ``name``; a :class:`GainsError` naming ``where`` and the known kinds otherwise."""
+    if name not in _MODULES:
+        known = " or ".join(repr(k) for k in KIND_NAMES)
+        raise GainsError(f"{where}kind = {name!r}: expected {known}")
+    return importlib.import_module(_MODULES[name], __package__).KIND
