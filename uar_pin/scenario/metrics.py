@@ -5,12 +5,17 @@ between the reference the channel tracked and the true coordinate:
 
 * ``rmse`` and ``max_error`` (m or rad);
 * ``itae`` = integral of ``t |e| dt`` (m s^2 or rad s^2), t from the start;
-* for every reference step of the channel: ``settling_time`` (s, after the
-  step, until ``|e|`` stays within 2 % of the step size) and ``overshoot``
-  (% of the step size beyond the new reference, in the step's direction);
+* for every reference step of the channel, over its window (until the
+  channel's next step, or the end): ``settling_time`` (s, after the step,
+  until ``|e|`` stays within 2 % of the step size) and ``overshoot`` (% of
+  the step size beyond the new reference, in the step's direction);
   the channel's ``settling_time`` and ``overshoot`` are the worst over its
   steps (``null`` when the channel has no step, or never settles: then
   ``settled`` is false).
+
+Settling time and overshoot have one definition, :func:`step_response`,
+vectorised over a batch of rollouts: :func:`step_metrics` here and the
+tuning cost (Eq. 41, :mod:`uar_pin.tuning.cost`) both call it.
 
 For pitch and roll the tracked reference is what the attitude loop was given
 (the position loop's command plus any offset). Overall: ``diverged``,
@@ -24,7 +29,8 @@ import numpy as np
 
 from ..control.gains import CHANNELS
 
-__all__ = ["tracked_reference", "channel_metrics", "step_metrics", "scenario_metrics", "BAND"]
+__all__ = ["tracked_reference", "channel_metrics", "step_response", "step_metrics", "scenario_metrics",
+           "BAND"]
 
 BAND = 0.02  # settling band, fraction of the step size
 
@@ -36,20 +42,65 @@ def tracked_reference(result) -> np.ndarray:
     return ref
 
 
+def step_response(t: np.ndarray, y: np.ndarray, target, size, band: float = BAND) -> dict:
+    """Settling time and overshoot of a batch of responses to one reference step, over the step's window.
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+        Time of each sample since the step, s (``t[0] >= 0``: the first sample at or after the step).
+    y : ndarray (b, n) or (n,)
+        The stepped coordinate of each of ``b`` rollouts over the window (m or rad).
+    target : float or ndarray (b,)
+        The reference after the step (m or rad).
+    size : float or ndarray (b,)
+        The step, target minus the reference before it (m or rad); nonzero.
+    band : float
+        Settling band, fraction of ``|size|``.
+
+    Returns
+    -------
+    dict of ndarray (b,), or of scalars when ``y`` is 1-D
+        ``settled`` (bool): the last sample lies within the band;
+        ``settling_time`` (s): ``t`` of the first sample after the last one outside the band
+        (0 when none is outside; NaN when not settled);
+        ``overshoot`` (%): the largest excursion beyond ``target`` in the step's direction, in % of ``|size|``
+        (0 when the response never passes the target).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    one = y.ndim == 1
+    Y = np.atleast_2d(y)
+    b, n = Y.shape
+    if t.shape != (n,) or n == 0:
+        raise ValueError(f"t {t.shape} and y {y.shape}: expected (n,) and (b, n) with n >= 1")
+    target = np.broadcast_to(np.asarray(target, dtype=float), (b,))
+    size = np.broadcast_to(np.asarray(size, dtype=float), (b,))
+    outside = np.abs(Y - target[:, None]) > band * np.abs(size)[:, None]
+    last = np.where(outside.any(axis=1), n - 1 - np.argmax(outside[:, ::-1], axis=1), -1)   # -1: none outside
+    settled = last < n - 1
+    settling = np.where(settled, np.where(last < 0, 0.0, t[np.minimum(last + 1, n - 1)]), np.nan)
+    beyond = np.max((Y - target[:, None]) * np.sign(size)[:, None], axis=1)
+    overshoot = np.maximum(0.0, beyond) / np.abs(size) * 100.0
+    out = {"settled": settled, "settling_time": settling, "overshoot": overshoot}
+    return {k: v[0].item() for k, v in out.items()} if one else out
+
+
 def step_metrics(t: np.ndarray, y: np.ndarray, target: float, before: float, t_step: float,
                  t_end: float | None = None) -> dict:
-    """Settling time (s, 2 % band) and overshoot (%) of ``y`` after a step from ``before`` to ``target`` at ``t_step``."""
+    """Settling time (s, 2 % band) and overshoot (%) of ``y`` after a step from ``before`` to ``target`` at ``t_step``.
+
+    ``t`` (n,) in s and ``y`` (n,) in m or rad; the step's window is ``t_step <= t < t_end`` (default: to the
+    end). Returns ``time``, ``size``, ``settling_time`` (``None`` when not settled or no step), ``overshoot``
+    (``None`` when no step) and ``settled``; the numbers are :func:`step_response`'s.
+    """
     size = target - before
     window = (t >= t_step) & (t < (t_end if t_end is not None else np.inf))
     if abs(size) < 1e-12 or not np.any(window):
         return {"time": t_step, "size": size, "settling_time": None, "overshoot": None, "settled": True}
-    tw, yw = t[window], y[window]
-    outside = np.flatnonzero(np.abs(yw - target) > BAND * abs(size))
-    settled = outside.size == 0 or outside[-1] < len(yw) - 1
-    settling = 0.0 if outside.size == 0 else float(tw[min(outside[-1] + 1, len(tw) - 1)] - t_step)
-    beyond = (yw - target) * np.sign(size)
-    return {"time": t_step, "size": size, "settling_time": settling if settled else None,
-            "overshoot": float(max(0.0, beyond.max()) / abs(size) * 100.0), "settled": bool(settled)}
+    r = step_response(t[window] - t_step, y[window], target, size)
+    return {"time": t_step, "size": size, "settling_time": float(r["settling_time"]) if r["settled"] else None,
+            "overshoot": float(r["overshoot"]), "settled": bool(r["settled"])}
 
 
 def channel_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray) -> dict:

@@ -585,14 +585,13 @@ class TuningProblem:
         for a in range(0, U.shape[0], self.chunk):
             gains = [self.space.gains(u) for u in U[a:a + self.chunk]]
             states, bad = self.simulate_states(gains)
-            for i in range(len(gains)):
-                out[a + i] = self.cost_of_states(states[i], int(bad[i]))["cost"]
+            out[a:a + len(gains)] = [r["cost"] for r in self.cost_of_batch(states, bad)]
         return out
 
     def evaluate_gains(self, gains: CascadeGains) -> dict:
         """Cost and its terms (:meth:`cost_of_states`) of one full gain set."""
         states, bad = self.simulate_states([gains])
-        return self.cost_of_states(states[0], int(bad[0]))
+        return self.cost_of_batch(states, bad)[0]
 
     def simulate(self, gains: CascadeGains):
         """One rollout of the scenario with ``gains`` as a :class:`~uar_pin.closedloop.ClosedLoopResult`."""
@@ -600,57 +599,78 @@ class TuningProblem:
 
     def cost_of_states(self, X: np.ndarray, first_bad: int) -> dict:
         """Eq. 41 on one rollout's states ``X`` (n + 1, nx): ``{"cost", "diverged", "steps": [terms per step]}``."""
+        return self.cost_of_batch(np.asarray(X)[None], np.array([int(first_bad)]))[0]
+
+    def cost_of_batch(self, states: np.ndarray, first_bad: np.ndarray) -> list[dict]:
+        """Eq. 41 on a batch of rollouts, vectorised over the batch.
+
+        Parameters
+        ----------
+        states : ndarray (b, n + 1, nx)
+            Every state of each rollout (:meth:`simulate_states`); rows from a rollout's first bad state on
+            are not read.
+        first_bad : ndarray (b,) of int
+            Index of each rollout's first state outside the plant's bounds, -1 if none.
+
+        Returns
+        -------
+        list of dict
+            Per rollout: ``cost``, ``diverged`` (and ``diverged_at``, s, when it did) and ``steps``, the terms of
+            each step (``itae``, ``effort``, ``settling_time`` in s, ``overshoot`` in %, ``settled``, ``cost``).
+            ``settling_time`` and ``overshoot`` are :func:`uar_pin.scenario.metrics.step_response`'s over the
+            step's window; a step not settled by the window's end gets ``t_s`` = the window's length and
+            ``unsettled_penalty`` on top (module docstring).
+        """
+        from ..scenario.metrics import step_response
+
         cfg = self.config
         T = self.lc.duration
-        if first_bad >= 0:
-            t_div = first_bad * self.dt
-            return {"cost": float(cfg.diverged_cost * (2.0 - min(t_div, T) / T)), "diverged": True,
-                    "diverged_at": float(t_div), "steps": []}
+        first_bad = np.asarray(first_bad, dtype=np.int64).reshape(-1)
+        out: list = [None] * len(first_bad)
+        for i in np.flatnonzero(first_bad >= 0):
+            t_div = int(first_bad[i]) * self.dt
+            out[i] = {"cost": float(cfg.diverged_cost * (2.0 - min(t_div, T) / T)), "diverged": True,
+                      "diverged_at": float(t_div), "steps": []}
+        flew = np.flatnonzero(first_bad < 0)
+        if flew.size == 0:
+            return out
         c1, c2, c3, c4 = self.lc.weights
-        q = np.ascontiguousarray(X[:, self.cols])
-        ref = np.ascontiguousarray(self.reference[:, self.cols])
+        m = flew.size
+        X = states if m == len(first_bad) else states[flew]
+        q = X[:, :, self.cols]                                              # (m, n + 1, k)
+        ref = np.broadcast_to(self.reference[:, self.cols], q.shape).copy()
         if self.loop_name == "attitude":       # pitch and roll track the position loop's command plus the reference
             for k, j in enumerate(self.cols):
                 if j in (4, 5):
-                    ref[:, k] = ref[:, k] + X[:, self._ref_att_col + (j - 4)]
-        u = np.ascontiguousarray(X[:, self._u_col])
-        u = u - u[0]
+                    ref[:, :, k] += X[:, :, self._ref_att_col + (j - 4)]
+        u = X[:, :, self._u_col]
+        u = u - u[:, :1]
         e = np.abs(ref - q)
-        total, terms = 0.0, []
+        total = np.zeros(m)
+        terms = [[] for _ in range(m)]
         for w in self._windows:
             i0, i1 = w["i0"], w["i1"]
             tw = self.t[i0:i1] - w["time"]
-            itae = float(np.sum(tw[:, None] * e[i0:i1]) * self.dt)
-            effort = float(np.sum(u[i0:i1] ** 2) * self.dt)
-            y = q[i0:i1, w["col"]]
-            size = w["size"]
-            outside = np.flatnonzero(np.abs(y - w["target"]) > cfg.band * abs(size))
-            settled = outside.size == 0 or outside[-1] < len(y) - 1
-            if outside.size == 0:
-                ts = 0.0
-            elif settled:
-                ts = float(tw[outside[-1] + 1])
-            else:
-                ts = float(len(y) * self.dt)
-            overshoot = float(max(0.0, float(np.max((y - w["target"]) * np.sign(size)))) / abs(size) * 100.0)
-            f = c1 * itae + c2 * effort + c3 * ts + c4 * overshoot + (0.0 if settled else cfg.unsettled_penalty)
-            terms.append({"channel": w["channel"], "time": w["time"], "itae": itae, "effort": effort,
-                          "settling_time": ts, "overshoot": overshoot, "settled": bool(settled), "cost": float(f)})
+            itae = np.sum((tw[None, :, None] * e[:, i0:i1]).reshape(m, -1), axis=1) * self.dt
+            effort = np.sum((u[:, i0:i1] ** 2).reshape(m, -1), axis=1) * self.dt
+            r = step_response(tw, q[:, i0:i1, w["col"]], w["target"], w["size"], cfg.band)
+            settled = r["settled"]
+            ts = np.where(settled, r["settling_time"], (i1 - i0) * self.dt)     # unsettled: the whole window
+            f = c1 * itae + c2 * effort + c3 * ts + c4 * r["overshoot"] + np.where(settled, 0.0,
+                                                                                     cfg.unsettled_penalty)
+            for i in range(m):
+                terms[i].append({"channel": w["channel"], "time": w["time"], "itae": float(itae[i]),
+                                 "effort": float(effort[i]), "settling_time": float(ts[i]),
+                                 "overshoot": float(r["overshoot"][i]), "settled": bool(settled[i]),
+                                 "cost": float(f[i])})
             total += f
-        if not math.isfinite(total):
-            return {"cost": float(cfg.diverged_cost * 2.0), "diverged": True, "diverged_at": None, "steps": terms}
-        return {"cost": float(min(total, cfg.diverged_cost)), "diverged": False, "steps": terms}
-
-
-_LOOP_CACHE: dict = {}
-_ROBOT: list = []
-
-
-def _robot():
-    if not _ROBOT:
-        from ..robot.model import load_robot
-        _ROBOT.append(load_robot())
-    return _ROBOT[0]
+        for i, row in enumerate(flew):
+            if not math.isfinite(total[i]):
+                out[row] = {"cost": float(cfg.diverged_cost * 2.0), "diverged": True, "diverged_at": None,
+                            "steps": terms[i]}
+            else:
+                out[row] = {"cost": float(min(total[i], cfg.diverged_cost)), "diverged": False, "steps": terms[i]}
+        return out
 
 
 def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConfig | str | Path | None = None,
@@ -658,7 +678,9 @@ def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConf
     """The tuning problem of ``loop_name`` ("attitude", "position", "arm") for ``controller`` ("ladrc", "pid").
 
     ``config``: a :class:`TuningConfig`, a path to a tuning TOML, or ``None`` for :data:`DEFAULT_CONFIG`.
-    The compiled closed loop is built once per process (and cached on disk).
+    ``robot``: default :func:`uar_pin.load_robot`. The compiled closed loop is built once per process for
+    each robot and controller, cached by what it depends on -- never by the robot object's identity
+    (:func:`uar_pin.scenario.run.closed_loop`) -- and on disk.
     """
     if loop_name not in LOOPS:
         raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
@@ -666,12 +688,12 @@ def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConf
         raise TuningError(f"controller = {controller!r}: expected 'ladrc' or 'pid'")
     if not isinstance(config, TuningConfig):
         config = load_config(config)
-    robot = robot or _robot()
-    key = (id(robot), controller)
-    if key not in _LOOP_CACHE:
-        from ..sim.closedloop import ClosedLoop
-        _LOOP_CACHE[key] = ClosedLoop(robot, controller)
-    return TuningProblem(_LOOP_CACHE[key], config, loop_name, robot)
+    from ..robot.model import load_robot
+    from ..scenario.run import closed_loop
+    from ..sim.plant import PlantOptions
+
+    robot = robot or load_robot()
+    return TuningProblem(closed_loop(robot, controller, PlantOptions().dt), config, loop_name, robot)
 
 
 assert set(DEFAULT_WO_RATIO) == set(LOOPS)
