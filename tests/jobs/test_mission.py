@@ -141,3 +141,17 @@ def test_bad_montecarlo_config(tmp_path):
     bad.write_text("[montecarlo]\ntrails = 3\n")
     with pytest.raises(McError, match="unknown key"):
         load_mc_config(bad)
+
+
+def test_campaign_worker_count_goes_with_the_call(tmp_path):
+    """``workers`` is an option of the call: the compiled loop the process shares keeps its own count."""
+    from uar_pin.scenario.run import closed_loop
+
+    loop = closed_loop(uar_pin.load_robot(), "ladrc", mission_scenario(None, "ladrc").dt)   # what the trials use
+    before = loop.engine.workers
+    one = run_campaign(2, tmp_path / "w1", kinds=("ladrc",), workers=1, progress=False)
+    assert loop.engine.workers == before
+    more = run_campaign(2, tmp_path / "w2", kinds=("ladrc",), workers=before + 1, progress=False)
+    assert loop.engine.workers == before
+    assert one["ladrc"]["rmse_median"] == more["ladrc"]["rmse_median"]        # threads change nothing but speed
+    assert (one["config"]["workers"], more["config"]["workers"]) == (1, before + 1)

@@ -124,6 +124,8 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict per trial.
 
     Self-contained (builds its robot and compiled loop), so that it also runs on a Dask worker.
+    ``cfg["workers"]``: threads for this batch (``None``: all cores), passed to the call -- the compiled loop,
+    shared by the process, is not changed.
     """
     from ..robot.model import load_robot
     from ..scenario.run import closed_loop
@@ -131,9 +133,7 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     robot = load_robot()
     base = mission_scenario(cfg["mission"] or None, kind)
     gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt)
-    if cfg.get("workers"):
-        loop.engine.workers = int(cfg["workers"])
+    loop = closed_loop(robot, kind, base.dt)        # shared by the process: the worker count goes with the call
     scns, draws, X0, Ws = [], [], [], []
     for i in indices:
         scn, d = trial_scenario(base, cfg, i)
@@ -143,7 +143,7 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
         Ws.append(W)
         X0.append(loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale))
     P = np.tile(loop.parameters(gains), (len(scns), 1))
-    results = loop.run_batch(np.array(X0), np.array(Ws), P)
+    results = loop.run_batch(np.array(X0), np.array(Ws), P, workers=cfg.get("workers") or None)
     out = []
     for i, scn, d, res in zip(indices, scns, draws, results):
         ev = evaluate_mission(res, scn, robot)

@@ -184,10 +184,12 @@ class ClosedLoop:
         X, bad = self.engine.run(x0, W, self.parameters(gains))
         return make_result(X, bad, t0, self.dt, cls=ClosedLoopResult, W=W, loop=self)
 
-    def run_batch(self, X0: np.ndarray, W: np.ndarray, P: np.ndarray, t0: float = 0.0) -> list[ClosedLoopResult]:
-        """Many closed-loop rollouts on all cores: ``X0`` (b, nx), ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM)."""
+    def run_batch(self, X0: np.ndarray, W: np.ndarray, P: np.ndarray, t0: float = 0.0,
+                  workers: int | None = None) -> list[ClosedLoopResult]:
+        """Many closed-loop rollouts on all cores (or ``workers`` threads, for this call only): ``X0`` (b, nx),
+        ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM)."""
         W = np.asarray(W, dtype=float)
-        X, bad = self.engine.run_batch(X0, W, P)
+        X, bad = self.engine.run_batch(X0, W, P, workers=workers)
         return [make_result(X[i], bad[i], t0, self.dt, cls=ClosedLoopResult, W=W[i], loop=self)
                 for i in range(X.shape[0])]
 

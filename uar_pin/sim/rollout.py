@@ -263,8 +263,8 @@ class CompiledRollout:
         return X[0], int(bad[0])
 
     def run_batch(self, X0: np.ndarray, U: np.ndarray, P: np.ndarray | None = None,
-                  keep: str = "all") -> tuple[np.ndarray, np.ndarray]:
-        """Many rollouts on all cores.
+                  keep: str = "all", workers: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Many rollouts on all cores (or ``workers`` threads).
 
         Parameters
         ----------
@@ -275,6 +275,8 @@ class CompiledRollout:
         keep : {"all", "final"}
             Return every state (b, n + 1, nx), or only the last (b, nx) --
             for tuning, where only a cost accumulated in the state matters.
+        workers : int, optional
+            Threads for this call (default :attr:`workers`, all cores); the object is not changed.
 
         Returns
         -------
@@ -305,11 +307,14 @@ class CompiledRollout:
         def one(i):
             bad[i] = self._one(X0[i], U[i], P[i], states[i], keep_all)
 
-        if b == 1 or self.workers == 1:
+        workers = self.workers if workers is None else int(workers)
+        if workers < 1:
+            raise ValueError(f"workers={workers!r}: expected a number of threads >= 1")
+        if b == 1 or workers == 1:
             for i in range(b):
                 one(i)
         else:
-            with ThreadPoolExecutor(self.workers) as pool:
+            with ThreadPoolExecutor(workers) as pool:
                 list(pool.map(one, range(b)))
         return states, bad
 
