@@ -199,12 +199,11 @@ def _summary(rows: list[dict], kinds) -> dict:
 
 
 def _plot(rows, kinds, path: Path) -> None:
-    import matplotlib
+    """``distributions.png``: RMSE and maximum-error histograms (cm); no pyplot, no backend switch."""
+    from ..scenario.figures import new_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 3, figsize=(11, 6))
+    fig = new_figure(figsize=(11, 6))
+    axes = fig.subplots(2, 3)
     for col, c in enumerate(("x", "y", "z")):
         for row, key in enumerate(("rmse", "max_error")):
             ax = axes[row, col]
@@ -218,7 +217,6 @@ def _plot(rows, kinds, path: Path) -> None:
     fig.suptitle("Monte-Carlo: tracking error distributions over the mission")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def run_campaign(trials: int, out: str | Path, kinds=("ladrc", "pid"), config: str | Path | None = None,

@@ -1,19 +1,32 @@
-"""Figures of a closed-loop run (PNG, matplotlib's Agg backend: no display needed)."""
+"""Figures of a closed-loop run (PNG and GIF, drawn by matplotlib's Agg renderer: no display needed).
+
+Every figure is a :class:`matplotlib.figure.Figure` with its own Agg canvas
+(:func:`new_figure`): nothing here goes through pyplot, so making figures
+neither selects a backend for the process nor leaves figures open in
+pyplot's registry; importing this module has no side effect.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from ..control.gains import CHANNELS
+from .metrics import tracked_reference
 
-from ..control.gains import CHANNELS  # noqa: E402
-from .metrics import tracked_reference  # noqa: E402
+__all__ = ["new_figure", "scenario_figures", "mission_figures", "replay_gif"]
 
-__all__ = ["scenario_figures", "mission_figures", "replay_gif"]
+
+def new_figure(**kwargs):
+    """A :class:`matplotlib.figure.Figure` (``kwargs``: its arguments, e.g. ``figsize`` in inches) on its own
+    Agg canvas, outside pyplot's global state (the backend of the process is left as it is)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
 
 _UNITS = {"x": "m", "y": "m", "z": "m"}
 
@@ -36,7 +49,8 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
         _grid(result, ("yaw", "pitch", "roll"), ref, f"{title}: attitude", out / "attitude.png", True),
         _grid(result, ("eps1", "eps2"), ref, f"{title}: arm joints", out / "arm.png", True),
     ]
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    fig = new_figure(figsize=(8, 5))
+    a1, a2 = fig.subplots(2, 1, sharex=True)
     for k in range(6):
         a1.plot(result.t, result.thrust[:, k], lw=1, label=f"rotor {k + 1}")
     a1.set_ylabel("rotor thrust [N]")
@@ -51,11 +65,11 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
     fig.suptitle(f"{title}: actuators (saturated {100 * result.saturation_fraction:.1f} % of attitude updates)")
     fig.tight_layout()
     fig.savefig(out / "actuators.png", dpi=110)
-    plt.close(fig)
     paths.append(out / "actuators.png")
     if result.loop.kind == "ladrc":
         z = result.observer
-        fig, axes = plt.subplots(4, 2, figsize=(9, 8), sharex=True)
+        fig = new_figure(figsize=(9, 8))
+        axes = fig.subplots(4, 2, sharex=True)
         for ax, (i, c) in zip(axes.T.ravel(), enumerate(CHANNELS)):
             ax.plot(result.t, z[:, i, 2], lw=1)
             ax.set_ylabel(f"z3 {c}")
@@ -65,13 +79,13 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
         fig.suptitle(f"{title}: LESO disturbance estimates z3 (channel accel. units: m/s^2, rad/s^2)")
         fig.tight_layout()
         fig.savefig(out / "observer.png", dpi=110)
-        plt.close(fig)
         paths.append(out / "observer.png")
     return paths
 
 
 def _series(t, ys, labels, ylabel, title, path, refs=None):
-    fig, axes = plt.subplots(len(ys), 1, figsize=(8, 2.2 * len(ys)), sharex=True, squeeze=False)
+    fig = new_figure(figsize=(8, 2.2 * len(ys)))
+    axes = fig.subplots(len(ys), 1, sharex=True, squeeze=False)
     for k, (ax, y, label) in enumerate(zip(axes[:, 0], ys, labels)):
         if refs is not None:
             ax.plot(t, refs[k], "k--", lw=1, label="reference")
@@ -83,7 +97,6 @@ def _series(t, ys, labels, ylabel, title, path, refs=None):
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -117,7 +130,8 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
         _series(t, v[:, 3:6].T * deg, ("dyaw/dt", "dpitch/dt", "droll/dt"), "deg/s",
                 f"{title}: angular velocity (Fig. 16)", out / "angular_velocity.png"),
     ]
-    fig, axes = plt.subplots(2, 2, figsize=(10, 5), sharex=True)
+    fig = new_figure(figsize=(10, 5))
+    axes = fig.subplots(2, 2, sharex=True)
     for k, c in enumerate(("eps1", "eps2")):
         axes[0, k].plot(t, ref[:, 6 + k] * deg, "k--", lw=1, label="reference (Table 4)")
         axes[0, k].plot(t, q[:, 6 + k] * deg, lw=1.2, label=c)
@@ -131,11 +145,10 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
     fig.suptitle(f"{title}: joints (Fig. 17)")
     fig.tight_layout()
     fig.savefig(out / "joints.png", dpi=110)
-    plt.close(fig)
     paths.append(out / "joints.png")
 
     m = scn.mission
-    fig = plt.figure(figsize=(7, 6))
+    fig = new_figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     ax.plot(*q[:, 0:3].T, lw=1.5, label="hub")
     ax.plot(*ee.T, lw=1, label="end effector")
@@ -151,7 +164,6 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
     ax.set_title(f"{title}: 3D path")
     fig.tight_layout()
     fig.savefig(out / "path3d.png", dpi=110)
-    plt.close(fig)
     paths.append(out / "path3d.png")
     if gif:
         paths.append(replay_gif(robot, t, q, ee, m, out / "replay.gif", title))
@@ -164,7 +176,7 @@ def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60
 
     picks = np.linspace(0, len(t) - 1, frames).astype(int)
     spin = np.asarray(robot.params.rotors.spin)
-    fig = plt.figure(figsize=(6, 5))
+    fig = new_figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
     lo = np.minimum(q[:, 0:3].min(axis=0), ee.min(axis=0)) - 0.4
     hi = np.maximum(q[:, 0:3].max(axis=0), ee.max(axis=0)) + 0.4
@@ -191,5 +203,4 @@ def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60
 
     anim = FuncAnimation(fig, draw, frames=frames)
     anim.save(path, writer=PillowWriter(fps=8))
-    plt.close(fig)
     return Path(path)
