@@ -1,5 +1,6 @@
 """Tuning: the IITAE cost of Eq. 41 with its config and search space (``cost``), the artificial
-bee colony (``colony``), and tuning runs with the CMA-ES peer, checkpoints and figures (``run``).
+bee colony (``colony``), the optimizers' common interface with the CMA-ES peer (``optimizers``),
+exact atomic checkpoints (``checkpoint``), tuning runs (``run``, their ``result``) and their figures (``figures``).
 
 May import: ``uar_pin.export`` and everything below it.
 """

@@ -1,6 +1,7 @@
 """``uar tune``: ABC (or CMA-ES) tuning of one loop of the cascade on the IITAE cost (Section 4.2, Eq. 41).
 
-One job, :func:`run_tuning`::
+One job, :func:`run_tuning` (the optimizers in :mod:`uar_pin.tuning.optimizers`, the checkpoint in
+:mod:`uar_pin.tuning.checkpoint`, the figures in :mod:`uar_pin.tuning.figures`)::
 
     result = run_tuning("attitude", controller="ladrc", budget=8000, seed=0, out="runs/att")
 
@@ -46,231 +47,21 @@ makes a checkpoint complete).
 
 from __future__ import annotations
 
-import base64
 import dataclasses
 import json
-import math
-import os
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .colony import ArtificialBeeColony
-from ..control.gains import LOOPS, CascadeGains
-from .cost import DEFAULT_CONFIG, TuningConfig, TuningError, TuningProblem, load_config, print_config, tuning_problem
+from ..control.gains import LOOPS
+from .checkpoint import checkpoint_path, read_checkpoint, write_atomic, write_checkpoint
+from .cost import TuningConfig, TuningError, load_config, tuning_problem
+from .figures import tuning_figures
+from .optimizers import OPTIMIZER_CLASSES, OPTIMIZERS
+from .result import TuningResult
 
-__all__ = ["run_tuning", "TuningResult", "TuningError", "tuning_benchmark", "print_config", "DEFAULT_CONFIG",
-           "CmaesOptimizer", "OPTIMIZERS"]
-
-OPTIMIZERS = ("abc", "cmaes")
-CHECKPOINT_FORMAT = "uar-pin tuning checkpoint 1"
-
-
-# ------------------------------------------------------------------------------------------------------------------
-# exact JSON for numpy state
-
-
-def _encode(obj):
-    """JSON-ready copy of ``obj``; numpy arrays and scalars as base64 of their bytes (exact, NaN payloads too)."""
-    if isinstance(obj, np.ndarray):
-        a = np.ascontiguousarray(obj)
-        return {"__ndarray__": base64.b64encode(a.tobytes()).decode(), "dtype": a.dtype.str, "shape": list(a.shape)}
-    if isinstance(obj, np.generic):
-        return {"__npscalar__": base64.b64encode(np.asarray(obj).tobytes()).decode(), "dtype": obj.dtype.str}
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return {"__float__": repr(obj)}
-    if isinstance(obj, dict):
-        return {str(k): _encode(v) for k, v in obj.items()}
-    if isinstance(obj, tuple):
-        return {"__tuple__": [_encode(v) for v in obj]}
-    if isinstance(obj, list):
-        return [_encode(v) for v in obj]
-    return obj
-
-
-def _decode(obj):
-    if isinstance(obj, dict):
-        if "__ndarray__" in obj:
-            raw = base64.b64decode(obj["__ndarray__"])
-            return np.frombuffer(raw, dtype=np.dtype(obj["dtype"])).reshape(obj["shape"]).copy()
-        if "__npscalar__" in obj:
-            return np.frombuffer(base64.b64decode(obj["__npscalar__"]), dtype=np.dtype(obj["dtype"]))[0]
-        if "__float__" in obj:
-            return float(obj["__float__"])
-        if "__tuple__" in obj:
-            return tuple(_decode(v) for v in obj["__tuple__"])
-        return {k: _decode(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_decode(v) for v in obj]
-    return obj
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
-# ------------------------------------------------------------------------------------------------------------------
-# optimizers with one interface: initialize(evaluate), step(evaluate, budget), best_x / best_f, state_dict()
-
-
-class AbcOptimizer(ArtificialBeeColony):
-    """:class:`uar_pin.abc.ArtificialBeeColony` under the tuner's optimizer interface."""
-
-    name = "abc"
-
-    @classmethod
-    def create(cls, dim: int, x0: np.ndarray, seed: int, config: TuningConfig) -> "AbcOptimizer":
-        return cls(dim, config.food_sources, config.limit, seed, x0 if config.start_from_defaults else None)
-
-
-class CmaesOptimizer:
-    """CMA-ES (``cmaes.CMA``) on the unit cube, one generation per cycle, IPOP restarts when it stops.
-
-    The mean starts at ``x0`` (the default gains), evaluated once first;
-    ``sigma`` is a fraction of the cube; population 0 = the package's default.
-    A last generation cut by the budget is evaluated but not told.
-    """
-
-    name = "cmaes"
-    MAX_POPULATION_GROWTH = 16    # IPOP doubles the population at each restart, up to this factor
-
-    def __init__(self, dim: int, x0: np.ndarray, seed: int, sigma: float = 0.25, population: int = 0):
-        import cmaes  # noqa: F401  (fail early, with the import error, when the package is missing)
-
-        self.dim = int(dim)
-        self.x0 = np.clip(np.asarray(x0, dtype=float), 0.0, 1.0)
-        self.seed = int(seed)
-        self.sigma0 = float(sigma)
-        self.base_population = int(population) or 4 + int(math.floor(3 * math.log(dim)))
-        self.restarts = 0
-        self.cycle = 0
-        self.evaluations = 0
-        self.best_x: np.ndarray | None = None
-        self.best_f = math.inf
-        self.cma = None
-        self.initialized = False
-
-    @classmethod
-    def create(cls, dim: int, x0: np.ndarray, seed: int, config: TuningConfig) -> "CmaesOptimizer":
-        return cls(dim, x0, seed, config.cmaes_sigma, config.cmaes_population)
-
-    def _new_cma(self, mean: np.ndarray):
-        from cmaes import CMA
-
-        pop = self.base_population * min(2 ** self.restarts, self.MAX_POPULATION_GROWTH)
-        bounds = np.column_stack([np.zeros(self.dim), np.ones(self.dim)])
-        return CMA(mean=np.clip(mean, 0.0, 1.0), sigma=self.sigma0, bounds=bounds, seed=self.seed,
-                   population_size=pop)
-
-    def _remember(self, X: np.ndarray, f: np.ndarray):
-        i = int(np.argmin(f))
-        if f[i] < self.best_f:
-            self.best_f, self.best_x = float(f[i]), X[i].copy()
-
-    def initialize(self, evaluate) -> int:
-        f = np.asarray(evaluate(self.x0[None]), dtype=float)
-        self.evaluations += 1
-        self._remember(self.x0[None], f)
-        self.cma = self._new_cma(self.x0)
-        self.initialized = True
-        return 1
-
-    @staticmethod
-    def _restore(state: dict):
-        from cmaes import CMA
-
-        cma = CMA.__new__(CMA)
-        cma.__setstate__(_decode(state))   # its generator is reseeded before every generation
-        return cma
-
-    def step(self, evaluate, budget: int) -> int:
-        # The package's pickled state is not exact (it stores the covariance as its upper triangle): pass the
-        # distribution through it at every generation, so that a run resumed from a checkpoint and one that never
-        # stopped compute with the very same numbers.
-        self.cma = self._restore(_encode(self.cma.__getstate__()))
-        if self.cma.should_stop():
-            self.restarts += 1
-            self.cma = self._new_cma(self.best_x)
-        ss = np.random.SeedSequence([self.seed, self.restarts, self.cma.generation])
-        self.cma.reseed_rng(int(ss.generate_state(1)[0]))
-        m = min(self.cma.population_size, budget)
-        X = np.array([self.cma.ask() for _ in range(m)])
-        f = np.asarray(evaluate(X), dtype=float)
-        self.evaluations += m
-        self._remember(X, f)
-        if m == self.cma.population_size:
-            self.cma.tell([(x, float(c)) for x, c in zip(X, f)])
-        self.cycle += 1
-        return m
-
-    def state_dict(self) -> dict:
-        return {"dim": self.dim, "x0": self.x0.tolist(), "seed": self.seed, "sigma0": self.sigma0,
-                "base_population": self.base_population, "restarts": self.restarts, "cycle": self.cycle,
-                "evaluations": self.evaluations, "best_x": None if self.best_x is None else self.best_x.tolist(),
-                "best_f": self.best_f if math.isfinite(self.best_f) else None, "initialized": self.initialized,
-                "cma": None if self.cma is None else _encode(self.cma.__getstate__())}
-
-    @classmethod
-    def from_state(cls, state: dict) -> "CmaesOptimizer":
-        self = cls(state["dim"], state["x0"], state["seed"], state["sigma0"], state["base_population"])
-        self.restarts, self.cycle, self.evaluations = state["restarts"], state["cycle"], state["evaluations"]
-        self.best_x = None if state["best_x"] is None else np.asarray(state["best_x"], dtype=float)
-        self.best_f = math.inf if state["best_f"] is None else float(state["best_f"])
-        self.initialized = state["initialized"]
-        if state["cma"] is not None:
-            self.cma = cls._restore(state["cma"])
-        return self
-
-
-_OPTIMIZER_CLASSES = {"abc": AbcOptimizer, "cmaes": CmaesOptimizer}
-
-
-# ------------------------------------------------------------------------------------------------------------------
-# the job
-
-
-@dataclass
-class TuningResult:
-    """What :func:`run_tuning` found (also written to ``tuning.json``)."""
-
-    loop: str
-    controller: str
-    optimizer: str
-    seed: int
-    budget: int
-    gains: CascadeGains
-    best_cost: float
-    default_cost: float
-    best_point: np.ndarray
-    values: dict
-    history: dict          # per cycle: "cycle", "evaluations", "best_cost", "best_point"
-    evaluations: int
-    cycles: int
-    wall_time: float
-    finished: bool
-    interrupted: bool = False
-    paths: list = field(default_factory=list)
-    problem: TuningProblem | None = field(default=None, repr=False)
-
-    def best_values_per_cycle(self) -> dict:
-        """Best gains after every cycle, in their units: ``{"roll.wc": [...], ...}`` (parameter evolution)."""
-        out = {}
-        for u in self.history["best_point"]:
-            for c, vals in self.problem.space.values(np.asarray(u)).items():
-                for k, v in vals.items():
-                    out.setdefault(f"{c}.{k}", []).append(v)
-        return out
-
-
-def _checkpoint_path(out) -> Path | None:
-    return None if out is None else Path(out) / "checkpoint.json"
+__all__ = ["run_tuning", "TuningResult", "tuning_benchmark"]
 
 
 def _validate_request(loop_name, controller, budget, seed, optimizer):
@@ -330,7 +121,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
                           f"colony alone costs that many evaluations)")
     problem = tuning_problem(loop_name, controller, cfg, robot)
     space = problem.space
-    ckpt = _checkpoint_path(out)
+    ckpt = checkpoint_path(out)
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
 
@@ -338,22 +129,13 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     history = {"cycle": [], "evaluations": [], "best_cost": [], "best_point": []}
     wall_before = 0.0
     if resume:
-        if ckpt is None or not ckpt.is_file():
-            raise TuningError(f"{ckpt}: no checkpoint to resume from (run without resume first)")
-        state = json.loads(ckpt.read_text())
-        expect = {"format": CHECKPOINT_FORMAT, "loop": loop_name, "controller": controller, "optimizer": optimizer,
-                  "seed": seed, "config": cfg.text}
-        for key, want in expect.items():
-            if state.get(key) != want:
-                shown = "(another config)" if key == "config" else repr(state.get(key))
-                raise TuningError(f"{ckpt}: {key} = {shown}: expected {want!r} to resume this run"
-                                  if key != "config" else f"{ckpt}: made with another tuning config than "
-                                                          f"{cfg.source}: expected the same config to resume")
-        opt = _OPTIMIZER_CLASSES[optimizer].from_state(state["optimizer_state"])
+        state = read_checkpoint(ckpt, {"loop": loop_name, "controller": controller, "optimizer": optimizer,
+                                       "seed": seed, "config": cfg.text}, cfg.source)
+        opt = OPTIMIZER_CLASSES[optimizer].from_state(state["optimizer_state"])
         history = state["history"]
         wall_before = float(state["wall_time"])
     else:
-        opt = _OPTIMIZER_CLASSES[optimizer].create(space.dim, space.default_point, seed, cfg)
+        opt = OPTIMIZER_CLASSES[optimizer].create(space.dim, space.default_point, seed, cfg)
 
     live = {"x": opt.best_x, "f": opt.best_f}
     bar = None
@@ -383,11 +165,10 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     def save_checkpoint():
         if ckpt is None:
             return
-        state = {"format": CHECKPOINT_FORMAT, "loop": loop_name, "controller": controller, "optimizer": optimizer,
-                 "seed": seed, "budget": budget, "config": cfg.text, "config_source": cfg.source,
-                 "wall_time": wall_before + time.perf_counter() - t_start, "history": history,
-                 "optimizer_state": opt.state_dict()}
-        _write_atomic(ckpt, json.dumps(state))
+        write_checkpoint(ckpt, {"loop": loop_name, "controller": controller, "optimizer": optimizer, "seed": seed,
+                                "budget": budget, "config": cfg.text, "config_source": cfg.source,
+                                "wall_time": wall_before + time.perf_counter() - t_start, "history": history,
+                                "optimizer_state": opt.state_dict()})
 
     interrupted = False
     try:
@@ -435,7 +216,7 @@ def _write_outputs(out: Path, result: TuningResult, default_terms: dict, cfg: Tu
               f"(default gains: {result.default_cost:.6g}); channels {', '.join(space.channels)} tuned, "
               f"the others at their defaults\n")
     gains_path = out / "gains.toml"
-    _write_atomic(gains_path, header + result.gains.to_toml())
+    write_atomic(gains_path, header + result.gains.to_toml())
     n_eval = result.evaluations
     info = {
         "loop": result.loop, "controller": result.controller, "optimizer": result.optimizer, "seed": result.seed,
@@ -459,93 +240,8 @@ def _write_outputs(out: Path, result: TuningResult, default_terms: dict, cfg: Tu
         "config": cfg.text,
     }
     json_path = out / "tuning.json"
-    _write_atomic(json_path, json.dumps(info, indent=2, allow_nan=False, default=float))
+    write_atomic(json_path, json.dumps(info, indent=2, allow_nan=False, default=float))
     return [gains_path, json_path] + (tuning_figures(result, out) if plots else [])
-
-
-# ------------------------------------------------------------------------------------------------------------------
-# figures
-
-
-def tuning_figures(result: TuningResult, out) -> list[Path]:
-    """``convergence.png`` (Fig. 5), ``parameters.png`` (Fig. 6), ``responses.png`` (Fig. 4) into ``out``."""
-    from matplotlib.figure import Figure
-
-    out = Path(out)
-    problem, space = result.problem, result.problem.space
-    paths = []
-    h = result.history
-    title = f"{result.loop} loop, {result.controller}, {result.optimizer}, seed {result.seed}"
-
-    fig = Figure(figsize=(7, 4))
-    ax = fig.subplots()
-    ax.step(h["evaluations"], h["best_cost"], where="post", lw=1.5, label=f"{result.optimizer} best")
-    ax.axhline(result.default_cost, color="k", ls="--", lw=1, label="default gains")
-    ax.set_xlabel("closed-loop evaluations")
-    ax.set_ylabel("best cost F (Eq. 41)")
-    ax.set_yscale("log")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend()
-    ax.set_title(f"Convergence: {title}", fontsize=10)
-    fig.tight_layout()
-    paths.append(out / "convergence.png")
-    fig.savefig(paths[-1], dpi=110)
-
-    per = result.best_values_per_cycle()
-    keys = ("wo", "wc", "b0") if result.controller == "ladrc" else ("kp", "ki", "kd")
-    units = {"wo": "rad/s", "wc": "rad/s", "b0": "", "kp": "", "ki": "", "kd": ""}
-    fig = Figure(figsize=(10, 2.4 * len(space.channels)))
-    axes = fig.subplots(len(space.channels), len(keys), squeeze=False, sharex=True)
-    for r, c in enumerate(space.channels):
-        for k, key in enumerate(keys):
-            a = axes[r, k]
-            a.plot(h["cycle"], per[f"{c}.{key}"], lw=1.3)
-            a.axhline(getattr(problem.defaults.channels[c], key), color="k", ls="--", lw=0.8)
-            a.set_ylabel(f"{c} {key} {units[key]}".strip(), fontsize=9)
-            a.grid(alpha=0.3)
-    for a in axes[-1]:
-        a.set_xlabel("cycle")
-    fig.suptitle(f"Best gains per cycle (dashed: default): {title}", fontsize=10)
-    fig.tight_layout()
-    paths.append(out / "parameters.png")
-    fig.savefig(paths[-1], dpi=110)
-
-    paths.append(step_response_figure(problem, {"default": problem.defaults, "tuned": result.gains},
-                                      out / "responses.png", title))
-    return paths
-
-
-def step_response_figure(problem: TuningProblem, gain_sets: dict, path, title: str = "", fig=None):
-    """The loop's step responses (Fig. 4) for each of ``gain_sets`` (``{label: CascadeGains}``)."""
-    from matplotlib.figure import Figure
-
-    from ..scenario.metrics import tracked_reference
-
-    chans = LOOPS[problem.loop_name]
-    deg = problem.loop_name != "position"
-    scale = 180.0 / math.pi if deg else 1.0
-    own = fig is None
-    fig = fig or Figure(figsize=(8, 2.2 * len(chans)))
-    axes = fig.subplots(len(chans), 1, sharex=True, squeeze=False)[:, 0]
-    for k, (label, g) in enumerate(gain_sets.items()):
-        res = problem.simulate(g)
-        ref = tracked_reference(res)
-        for a, c in zip(axes, chans):
-            i = ("x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2").index(c)
-            if k == 0:
-                a.plot(res.t, ref[:, i] * scale, "k--", lw=1, label="reference")
-            a.plot(res.t, res.q[:, i] * scale, lw=1.3, label=label)
-    for a, c in zip(axes, chans):
-        a.set_ylabel(f"{c} [{'deg' if deg else 'm'}]")
-        a.grid(alpha=0.3)
-        a.legend(fontsize=8, loc="best")
-    axes[-1].set_xlabel("t [s]")
-    fig.suptitle(f"Step responses: {title}", fontsize=10)
-    fig.tight_layout()
-    if own and path is not None:
-        fig.savefig(path, dpi=110)
-    return Path(path) if path is not None else fig
-
 
 # ------------------------------------------------------------------------------------------------------------------
 # benchmark
