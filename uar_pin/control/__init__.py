@@ -1,5 +1,6 @@
 """The controllers: the discrete LESO (``leso``, Eqs. 25-31), gains and their defaults (``gains``),
-the multi-rate cascade of Fig. 3 with LADRC and PID channels (``cascade``), the saturating rotor
+the multi-rate cascade of Fig. 3 with LADRC and PID channels (``cascade``) and its loop-update
+rule (``schedule``), the saturating rotor
 allocation (``allocation``, Eq. 20 inverted) and the sampled-loop stability analysis
 (``stability``, Section 4.1).
 
@@ -12,4 +13,5 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "CHANNELS": ".gains", "CascadeGains": ".gains", "GainsError": ".gains", "LadrcGains": ".gains",
     "PidGains": ".gains", "default_gains": ".gains", "load_gains": ".gains",
     "Cascade": ".cascade", "CascadeOptions": ".cascade", "Allocator": ".allocation", "allocator": ".allocation",
+    "LoopSchedule": ".schedule",
 })

@@ -60,6 +60,7 @@ from ..dynamics.kinematics import body_rate_matrix, body_rate_matrix_inverse
 from ..core.ops import clip, maximum
 from .gains import CHANNELS, LOOPS, CascadeGains, GainsError
 from .leso import discrete_gain, leso_update
+from .schedule import LoopSchedule
 
 __all__ = ["CascadeOptions", "Cascade", "N_OBS", "N_GAIN", "N_PARAM"]
 
@@ -158,9 +159,9 @@ class Cascade:
     params: ca.Function | None = field(repr=False, default=None)
 
     def case_index(self, counter):
-        """Which of :attr:`cases` runs at this counter value: 0 position + attitude, 1 attitude, 2 hold."""
-        div = self.options.attitude_divider
-        return ca.if_else(counter < 0.5, 0, ca.if_else(ca.fmod(counter, div) < 0.5, 1, 2))
+        """Which of :attr:`cases` runs at this counter value: 0 position + attitude, 1 attitude, 2 hold
+        (the rule of :class:`~uar_pin.control.schedule.LoopSchedule`, a CasADi expression)."""
+        return LoopSchedule.of(self.options).case_index(counter)
 
     @property
     def n_state(self) -> int:
@@ -329,8 +330,8 @@ class Cascade:
         xm = ca.MX.sym("xc", idx["counter"].stop)
         ym, rm, hm, pm = ca.MX.sym("y", 8), ca.MX.sym("r", 24), ca.MX.sym("horizontal"), ca.MX.sym("p", N_PARAM)
         counter = xm[idx["counter"].start]
-        which = ca.if_else(counter < 0.5, 0, ca.if_else(ca.fmod(counter, options.attitude_divider) < 0.5, 1, 2))
-        outs = switch(which, xm, ym, rm, hm, pm)   # the same selection as case_index
+        which = LoopSchedule.of(options).case_index(counter)
+        outs = switch(which, xm, ym, rm, hm, pm)
         step = ca.Function("cascade_step", [xm, ym, rm, hm, pm], outs, ["xc", "y", "r", "horizontal", "p"],
                            ["xc_next", "thrust_cmd", "arm_torque", "saturated"])
         return Cascade(robot=robot, options=options, allocator=alloc, init=init, step=step, index=idx, cases=cases,
