@@ -61,9 +61,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..control.cascade import N_GAIN, N_OBS, N_PARAM, Cascade, CascadeOptions
-from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains
-from ..robot.model import Robot, load_robot
+from ...control.cascade import N_GAIN, N_OBS, N_PARAM, Cascade, CascadeOptions
+from ...control.gains import CHANNELS, CascadeGains, GainsError, default_gains
+from ...robot.model import Robot, load_robot
 
 __all__ = ["write_embedded", "embedded_functions", "write_trace", "RoundingModel", "rounding_ensemble",
            "STATUS_BITS", "FAULT_MASK", "CASE_SHIFT", "PRECISIONS", "DT_TOLERANCE", "TARGETS", "SOURCES",
@@ -637,7 +637,7 @@ def write_embedded(out_dir: str | Path, robot: Robot | None = None, kind: str = 
     layout = "\n".join(f"#define UAR_CTRL_XC_{name.upper()} {sl.start}   /* {sl.stop - sl.start} entries */"
                        for name, sl in idx.items())
     status = "\n".join(f"#define UAR_CTRL_{name} 0x{bit:04x}u" for name, bit in STATUS_BITS.items())
-    from .. import __version__
+    from ... import __version__
     values = {
         "KIND": kind, "PRECISION": precision, "VERSION": __version__, "CASADI": ca.__version__,
         "PHASH": hashlib.sha256(np.asarray(p, dtype="<f8").tobytes()).hexdigest()[:16],
@@ -664,7 +664,7 @@ def write_embedded(out_dir: str | Path, robot: Robot | None = None, kind: str = 
 # ---------------------------------------------------------------------------------------------------------------
 # trace replay (tests, target runs)
 
-HARNESS_DIR = Path(__file__).resolve().parents[2] / "codegen" / "embedded"
+HARNESS_DIR = Path(__file__).resolve().parent / "harness"
 
 
 def write_trace(out_dir: str | Path, y0, Y, R, H, DT) -> list[Path]:
