@@ -3,8 +3,9 @@
 A busy closed-loop run (position steps, Table 4's arm moves, a roll torque disturbance, measurement and input
 noise, the position loop switched off at the end) is recorded with :class:`ClosedLoop`; the Python controller
 (``cascade.step``, CasADi) is evaluated again over the recorded measurements, references and horizontal flags
-to give the reference outputs; ``uar_pin.export.embedded.write_trace`` writes the run as C data and
-``codegen/embedded/harness.c`` replays it through the generated library.
+to give the reference outputs; ``uar_pin.export.embedded.write_trace`` writes the run as C data and the
+package's harness (``uar_pin/export/embedded/harness/harness.c``, copied out of the package data with
+``copy_harness``) replays it through the generated library.
 
 * **double** (host, and Cortex-M7 under QEMU): relative 1e-9 as ``assert_rel`` (measured: 0 on the host; the
   target differs from the host only where newlib's sin/cos/tan differ from glibc's in the last bit).
@@ -49,8 +50,8 @@ import uar_pin
 from uar_pin.sim.closedloop import ClosedLoop, W_INDEX
 from uar_pin.control import GainsError, default_gains
 from uar_pin.control.cascade import Cascade, CascadeOptions
-from uar_pin.export.embedded import (CASE_SHIFT, HARNESS_DIR, STATUS_BITS, TARGETS, embedded_functions, rounding_ensemble,
-                              write_embedded, write_trace)
+from uar_pin.export.embedded import (CASE_SHIFT, STATUS_BITS, TARGETS, copy_harness, embedded_functions,
+                                     rounding_ensemble, write_embedded, write_trace)
 from uar_pin.sim.plant import NX
 from uar_pin.scenario.trajectory import table4_joint_references
 
@@ -144,10 +145,11 @@ def library(kind: str, precision: str) -> Path:
 
 @functools.lru_cache(maxsize=None)
 def harness(kind: str, precision: str, target: str = "host", sanitize: bool = False) -> Path:
-    """Build the library and the harness once per session (make -f codegen/embedded/harness.mk)."""
+    """Build the library and the harness once per session (make -f harness.mk, copied from the package data)."""
     lib = library(kind, precision)
     out = lib / (f"harness-{target}" + ("-san" if sanitize else ""))
-    args = ["make", "-s", "-j2", "-f", HARNESS_DIR / "harness.mk", f"LIB={lib}", f"TRACE={scenario(kind)['trace']}",
+    makefile = copy_harness(out / "src")
+    args = ["make", "-s", "-j2", "-f", makefile, f"LIB={lib}", f"TRACE={scenario(kind)['trace']}",
             f"OUT={out}", f"TARGET={target}"]
     if target == "host":
         args.append(f"HOSTCC={shutil.which('gcc') or 'cc'}")

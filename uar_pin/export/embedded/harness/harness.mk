@@ -1,6 +1,9 @@
 # Build the trace-replay harness (and the footprint program) against a library written by uar_pin.export.embedded.
 #
-#   make -f codegen/embedded/harness.mk LIB=build/emb TRACE=build/trace OUT=build/h [TARGET=host|cortex-m7|cortex-m4f]
+# DIR: this file's folder -- package data (uar_pin.export.embedded.HARNESS_DIR), or a copy made by
+# uar_pin.export.embedded.copy_harness(DIR); it finds harness.c, startup.c, mps2.ld, minimal.c next to itself.
+#
+#   make -f DIR/harness.mk LIB=build/emb TRACE=build/trace OUT=build/h [TARGET=host|cortex-m7|cortex-m4f]
 #        [SANITIZE=1]   host only: -fsanitize=address,undefined, every report fatal
 #
 # host:   OUT/harness             run: OUT/harness replay | faults | bench N
