@@ -21,6 +21,7 @@ import numpy as np
 
 from ...control.cascade import N_GAIN, N_OBS, N_PARAM, Cascade, CascadeOptions
 from ...control.gains import CHANNELS, CascadeGains, GainsError, default_gains
+from ...control.kinds import controller_kind
 from ...control.schedule import CASES, LoopSchedule
 from ...robot.model import Robot, load_robot
 from .postprocess import postprocess
@@ -76,9 +77,8 @@ def _real_literal(value: float, precision: str) -> str:
 def _gains_source(cascade: Cascade, gains: CascadeGains, p: np.ndarray, precision: str, kind: str) -> str:
     o = cascade.options
     G = gains.matrix()
-    names = ("wo, wc, b0, (unused)" if kind == "ladrc" else "kp, ki, kd, tf")
-    der = ("Lc1, Lc2, Lc3 (discrete observer gain for the loop's period)" if kind == "ladrc"
-           else "tf/(tf+h), 1/(tf+h), (unused) (derivative filter)")
+    law = controller_kind(kind)
+    names, der = law.gain_names_doc, law.derived_doc
     lit = lambda v: _real_literal(v, precision)  # noqa: E731
     rows = []
     for i, c in enumerate(CHANNELS):
@@ -86,7 +86,7 @@ def _gains_source(cascade: Cascade, gains: CascadeGains, p: np.ndarray, precisio
     prow = []
     for i, c in enumerate(CHANNELS):
         prow.append(f"        {', '.join(lit(v) for v in p[N_GAIN * i:N_GAIN * (i + 1)])},   /* {c}: {names} */")
-    base = 8 * N_GAIN
+    base = len(CHANNELS) * N_GAIN
     for i, c in enumerate(CHANNELS):
         prow.append(f"        {', '.join(lit(v) for v in p[base + 3 * i:base + 3 * (i + 1)])},   /* {c}: {der} */")
     return "\n".join([
@@ -121,7 +121,8 @@ def write_embedded(out_dir: str | Path, robot: Robot | None = None, kind: str = 
         Output folder (created); a build folder, git-ignored.
     robot : Robot, optional
         The nominal model (default: the packaged robot, Euler root).
-    kind : {"ladrc", "pid"}
+    kind : str
+        A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`).
     gains : CascadeGains, optional
         Default: :func:`uar_pin.control.default_gains` for ``robot`` and ``kind``.
     precision : {"double", "float"}
@@ -138,8 +139,7 @@ def write_embedded(out_dir: str | Path, robot: Robot | None = None, kind: str = 
     """
     if precision not in PRECISIONS:
         raise ValueError(f"precision = {precision!r}: expected one of {PRECISIONS}")
-    if kind not in ("ladrc", "pid"):
-        raise GainsError(f"kind = {kind!r}: expected 'ladrc' or 'pid'")
+    law = controller_kind(kind)
     robot = robot or load_robot()
     base = options or CascadeOptions()
     opts = CascadeOptions(kind=kind, dt=base.dt, attitude_divider=base.attitude_divider,
@@ -183,12 +183,10 @@ def write_embedded(out_dir: str | Path, robot: Robot | None = None, kind: str = 
         "KIND": kind, "PRECISION": precision, "VERSION": __version__, "CASADI": ca.__version__,
         "PHASH": hashlib.sha256(np.asarray(p, dtype="<f8").tobytes()).hexdigest()[:16],
         "REAL": precision, "IS_FLOAT": int(precision == "float"),
-        "OBS_DOC": "[z1, z2, z3] = [y, dy/dt, f] (LADRC)" if kind == "ladrc" else "[integral, filtered derivative, "
-                                                                                  "last y] (PID)",
-        "GAIN_DOC": "wo, wc (rad/s), b0, unused (LADRC)" if kind == "ladrc" else "kp, ki, kd, tf (PID)",
+        "OBS_DOC": law.state_doc, "GAIN_DOC": law.gain_doc,
         "DT_MS": f"{opts.dt * 1e3:g}", "DT_TOL": f"{DT_TOLERANCE:g}", "DT_LIT": repr(float(opts.dt)),
         "DT_TOL_LIT": repr(DT_TOLERANCE), "ATT_DIV": opts.attitude_divider, "POS_DIV": opts.position_divider,
-        "NOBS": 8 * N_OBS, "NP": N_PARAM, "NXC": cascade.n_state, "XC_LAYOUT": layout, "STATUS_BITS": status,
+        "NOBS": len(CHANNELS) * N_OBS, "NP": N_PARAM, "NXC": cascade.n_state, "XC_LAYOUT": layout, "STATUS_BITS": status,
         "FAULT_MASK": f"{FAULT_MASK:02X}", "CASE_SHIFT": CASE_SHIFT, **sizes, **dims, "R_DOC": r_doc,
         "ARCH_M7": TARGETS["cortex-m7"], "ARCH_M4F": TARGETS["cortex-m4f"],
         "WARN_FLOAT": " -Wfloat-conversion" if precision == "float" else "",
