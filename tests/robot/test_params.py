@@ -38,7 +38,7 @@ def _edit(tmp_path, old: str, new: str):
      r"body\.inertia = \[0\.072, 0\.069, 0\.5\]: expected principal moments obeying the triangle inequality"),
     (r"^inertia = \[7\.2e-2, 6\.9e-2, 1\.1e-2\]", "inertia = [7.2e-2, 6.9e-2]",
      r"body\.inertia = \[0\.072, 0\.069\]: expected a list of 3 numbers \(kg m\^2\)"),
-    (r"^arm_length = 0\.275", "arm_lenght = 0.275", r"\[rotors\] has unknown key 'arm_lenght'"),
+    (r"^arm_length = 0\.275", "arm_lenght = 0.275", r"rotors\.arm_lenght = 0\.275: unknown key: expected one of \['arm_length', "),
     (r"^thrust_max = 15\.0", "thrust_max = 5.0", r"rotors\.thrust_max = 5\.0: expected more than the hover thrust"),
     (r"^spin = \[1, -1, 1, -1, 1, -1\]", "spin = [1, 1, 1, -1, 1, -1]", r"rotors\.spin = .*yaw-balanced"),
     (r"^lower_deg = -60\.0", "lower_deg = 20.0", r"arm\.link1\.lower_deg = 20\.0: expected less than arm\.link1\.upper_deg"),

@@ -221,10 +221,14 @@ class Checker:
                 self.error_at(f"[{f'{inner}.{key}' if inner else key}]: unknown {section}: expected one of {allowed}")
             self.error_at(f"{self.name(where, key)} = {value!r}: unknown {unknown}: expected one of {allowed}")
         for key in required:
-            if key not in table:
-                expected = missing(key) if missing else f"all of {required}"
-                self.error_at(f"{self.name(where, key)} is missing: expected {expected}")
+            self.present(table, key, where, missing(key) if missing else f"all of {required}")
         return table
+
+    def present(self, table: dict, key: str, where: str = "", expected: str = "a value") -> Any:
+        """``table[key]``, or ``SOURCE: where.key is missing: expected EXPECTED``."""
+        if key not in table:
+            self.error_at(f"{self.name(where, key)} is missing: expected {expected}")
+        return table[key]
 
     def table(self, key: str, value: Any, expected: str | None = None) -> dict:
         """``value`` if it is a table, else ``key = value: expected a table [key]``."""
@@ -292,23 +296,23 @@ class Checker:
             self.fail(key, value, expected or range_phrase(lo, hi, lo_open, hi_open, inf=inf))
         return float(value)
 
-    def vector(self, key: str, value: Any, size: int, *, integer: bool = False, unit: str = "",
-               expected: str | None = None) -> tuple:
-        """``value`` as a tuple if it is a list of ``size`` finite numbers (integers when ``integer``).
+    def vector(self, key: str, value: Any, size: int, *, integer: bool = False, lo: float | None = None,
+               lo_open: bool = False, unit: str = "", expected: str | None = None) -> tuple:
+        """``value`` as a tuple if it is a list of ``size`` finite numbers (integers when ``integer``; beyond ``lo``).
 
         ``unit`` is added to the message (``a list of 3 numbers (kg m^2)``). A list of the wrong length
-        is "a list of N numbers", one with a bad entry "a list of N finite numbers" (or "integers").
+        is "a list of N numbers", one with a bad entry "a list of N finite numbers" (or "integers",
+        "numbers > 0"). An integer entry may be written ``1.0``.
         """
         suffix = f" ({unit})" if unit else ""
         if not isinstance(value, list) or len(value) != size:
             self.fail(key, value, expected or f"a list of {size} {'integers' if integer else 'numbers'}{suffix}")
-        if integer:
-            if not all(isinstance(x, int) and not isinstance(x, bool) for x in value):
-                self.fail(key, value, expected or f"a list of {size} integers{suffix}")
-            return tuple(int(x) for x in value)
-        if not all(_is_number(x) and math.isfinite(x) for x in value):
-            self.fail(key, value, expected or f"a list of {size} finite numbers{suffix}")
-        return tuple(float(x) for x in value)
+        if not all(_is_number(x) and math.isfinite(x) and (not integer or x == int(x)) for x in value):
+            what = "integers" if integer else "finite numbers"
+            self.fail(key, value, expected or f"a list of {size} {what}{suffix}")
+        if lo is not None and not all(x > lo or (x == lo and not lo_open) for x in value):
+            self.fail(key, value, expected or f"a list of {size} numbers {'>' if lo_open else '>='} {_g(lo)}{suffix}")
+        return tuple(int(x) for x in value) if integer else tuple(float(x) for x in value)
 
     def interval(self, key: str, value: Any, *, lo: float | None = None, lo_open: bool = False,
                  names: tuple[str, str] = ("low", "high"), noun: str = "numbers") -> tuple[float, float]:

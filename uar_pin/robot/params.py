@@ -17,13 +17,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
 
+from ..core.config import Checker, range_phrase, read_toml
 from ..core.errors import UarError
+
 __all__ = [
     "ParameterError",
     "BodyParams",
@@ -60,24 +61,16 @@ def check_inertia(diag) -> str | None:
     return None
 
 
-def _param(unit: str, doc: str, check: Callable[[Any], str | None] | None = None, shape: int | None = None):
-    return field(metadata={"unit": unit, "doc": doc, "check": check, "shape": shape})
+def _param(unit: str, doc: str, check: Callable[[Any], str | None] | None = None, shape: int | None = None,
+           lo: float | None = None, lo_open: bool = False, hi: float | None = None):
+    """A parameter field: unit, meaning, the range ``lo``/``hi`` it lies in and any physical ``check``."""
+    return field(metadata={"unit": unit, "doc": doc, "check": check, "shape": shape, "lo": lo, "lo_open": lo_open,
+                           "hi": hi})
 
 
-def _positive(x):
-    return None if x > 0.0 else "a value > 0"
-
-
-def _non_negative(x):
-    return None if x >= 0.0 else "a value >= 0"
-
-
-def _all_positive(xs):
-    return None if all(x > 0.0 for x in xs) else "all values > 0"
-
-
-def _unit_fraction(x):
-    return None if 0.0 <= x <= 1.0 else "a value in [0, 1]"
+_positive = {"lo": 0.0, "lo_open": True}     # the range of a value > 0
+_non_negative = {"lo": 0.0}
+_unit_fraction = {"lo": 0.0, "hi": 1.0}
 
 
 def _spins(xs):
@@ -89,43 +82,43 @@ def _spins(xs):
 class BodyParams:
     """The hexarotor hub (Table 1)."""
 
-    mass: float = _param("kg", "hub mass, Table 1", _positive)
+    mass: float = _param("kg", "hub mass, Table 1", **_positive)
     inertia: tuple[float, float, float] = _param(
         "kg m^2", "(Ixx, Iyy, Izz) about the CoM in body axes, Table 1", check_inertia, 3)
-    size: tuple[float, float, float] = _param("m", "box drawn for the hub (visual only)", _all_positive, 3)
+    size: tuple[float, float, float] = _param("m", "box drawn for the hub (visual only)", shape=3, **_positive)
 
 
 @dataclass(frozen=True)
 class RotorParams:
     """Rotor geometry and actuator limits (not in the paper; see DESIGN.md)."""
 
-    arm_length: float = _param("m", "l of Eq. 20: rotor centre to body centre", _positive)
+    arm_length: float = _param("m", "l of Eq. 20: rotor centre to body centre", **_positive)
     height: float = _param("m", "rotor plane above the body CoM")
     spin: tuple[int, int, int, int, int, int] = _param(
         "1", "sign of each rotor's drag moment about body z (Eq. 20: + for 1,3,5)", _spins, 6)
-    thrust_coefficient: float = _param("N/(rad/s)^2", "k_f in f = k_f w^2", _positive)
-    drag_to_thrust: float = _param("m", "k_m/k_f: drag moment per newton of thrust", _positive)
-    thrust_min: float = _param("N", "least thrust of one rotor", _non_negative)
-    thrust_max: float = _param("N", "greatest thrust of one rotor", _positive)
-    motor_time_constant: float = _param("s", "first-order motor lag", _non_negative)
-    prop_radius: float = _param("m", "propeller radius (visual only)", _positive)
+    thrust_coefficient: float = _param("N/(rad/s)^2", "k_f in f = k_f w^2", **_positive)
+    drag_to_thrust: float = _param("m", "k_m/k_f: drag moment per newton of thrust", **_positive)
+    thrust_min: float = _param("N", "least thrust of one rotor", **_non_negative)
+    thrust_max: float = _param("N", "greatest thrust of one rotor", **_positive)
+    motor_time_constant: float = _param("s", "first-order motor lag", **_non_negative)
+    prop_radius: float = _param("m", "propeller radius (visual only)", **_positive)
 
 
 @dataclass(frozen=True)
 class LinkParams:
     """One arm link: Table 1 inertia, Table 2 standard DH row, joint limits."""
 
-    mass: float = _param("kg", "link mass, Table 1", _positive)
+    mass: float = _param("kg", "link mass, Table 1", **_positive)
     inertia: tuple[float, float, float] = _param(
         "kg m^2", "(Ixx, Iyy, Izz) about the link CoM in DH frame i axes, Table 1", check_inertia, 3)
-    dh_a: float = _param("m", "DH link length a_i, Table 2", _non_negative)
+    dh_a: float = _param("m", "DH link length a_i, Table 2", **_non_negative)
     dh_alpha_deg: float = _param("deg", "DH link twist alpha_i, Table 2")
     dh_d: float = _param("m", "DH link offset d_i, Table 2")
-    com_fraction: float = _param("1", "CoM position from joint i (0) to joint i+1 (1)", _unit_fraction)
+    com_fraction: float = _param("1", "CoM position from joint i (0) to joint i+1 (1)", **_unit_fraction)
     lower_deg: float = _param("deg", "joint lower limit, Table 2")
     upper_deg: float = _param("deg", "joint upper limit, Table 2")
-    effort: float = _param("N m", "joint torque limit", _positive)
-    velocity: float = _param("rad/s", "joint speed limit", _positive)
+    effort: float = _param("N m", "joint torque limit", **_positive)
+    velocity: float = _param("rad/s", "joint speed limit", **_positive)
 
     @property
     def lower(self) -> float:
@@ -149,11 +142,11 @@ class ArmParams:
 
     base_position: tuple[float, float, float] = _param("m", "DH frame 0 origin in body axes", shape=3)
     base_rpy_deg: tuple[float, float, float] = _param("deg", "DH frame 0 orientation (URDF roll, pitch, yaw)", shape=3)
-    link_radius: float = _param("m", "cylinder drawn for the links (visual only)", _positive)
-    limit_stiffness: float = _param("N m/rad", "joint-limit spring acting beyond a limit", _non_negative)
-    limit_damping: float = _param("N m s/rad", "joint-limit damper acting beyond a limit", _non_negative)
-    link1: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 1", "check": None, "shape": None})
-    link2: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 2", "check": None, "shape": None})
+    link_radius: float = _param("m", "cylinder drawn for the links (visual only)", **_positive)
+    limit_stiffness: float = _param("N m/rad", "joint-limit spring acting beyond a limit", **_non_negative)
+    limit_damping: float = _param("N m s/rad", "joint-limit damper acting beyond a limit", **_non_negative)
+    link1: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 1"})
+    link2: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 2"})
 
     @property
     def links(self) -> tuple[LinkParams, LinkParams]:
@@ -164,12 +157,12 @@ class ArmParams:
 class VehicleParams:
     """Everything the model needs that a URDF cannot say, plus what the URDF is generated from."""
 
-    gravity: float = _param("m/s^2", "gravitational acceleration (Eq. 15)", _positive)
-    body: BodyParams = field(default=None, metadata={"unit": "", "doc": "hub", "check": None, "shape": None})
-    rotors: RotorParams = field(default=None, metadata={"unit": "", "doc": "rotors", "check": None, "shape": None})
-    arm: ArmParams = field(default=None, metadata={"unit": "", "doc": "arm", "check": None, "shape": None})
+    gravity: float = _param("m/s^2", "gravitational acceleration (Eq. 15)", **_positive)
+    body: BodyParams = field(default=None, metadata={"unit": "", "doc": "hub"})
+    rotors: RotorParams = field(default=None, metadata={"unit": "", "doc": "rotors"})
+    arm: ArmParams = field(default=None, metadata={"unit": "", "doc": "arm"})
     source: str = field(default="<memory>", compare=False,
-                        metadata={"unit": "", "doc": "file read", "check": None, "shape": None, "internal": True})
+                        metadata={"unit": "", "doc": "file read", "internal": True})
 
     @property
     def total_mass(self) -> float:
@@ -177,49 +170,34 @@ class VehicleParams:
         return self.body.mass + sum(link.mass for link in self.arm.links)
 
 
-def _build(cls, table: dict, where: str, path: str):
-    if not isinstance(table, dict):
-        raise ParameterError(f"{path}: {where} = {table!r}: expected a table of keys")
-    fields = [f for f in dataclasses.fields(cls) if not f.metadata.get("internal")]
-    names = {f.name for f in fields}
-    unknown = sorted(set(table) - names)
-    if unknown:
-        raise ParameterError(
-            f"{path}: [{where}] has unknown key {unknown[0]!r}: expected one of {sorted(names)}")
+def _build(cls, table: dict, where: str, chk: Checker):
+    """``cls`` from its table ``where`` (``""``: the file), every key known, present and valid."""
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+    chk.keys(chk.table(where, table), fields, where)
     values = {}
-    for f in fields:
-        key = f"{where}.{f.name}" if where else f.name
-        if f.name not in table:
-            raise ParameterError(f"{path}: {key} is missing: expected {f.metadata['doc']} ({f.metadata['unit']})")
-        raw = table[f.name]
-        sub = _SUBTABLES.get((cls, f.name))
-        values[f.name] = _build(sub, raw, key, path) if sub else _coerce(raw, f, key, path)
+    for name, f in fields.items():
+        raw = chk.present(table, name, where, f"{f.metadata['doc']} ({f.metadata['unit']})")
+        key = chk.name(where, name)
+        sub = _SUBTABLES.get((cls, name))
+        values[name] = _build(sub, raw, key, chk) if sub else _coerce(raw, f, key, chk)
     return cls(**values)
 
 
-def _coerce(raw, f, key: str, path: str):
-    unit = f.metadata["unit"]
-    shape = f.metadata["shape"]
-    is_int = f.type.startswith("tuple[int") if isinstance(f.type, str) else False
-
-    def number(x):
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-            raise ParameterError(f"{path}: {key} = {raw!r}: expected a finite number ({unit})")
-        if is_int and x != int(x):
-            raise ParameterError(f"{path}: {key} = {raw!r}: expected integers")
-        return int(x) if is_int else float(x)
-
-    if shape is None:
-        value = number(raw)
+def _coerce(raw, f, key: str, chk: Checker):
+    """One field's value: a finite number or a list of ``shape`` of them, in its range, passing its check."""
+    m = f.metadata
+    unit = m["unit"]
+    if m["shape"] is None:
+        value = chk.number(key, raw, expected=f"a finite number ({unit})")
+        if m["lo"] is not None or m["hi"] is not None:
+            chk.number(key, raw, lo=m["lo"], lo_open=m["lo_open"], hi=m["hi"],
+                       expected=range_phrase(m["lo"], m["hi"], m["lo_open"], noun="a value") + f" ({unit})")
     else:
-        if not isinstance(raw, list) or len(raw) != shape:
-            raise ParameterError(f"{path}: {key} = {raw!r}: expected a list of {shape} numbers ({unit})")
-        value = tuple(number(x) for x in raw)
-    check = f.metadata["check"]
-    if check is not None:
-        problem = check(value)
-        if problem:
-            raise ParameterError(f"{path}: {key} = {raw!r}: expected {problem} ({unit})")
+        is_int = isinstance(f.type, str) and f.type.startswith("tuple[int")
+        value = chk.vector(key, raw, m["shape"], integer=is_int, lo=m["lo"], lo_open=m["lo_open"], unit=unit)
+    problem = m["check"](value) if m["check"] is not None else None
+    if problem:
+        chk.fail(key, raw, f"{problem} ({unit})")
     return value
 
 
@@ -268,19 +246,9 @@ def load_params(path: str | Path | None = None) -> VehicleParams:
     ParameterError
         Unreadable file, bad TOML, or a missing, unknown or invalid field.
     """
-    if path is None:
-        text, name = DEFAULT_PARAMS_PATH.read_text(), "uar_params.toml (packaged)"
-    else:
-        name = str(path)
-        try:
-            text = Path(path).read_text()
-        except OSError as exc:
-            raise ParameterError(f"{name}: cannot read the parameter file: {exc.strerror}") from None
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{name}: not valid TOML: {exc}") from None
-    params = _build(VehicleParams, table, "", name)
+    name = "uar_params.toml (packaged)" if path is None else str(path)
+    table = read_toml(DEFAULT_PARAMS_PATH if path is None else path, "parameter file", ParameterError, name)
+    params = _build(VehicleParams, table, "", Checker(ParameterError, name))
     params = dataclasses.replace(params, source=name)
     _cross_checks(params, name)
     return params
