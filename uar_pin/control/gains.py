@@ -35,13 +35,12 @@ derivative filter at ``10 wc`` -- a fair, not a detuned, baseline.
 
 from __future__ import annotations
 
-import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
+from ..core.config import Checker, read_toml
 from ..core.errors import UarError
 __all__ = ["CHANNELS", "LOOPS", "GainsError", "LadrcGains", "PidGains", "CascadeGains", "default_gains",
            "load_gains", "nominal_b0", "DEFAULT_WC", "DEFAULT_WO_RATIO"]
@@ -57,10 +56,11 @@ class GainsError(UarError):
     """An invalid gain value or gains file; the message names file, key, value and expectation."""
 
 
+_POSITIVE = "a finite number > 0"    # every gain
+
+
 def _check_positive(where: str, name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise GainsError(f"{where}{name} = {value!r}: expected a finite number > 0")
-    return float(value)
+    return Checker(GainsError, "").number(f"{where}{name}", value, lo=0.0, lo_open=True, expected=_POSITIVE)
 
 
 @dataclass(frozen=True)
@@ -175,34 +175,21 @@ def load_gains(path: str | Path, robot=None) -> CascadeGains:
     Channels left out of the file take the defaults for ``robot`` (when given).
     """
     name = str(path)
-    try:
-        table = tomllib.loads(Path(path).read_text())
-    except OSError as exc:
-        raise GainsError(f"{name}: cannot read the gains file: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise GainsError(f"{name}: not valid TOML: {exc}") from None
-    kind = table.pop("kind", None)
-    if kind not in ("ladrc", "pid"):
-        raise GainsError(f"{name}: kind = {kind!r}: expected 'ladrc' or 'pid'")
+    chk = Checker(GainsError, name)
+    table = read_toml(path, "gains file", GainsError)
+    kind = chk.choice("kind", table.pop("kind", None), ("ladrc", "pid"), "'ladrc' or 'pid'")
     cls = LadrcGains if kind == "ladrc" else PidGains
     keys = [f.name for f in fields(cls)]
     base = default_gains(robot, kind).channels if robot is not None else {}
     channels = dict(base)
+    chk.keys(table, CHANNELS, section="channel")
     for channel, values in table.items():
-        if channel not in CHANNELS:
-            raise GainsError(f"{name}: [{channel}]: unknown channel: expected one of {CHANNELS}")
-        if not isinstance(values, dict):
-            raise GainsError(f"{name}: {channel} = {values!r}: expected a table [{channel}]")
-        unknown = sorted(set(values) - set(keys))
-        if unknown:
-            raise GainsError(f"{name}: [{channel}] {unknown[0]} = {values[unknown[0]]!r}: unknown key for "
-                             f"{kind}: expected {keys}")
+        where = f"[{channel}]"
+        chk.keys(chk.table(channel, values), keys, where, unknown=f"key for {kind}")
         merged = {**(vars(base[channel]) if channel in base else {}), **values}
-        absent = [k for k in keys if k not in merged]
-        if absent:
-            raise GainsError(f"{name}: [{channel}] has no {absent[0]}: expected all of {keys}")
-        channels[channel] = cls(**{k: merged[k] for k in keys}).validated(f"{name}: [{channel}] ")
+        channels[channel] = cls(**{k: chk.number(chk.name(where, k), chk.present(merged, k, where, f"all of {keys}"),
+                                                 lo=0.0, lo_open=True, expected=_POSITIVE) for k in keys})
     missing = [c for c in CHANNELS if c not in channels]
     if missing:
-        raise GainsError(f"{name}: no gains for channels {missing}: expected all of {CHANNELS}")
+        chk.error_at(f"no gains for channels {missing}: expected all of {CHANNELS}")
     return CascadeGains(kind, channels)
