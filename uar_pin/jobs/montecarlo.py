@@ -30,11 +30,11 @@ import dataclasses
 import json
 import math
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from ..core.config import Checker, parse_toml, read_toml
 from ..core.errors import UarError
 from .mission import CRITERIA, evaluate_mission, mission_scenario
 from ..scenario.spec import Gust, build_inputs, check_gains
@@ -55,43 +55,37 @@ gust_duration = [0.5, 2.0]   # s, uniform
 batch = 4                    # trials per compiled batch
 '''
 
-_KEYS = {"mission": "str", "seed": "int", "mass_scale": "range", "inertia_scale": "range", "payload_mass": "range",
-         "gusts": "int", "gust_force": "nonneg", "gust_duration": "range", "batch": "int"}
-
-
 class McError(UarError):
     """An invalid Monte-Carlo config; the message names file, key, value and expectation."""
 
 
 def load_mc_config(path: str | Path | None = None) -> dict:
-    """The campaign settings: the defaults of :data:`MC_CONFIG`, updated from ``path``'s ``[montecarlo]``."""
-    defaults = tomllib.loads(MC_CONFIG)["montecarlo"]
+    """The campaign settings: the defaults of :data:`MC_CONFIG`, updated from ``path``'s ``[montecarlo]``.
+
+    Raises
+    ------
+    McError
+        Unreadable file or bad TOML, a section other than ``[montecarlo]``, an unknown key, or a bad value
+        (ranges are ``[low, high]`` with ``0 <= low <= high``; counts are integers; the gust force a number >= 0).
+    """
+    defaults = parse_toml(MC_CONFIG, "<built-in>", McError)["montecarlo"]
     if path is None:
         return dict(defaults, source="<built-in>")
-    try:
-        table = tomllib.loads(Path(path).read_text())
-    except OSError as exc:
-        raise McError(f"{path}: cannot read the Monte-Carlo config: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise McError(f"{path}: not valid TOML: {exc}") from None
-    if set(table) != {"montecarlo"}:
-        raise McError(f"{path}: sections {sorted(table)}: expected only [montecarlo]")
-    given = table["montecarlo"]
+    chk = Checker(McError, str(path))
+    table = chk.keys(read_toml(path, "Monte-Carlo config", McError), ["montecarlo"], required=["montecarlo"],
+                     missing=lambda _: "a [montecarlo] section")
+    given = chk.keys(chk.table("montecarlo", table["montecarlo"]), defaults, "[montecarlo]")
     out = dict(defaults, source=str(path))
     for key, raw in given.items():
-        if key not in _KEYS:
-            raise McError(f"{path}: [montecarlo] {key} = {raw!r}: unknown key: expected one of {sorted(_KEYS)}")
-        kind = _KEYS[key]
-        ok = {"str": isinstance(raw, str),
-              "int": isinstance(raw, int) and not isinstance(raw, bool) and raw >= (1 if key == "batch" else 0),
-              "nonneg": isinstance(raw, (int, float)) and not isinstance(raw, bool) and raw >= 0,
-              "range": isinstance(raw, list) and len(raw) == 2 and all(isinstance(x, (int, float)) for x in raw)
-              and 0 <= raw[0] <= raw[1]}[kind]
-        if not ok:
-            expected = {"str": "a string", "int": "an integer >= " + ("1" if key == "batch" else "0"),
-                        "nonneg": "a number >= 0", "range": "[low, high] with 0 <= low <= high"}[kind]
-            raise McError(f"{path}: montecarlo.{key} = {raw!r}: expected {expected}")
-        out[key] = raw
+        name = f"montecarlo.{key}"
+        if key == "mission":
+            out[key] = chk.string(name, raw)
+        elif key in ("seed", "gusts", "batch"):
+            out[key] = chk.integer(name, raw, lo=1 if key == "batch" else 0)
+        elif key == "gust_force":
+            out[key] = chk.number(name, raw, lo=0.0)
+        else:                                   # mass_scale, inertia_scale, payload_mass, gust_duration
+            out[key] = list(chk.interval(name, raw, lo=0.0))
     if out["mission"] and not Path(out["mission"]).is_absolute():
         out["mission"] = str(Path(path).parent / out["mission"])
     return out
