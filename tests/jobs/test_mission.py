@@ -36,7 +36,7 @@ def test_mission_config_is_a_scenario():
     assert scn.duration == 50.0 and scn.payload_mass == 0.3 and scn.mission is not None
     assert [j.time for j in scn.joints] == [5.0, 13.0, 21.0, 27.0, 50.0]                # Table 4
     t = np.array([5.0, 13.0, 21.0, 27.0, 50.0])
-    from uar_pin.scenario.spec import reference_signals
+    from uar_pin.scenario.inputs import reference_signals
     ref, _, _ = reference_signals(scn, t)
     np.testing.assert_allclose(ref[:, 6:8], table4_joint_references(t), atol=1e-12)
 

@@ -37,7 +37,8 @@ import numpy as np
 from ..core.config import Checker, parse_toml, read_toml
 from ..core.errors import UarError
 from .mission import CRITERIA, evaluate_mission, mission_scenario
-from ..scenario.spec import Gust, build_inputs, check_gains
+from ..scenario.inputs import build_inputs
+from ..scenario.spec import Gust, check_gains
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "run_campaign", "wilson"]
 

@@ -1,6 +1,6 @@
-"""Scenarios: the scenario file and its validation (``spec``), reference trajectories
-(``trajectory``: Table 4 cubics, minimum-jerk moves), running one on the closed loop (``run``),
-metrics (``metrics``: RMSE, ITAE, settling, overshoot) and figures (``figures``).
+"""Scenarios: the scenario file and its validation (``spec``), its closed-loop inputs (``inputs``),
+reference trajectories (``trajectory``: Table 4 cubics, minimum-jerk moves), running one on the
+closed loop (``run``), metrics (``metrics``: RMSE, ITAE, settling, overshoot) and figures (``figures``).
 
 May import: ``uar_pin.sim`` and everything below it.
 """

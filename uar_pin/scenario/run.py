@@ -11,7 +11,8 @@ from ..sim.closedloop import ClosedLoop, ClosedLoopResult
 from .metrics import scenario_metrics, tracked_reference
 from ..robot.model import load_robot
 from ..sim.plant import PlantOptions
-from .spec import Scenario, build_inputs, check_gains
+from .inputs import build_inputs
+from .spec import Scenario, check_gains
 
 __all__ = ["run_scenario", "write_outputs"]
 

@@ -1,0 +1,84 @@
+"""Scenario -> closed-loop inputs: the reference signals and the input matrix of one scenario.
+
+A :class:`~uar_pin.scenario.spec.Scenario` (a validated file) becomes, on the
+time grid ``t = k dt``, the references with their analytic rates and
+accelerations (:func:`reference_signals`) and the rows ``W`` the compiled
+closed loop reads (:func:`build_inputs`): references, disturbances ``tau_D``
+(Eq. 10), wind and gusts, the payload schedule, the true vehicle's scales and
+the seeded noise sequences.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control.gains import CHANNELS
+from .spec import Scenario
+
+__all__ = ["reference_signals", "build_inputs"]
+
+
+def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reference, its rate and its acceleration (each (n, 8)) at times ``t``.
+
+    Initial pose, then minimum-jerk waypoints, cubic joint knots, and steps
+    (a step has zero rate: no feed-forward kick). The rates and accelerations
+    are the analytic derivatives of the moves, for the controllers' feed-forward.
+    """
+    from .trajectory import cubic_through, minimum_jerk
+
+    ref = np.tile(scn.q0(), (len(t), 1))
+    rate, accel = np.zeros_like(ref), np.zeros_like(ref)
+    if scn.position_hold == "xyz":
+        ref[:, 4:6] = 0.0                      # pitch and roll: offsets on the position loop's commands
+    current = {c: ref[0, CHANNELS.index(c)] for c in ("x", "y", "z", "yaw")}
+    for w in scn.waypoints:
+        for c, target in w.targets:
+            i = CHANNELS.index(c)
+            later = t >= w.time
+            move = (t[later], w.time, w.time + w.duration, current[c], target)
+            ref[later, i] = minimum_jerk(*move)
+            rate[later, i] = minimum_jerk(*move, order=1)
+            accel[later, i] = minimum_jerk(*move, order=2)
+            current[c] = target
+    if scn.joints:
+        times = [j.time for j in scn.joints]
+        knots = np.array([[j.eps1, j.eps2] for j in scn.joints])
+        ref[:, 6:8] = cubic_through(t, times, knots)
+        rate[:, 6:8] = cubic_through(t, times, knots, order=1)
+        accel[:, 6:8] = cubic_through(t, times, knots, order=2)
+    for s in sorted(scn.steps, key=lambda s: s.time):
+        i = CHANNELS.index(s.channel)
+        later = t >= s.time
+        ref[later, i] = s.value
+        rate[later, i] = accel[later, i] = 0.0
+    return ref, rate, accel
+
+
+def build_inputs(scn: Scenario, loop) -> tuple[np.ndarray, np.ndarray]:
+    """Time grid (n,) and closed-loop inputs (n, NW) of a scenario (:mod:`uar_pin.closedloop`)."""
+    from ..sim.closedloop import W_INDEX
+    from ..sim.rollout import payload_schedule
+
+    n = scn.n_steps
+    t = np.arange(n) * scn.dt
+    ref, ref_rate, ref_accel = reference_signals(scn, t)
+    wind = np.tile(np.asarray(scn.wind, dtype=float), (n, 1))
+    for gust in scn.gusts:
+        wind[(t >= gust.time) & (t < gust.time + gust.duration)] += gust.force
+    tau_D = np.zeros((n, 8))
+    for d in scn.disturbances:
+        tau_D[(t >= d.time) & (t < d.time + d.duration), CHANNELS.index(d.channel)] += d.value
+    rng = np.random.default_rng(scn.seed)
+    noise_in = np.zeros((n, 6))
+    noise_in[:, 0:4] = rng.normal(0.0, math.sqrt(scn.input_variance), (n, 4))
+    noise_in[:, 4:6] = rng.normal(0.0, math.sqrt(scn.arm_input_variance), (n, 2))
+    noise_meas = rng.normal(0.0, scn.measurement_std, (n, 8))
+    W = loop.inputs(n, reference=ref, reference_rate=ref_rate, reference_accel=ref_accel, tau_D=tau_D, wind=wind,
+                    payload_mass=payload_schedule(t, scn.payload_mass, scn.grasp_time, scn.release_time),
+                    mass_scale=scn.mass_scale, inertia_scale=scn.inertia_scale, input_noise=noise_in,
+                    measurement_noise=noise_meas, horizontal=1.0 if scn.position_hold == "xyz" else 0.0)
+    assert W.shape[1] == W_INDEX["horizontal"].stop
+    return t, W
