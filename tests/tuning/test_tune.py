@@ -1,4 +1,4 @@
-"""Tuning (uar_pin.tuning.run, uar_pin.tuning.cost, uar_pin.tuning.colony): cost, config errors, ABC and CMA-ES, reproducibility, resume.
+"""Tuning (uar_pin.tuning.run, uar_pin.tuning.config, uar_pin.tuning.cost, uar_pin.tuning.colony): cost, config errors, ABC and CMA-ES, reproducibility, resume.
 
 Kept small: a 2 s attitude scenario (two steps) and budgets of 40-120
 closed-loop evaluations per run, a few hundred in all.
@@ -14,7 +14,8 @@ import pytest
 
 from uar_pin.tuning.colony import ArtificialBeeColony
 from uar_pin.control import LadrcGains, PidGains, default_gains, load_gains
-from uar_pin.tuning.cost import DEFAULT_CONFIG, TuningError, load_config, parse_config, print_config, tuning_problem
+from uar_pin.tuning.config import DEFAULT_CONFIG, TuningError, load_config, parse_config, print_config
+from uar_pin.tuning.cost import tuning_problem
 from uar_pin.tuning.run import run_tuning
 
 SMALL = """\

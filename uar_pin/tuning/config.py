@@ -1,65 +1,28 @@
-"""The tuning cost (Eq. 41), its config file and its search space, evaluated on batches of compiled rollouts.
+"""The tuning config: which steps each loop is tuned on, the Eq. 41 weights, the search box, the optimizers.
 
-**Cost.** For one gain set, on a loop's scenario (a sequence of reference
-steps on the loop's channels), summed over the steps ``k``, each on its own
-clock ``t' = t - t_k`` over its window ``[t_k, t_(k+1))`` (the last one until
-the scenario's end)::
-
-    F = sum_k  c1 int t'|e| dt'  +  c2 int u^2 dt'  +  c3 t_s  +  c4 o_s        (Eq. 41)
-
-* ``e``: tracking error of *every* channel of the loop (m or rad) -- a roll
-  step that upsets pitch pays for it;
-* ``u``: the input each of the loop's channels applied (``u_app`` of the
-  cascade: after saturation, N or N m) minus its hover value (the weight on
-  z), so that holding the vehicle up is not "effort";
-* ``t_s``: settling time of the stepped channel (s, until ``|e|`` stays within
-  ``band`` x the step size), ``o_s`` its overshoot (% of the step size), as in
-  :mod:`uar_pin.metrics`.
-
-The integrals are rectangle sums over the 1 ms states, as in
-:func:`uar_pin.metrics.channel_metrics`. A step that has not settled by the
-end of its window gets ``t_s`` = the window and ``unsettled_penalty`` on top.
-A rollout that leaves the plant's physical bounds (``first_bad >= 0``) costs
-``diverged_cost x (2 - t_div / duration)`` -- finite, and worse the earlier it
-diverged, so that an optimizer still sees a slope -- and every other cost is
-capped at ``diverged_cost``: a diverged gain set never beats one that flew.
-
-**Search space.** Each tuned channel contributes three coordinates, given in
-the config as factor ranges (:data:`DEFAULT_CONFIG`): LADRC ``wc`` (x the
-default ``wc``), ``wo_ratio`` (``wo / wc``) and ``b0`` (x the nominal
-``b0``); PID ``kp``, ``ki``, ``kd`` (x the bandwidth-matched default; the
-derivative filter ``tf`` stays at its default ``1 / (10 wc)``: it is a noise
-filter, not a performance knob, and tuning it without noise in the scenario
-would only push it to its bound). The optimizers see the unit cube ``[0, 1]^D``
-mapped *log-uniformly* onto the ranges (``value = lo (hi / lo)^u``): gains are
-scale parameters, and a factor of 2 up should be as far as a factor of 2 down.
-Gains are tuned per channel (pitch and roll have different inertias, yaw
-another bandwidth), not shared per loop; the other loops keep their defaults.
+:data:`DEFAULT_CONFIG` (printed by ``uar tune --print-config``) holds every
+key with its unit and meaning; a user's file needs only the keys it changes and
+is read over the defaults by :func:`load_config` / :func:`parse_config` into a
+frozen :class:`TuningConfig`. Unknown keys, wrong types and impossible values
+are refused with one line naming the file, the key, the value and what was
+expected (:mod:`uar_pin.core.config`). The cost itself and the search space are
+in :mod:`uar_pin.tuning.cost`.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
+from ..control.gains import CHANNELS, LOOPS
+from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
-from ..control.gains import (
-    CHANNELS,
-    DEFAULT_WO_RATIO,
-    LOOPS,
-    CascadeGains,
-    LadrcGains,
-    PidGains,
-    default_gains,
-)
 from ..scenario.spec import Step
 
-__all__ = ["TuningError", "DEFAULT_CONFIG", "TuningConfig", "LoopConfig", "TuneStep", "parse_config",
-           "load_config", "print_config", "SearchSpace", "TuningProblem", "tuning_problem"]
+__all__ = ["TuningError", "DEFAULT_CONFIG", "BOX_KEYS", "TuningConfig", "LoopConfig", "TuneStep", "parse_config",
+           "load_config", "print_config"]
 
 
 class TuningError(UarError):
@@ -232,78 +195,57 @@ class TuningConfig:
     loops: dict = field(default_factory=dict)
 
 
-_DEFAULT_TABLE = tomllib.loads(DEFAULT_CONFIG)
+_DEFAULT_TABLE = parse_toml(DEFAULT_CONFIG, "<default tuning config>", TuningError)
 _LOOP_KEYS = ("channels", "duration", "position_hold", "c1", "c2", "c3", "c4", "measurement_std",
               "input_variance", "noise_seed", "ladrc", "pid", "steps")
 
 
-def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
-
-
-class _Checker:
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, value, expected: str):
-        raise TuningError(f"{self.source}: {key} = {value!r}: expected {expected}")
-
-    def number(self, key, value, lo=None, lo_open=False, hi=None, hi_open=False, what="a finite number"):
-        if not _is_number(value) or not math.isfinite(value):
-            self.fail(key, value, what)
-        v = float(value)
-        if lo is not None and (v < lo or (lo_open and v == lo)):
-            self.fail(key, value, what)
-        if hi is not None and (v > hi or (hi_open and v == hi)):
-            self.fail(key, value, what)
-        return v
-
-    def integer(self, key, value, lo, what):
-        if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-            self.fail(key, value, what)
-        return int(value)
-
-    def table(self, key, value, allowed):
-        if not isinstance(value, dict):
-            self.fail(key, value, f"a table [{key}]")
-        unknown = sorted(set(value) - set(allowed))
-        if unknown:
-            self.fail(f"{key}.{unknown[0]}", value[unknown[0]], f"a known key: one of {list(allowed)}")
-        return value
-
-
 def parse_config(text: str | None = None, source: str = "<tuning config>") -> TuningConfig:
-    """Validate tuning-config TOML ``text`` over the defaults (``None``: the defaults); errors name ``source``."""
+    """Validate tuning-config TOML ``text`` over the defaults (``None``: the defaults); errors name ``source``.
+
+    Parameters
+    ----------
+    text : str, optional
+        TOML in the layout of :data:`DEFAULT_CONFIG`; only the keys it changes are needed.
+    source : str
+        The file's name, first in every message.
+
+    Returns
+    -------
+    TuningConfig
+
+    Raises
+    ------
+    TuningError
+        Bad TOML, an unknown section or key, or a bad value.
+    """
     text = DEFAULT_CONFIG if text is None else text
-    chk = _Checker(source)
-    try:
-        user = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise TuningError(f"{source}: not valid TOML: {exc}") from None
+    chk = Checker(TuningError, source)
+    user = parse_toml(text, source, TuningError)
     sections = ("cost", "abc", "cmaes", *LOOPS)
-    unknown = sorted(set(user) - set(sections))
-    if unknown:
-        hint = " (an unknown loop)" if isinstance(user[unknown[0]], dict) else ""
-        raise TuningError(f"{source}: [{unknown[0]}]: unknown section{hint}: expected one of {list(sections)}")
+    chk.keys(user, sections, section="section (an unknown loop)")
     merged = {}
     for sec in sections:
-        given = user.get(sec, {})
-        allowed = _LOOP_KEYS if sec in LOOPS else tuple(_DEFAULT_TABLE[sec])
-        chk.table(sec, given, allowed)
+        given = chk.table(sec, user.get(sec, {}))
+        chk.keys(given, _LOOP_KEYS if sec in LOOPS else tuple(_DEFAULT_TABLE[sec]), sec)
         merged[sec] = {**_DEFAULT_TABLE[sec], **given}
 
     cost, abc, cma = merged["cost"], merged["abc"], merged["cmaes"]
-    band = chk.number("cost.band", cost["band"], 0.0, True, 1.0, True, "a fraction in (0, 1)")
-    unsettled = chk.number("cost.unsettled_penalty", cost["unsettled_penalty"], 0.0, what="a number >= 0")
-    diverged = chk.number("cost.diverged_cost", cost["diverged_cost"], 0.0, True, what="a finite number > 0")
-    sn = chk.integer("abc.food_sources", abc["food_sources"], 2, "an integer >= 2 (a neighbour needs a partner)")
-    limit = chk.integer("abc.limit", abc["limit"], 1, "an integer >= 1")
-    if not isinstance(abc["start_from_defaults"], bool):
-        chk.fail("abc.start_from_defaults", abc["start_from_defaults"], "true or false")
-    pop = chk.integer("cmaes.population", cma["population"], 0, "0 (the package's default) or an integer >= 2")
+    band = chk.number("cost.band", cost["band"], lo=0.0, lo_open=True, hi=1.0, hi_open=True,
+                      expected="a fraction in (0, 1)")
+    unsettled = chk.number("cost.unsettled_penalty", cost["unsettled_penalty"], lo=0.0)
+    diverged = chk.number("cost.diverged_cost", cost["diverged_cost"], lo=0.0, lo_open=True,
+                          expected="a finite number > 0")
+    sn = chk.integer("abc.food_sources", abc["food_sources"], lo=2,
+                     expected="an integer >= 2 (a neighbour needs a partner)")
+    limit = chk.integer("abc.limit", abc["limit"], lo=1)
+    start_from_defaults = chk.boolean("abc.start_from_defaults", abc["start_from_defaults"])
+    population = "0 (the package's default) or an integer >= 2"
+    pop = chk.integer("cmaes.population", cma["population"], lo=0, expected=population)
     if pop == 1:
-        chk.fail("cmaes.population", pop, "0 (the package's default) or an integer >= 2")
-    sigma = chk.number("cmaes.sigma", cma["sigma"], 0.0, True, 1.0, False, "a fraction of the box in (0, 1]")
+        chk.fail("cmaes.population", pop, population)
+    sigma = chk.number("cmaes.sigma", cma["sigma"], lo=0.0, lo_open=True, hi=1.0,
+                       expected="a fraction of the box in (0, 1]")
 
     loops = {}
     for name, chans in LOOPS.items():
@@ -317,48 +259,29 @@ def parse_config(text: str | None = None, source: str = "<tuning config>") -> Tu
                 chk.fail(f"{k}.channels", given, f"channels of the {name} loop: {list(chans)} ({c!r} is not one)")
         if len(set(given)) != len(given):
             chk.fail(f"{k}.channels", given, "each channel once")
-        duration = chk.number(f"{k}.duration", sec["duration"], 0.0, True, 600.0, False,
-                              "a duration in (0, 600] s")
-        if sec["position_hold"] not in ("xyz", "z"):
-            chk.fail(f"{k}.position_hold", sec["position_hold"], "'xyz' or 'z'")
-        weights = tuple(chk.number(f"{k}.{c}", sec[c], 0.0, what="a weight >= 0 (finite)")
+        duration = chk.number(f"{k}.duration", sec["duration"], lo=0.0, lo_open=True, hi=600.0,
+                              expected="a duration in (0, 600] s")
+        hold = chk.choice(f"{k}.position_hold", sec["position_hold"], ("xyz", "z"), expected="'xyz' or 'z'")
+        weights = tuple(chk.number(f"{k}.{c}", sec[c], lo=0.0, expected="a weight >= 0 (finite)")
                         for c in ("c1", "c2", "c3", "c4"))
-        mstd = chk.number(f"{k}.measurement_std", sec["measurement_std"], 0.0, what="a number >= 0")
-        ivar = chk.number(f"{k}.input_variance", sec["input_variance"], 0.0, what="a number >= 0")
-        nseed = chk.integer(f"{k}.noise_seed", sec["noise_seed"], 0, "an integer >= 0")
+        mstd = chk.number(f"{k}.measurement_std", sec["measurement_std"], lo=0.0)
+        ivar = chk.number(f"{k}.input_variance", sec["input_variance"], lo=0.0)
+        nseed = chk.integer(f"{k}.noise_seed", sec["noise_seed"], lo=0)
         box = {}
         for kind, keys in BOX_KEYS.items():
-            table = {**_DEFAULT_TABLE[name][kind], **chk.table(f"{k}.{kind}", sec[kind], keys)}
-            box[kind] = {}
-            for key in keys:
-                b = table[key]
-                where = f"{k}.{kind}.{key}"
-                if (not isinstance(b, list) or len(b) != 2 or not all(_is_number(x) and math.isfinite(x) and x > 0
-                                                                      for x in b)):
-                    chk.fail(where, b, "[lower, upper]: two finite factors > 0")
-                if b[0] > b[1]:
-                    chk.fail(where, b, f"lower <= upper ({b[0]!r} > {b[1]!r})")
-                box[kind][key] = (float(b[0]), float(b[1]))
-        raw_steps = sec["steps"]
-        if not isinstance(raw_steps, list) or not raw_steps:
-            chk.fail(f"{k}.steps", raw_steps, f"at least one [[{k}.steps]] table")
+            given_box = chk.keys(chk.table(f"{k}.{kind}", sec[kind]), keys, f"{k}.{kind}")
+            table = {**_DEFAULT_TABLE[name][kind], **given_box}
+            box[kind] = {key: chk.interval(f"{k}.{kind}.{key}", table[key], lo=0.0, lo_open=True,
+                                           names=("lower", "upper"), noun="factors") for key in keys}
         steps = []
-        for i, st in enumerate(raw_steps):
+        for i, st in enumerate(chk.tables(f"{k}.steps", sec["steps"], nonempty=True)):
             where = f"{k}.steps[{i}]"
-            if not isinstance(st, dict):
-                chk.fail(where, st, "a table with channel, time, value")
-            unknown = sorted(set(st) - {"channel", "time", "value"})
-            if unknown:
-                chk.fail(f"{where}.{unknown[0]}", st[unknown[0]], "a known key: channel, time, value")
-            missing = [key for key in ("channel", "time", "value") if key not in st]
-            if missing:
-                raise TuningError(f"{source}: {where} has no {missing[0]}: expected channel, time and value")
-            if st["channel"] not in chans:
-                chk.fail(f"{where}.channel", st["channel"], f"one of the {name} loop's channels {list(chans)}")
-            t = chk.number(f"{where}.time", st["time"], 0.0, False, duration, True,
-                           f"a time in [0, {k}.duration = {duration:g}) s")
-            v = chk.number(f"{where}.value", st["value"])
-            steps.append(TuneStep(st["channel"], t, v))
+            chk.keys(st, ("channel", "time", "value"), where, required=("channel", "time", "value"))
+            channel = chk.choice(f"{where}.channel", st["channel"], chans,
+                                 expected=f"one of the {name} loop's channels {list(chans)}")
+            t = chk.number(f"{where}.time", st["time"], lo=0.0, hi=duration, hi_open=True,
+                           expected=f"a time in [0, {k}.duration = {duration:g}) s")
+            steps.append(TuneStep(channel, t, chk.number(f"{where}.value", st["value"])))
         times = [s.time for s in steps]
         if sorted(times) != times or len(set(times)) != len(times):
             chk.fail(f"{k}.steps", times, "strictly increasing times (one step at a time, in order)")
@@ -369,11 +292,11 @@ def parse_config(text: str | None = None, source: str = "<tuning config>") -> Tu
                 chk.fail(f"{k}.steps[{i}].value", s.value, f"a change of {s.channel}'s reference (it is already "
                                                            f"{ref[j]:g} before the step)")
             ref[j] = s.value
-        loops[name] = LoopConfig(name=name, channels=tuple(given), duration=duration,
-                                 position_hold=sec["position_hold"], weights=weights, measurement_std=mstd,
-                                 input_variance=ivar, noise_seed=nseed, box=box, steps=tuple(steps))
+        loops[name] = LoopConfig(name=name, channels=tuple(given), duration=duration, position_hold=hold,
+                                 weights=weights, measurement_std=mstd, input_variance=ivar, noise_seed=nseed,
+                                 box=box, steps=tuple(steps))
     return TuningConfig(source=source, text=text, band=band, unsettled_penalty=unsettled, diverged_cost=diverged,
-                        food_sources=sn, limit=limit, start_from_defaults=abc["start_from_defaults"],
+                        food_sources=sn, limit=limit, start_from_defaults=start_from_defaults,
                         cmaes_population=pop, cmaes_sigma=sigma, loops=loops)
 
 
@@ -381,12 +304,7 @@ def load_config(path: str | Path | None) -> TuningConfig:
     """Read and validate a tuning config file (``None``: the defaults)."""
     if path is None:
         return parse_config(None, "<default tuning config>")
-    try:
-        text = Path(path).read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
-        raise TuningError(f"{path}: cannot read the tuning config: {reason}") from None
-    return parse_config(text, str(path))
+    return parse_config(read_text(path, "tuning config", TuningError), str(path))
 
 
 def _initial_reference() -> np.ndarray:
@@ -394,284 +312,3 @@ def _initial_reference() -> np.ndarray:
     q = np.zeros(8)
     q[2] = 1.0
     return q
-
-
-# ------------------------------------------------------------------------------------------------------------------
-# search space
-
-
-class SearchSpace:
-    """Unit cube ``[0, 1]^D`` <-> gain sets of the tuned channels (log-uniform factor ranges, module docstring).
-
-    Parameters
-    ----------
-    defaults : CascadeGains
-        The built-in gains: the reference of every factor, and the gains of every channel not tuned.
-    channels : tuple of str
-        Tuned channels.
-    box : dict
-        ``{key: (lo, hi)}`` factor ranges (:data:`BOX_KEYS` of the controller kind).
-    """
-
-    def __init__(self, defaults: CascadeGains, channels: tuple, box: dict):
-        self.defaults = defaults
-        self.kind = defaults.kind
-        self.channels = tuple(channels)
-        self.keys = BOX_KEYS[self.kind]
-        self.names = [f"{c}.{k}" for c in self.channels for k in self.keys]
-        self.factor_lo = np.array([box[k][0] for c in self.channels for k in self.keys])
-        self.factor_hi = np.array([box[k][1] for c in self.channels for k in self.keys])
-        self._log_lo = np.log(self.factor_lo)
-        self._log_span = np.log(self.factor_hi) - self._log_lo
-        self.dim = len(self.names)
-        self.default_factors = np.array([self._default_factor(c, k) for c in self.channels for k in self.keys])
-
-    def _default_factor(self, channel: str, key: str) -> float:
-        g = self.defaults.channels[channel]
-        if key == "wo_ratio":
-            return g.wo / g.wc
-        return 1.0
-
-    def factors(self, u: np.ndarray) -> np.ndarray:
-        """Factors (D,) of a point ``u`` of the unit cube (clipped to it)."""
-        u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-        return np.exp(self._log_lo + u * self._log_span)
-
-    def point(self, factors: np.ndarray) -> np.ndarray:
-        """Unit-cube point of ``factors`` (clipped to the box)."""
-        f = np.clip(np.asarray(factors, dtype=float), self.factor_lo, self.factor_hi)
-        span = np.where(self._log_span > 0, self._log_span, 1.0)
-        return np.where(self._log_span > 0, (np.log(f) - self._log_lo) / span, 0.0)
-
-    @property
-    def default_point(self) -> np.ndarray:
-        """The default gains in the cube (clipped into the box when a default lies outside it)."""
-        return self.point(self.default_factors)
-
-    def gains(self, u: np.ndarray) -> CascadeGains:
-        """The full cascade gains of point ``u``: tuned channels from ``u``, every other channel at its default."""
-        f = self.factors(u).reshape(len(self.channels), len(self.keys))
-        changes = {}
-        for c, fc in zip(self.channels, f):
-            d = self.defaults.channels[c]
-            if self.kind == "ladrc":
-                wc = fc[0] * d.wc
-                changes[c] = LadrcGains(wo=fc[1] * wc, wc=wc, b0=fc[2] * d.b0)
-            else:
-                changes[c] = PidGains(kp=fc[0] * d.kp, ki=fc[1] * d.ki, kd=fc[2] * d.kd, tf=d.tf)
-        return self.defaults.with_channels(**changes)
-
-    def values(self, u: np.ndarray) -> dict:
-        """The tuned gains of point ``u`` in their own units: ``{channel: {wo, wc, b0} or {kp, ki, kd, tf}}``."""
-        g = self.gains(u)
-        return {c: {k: float(v) for k, v in vars(g.channels[c]).items()} for c in self.channels}
-
-    def bounds(self) -> dict:
-        """The box in the gains' own units, per channel: ``{channel: {gain: [lo, hi]}}``, and as factors."""
-        out = {}
-        for c in self.channels:
-            d = self.defaults.channels[c]
-            lo = dict(zip(self.keys, self.factor_lo[[self.names.index(f"{c}.{k}") for k in self.keys]]))
-            hi = dict(zip(self.keys, self.factor_hi[[self.names.index(f"{c}.{k}") for k in self.keys]]))
-            if self.kind == "ladrc":
-                out[c] = {"wc": [lo["wc"] * d.wc, hi["wc"] * d.wc],
-                          "wo": [lo["wo_ratio"] * lo["wc"] * d.wc, hi["wo_ratio"] * hi["wc"] * d.wc],
-                          "b0": [lo["b0"] * d.b0, hi["b0"] * d.b0]}
-            else:
-                out[c] = {k: [lo[k] * getattr(d, k), hi[k] * getattr(d, k)] for k in self.keys}
-                out[c]["tf"] = [d.tf, d.tf]
-            out[c]["factors"] = {k: [float(lo[k]), float(hi[k])] for k in self.keys}
-            out[c] = {k: ([float(x) for x in v] if isinstance(v, list) else v) for k, v in out[c].items()}
-        return out
-
-
-# ------------------------------------------------------------------------------------------------------------------
-# the problem: scenario + cost on the compiled closed loop
-
-
-class TuningProblem:
-    """One loop's tuning problem: scenario inputs, search space and the batched cost on the compiled closed loop.
-
-    Build with :func:`tuning_problem`. :meth:`evaluate` takes a batch of
-    unit-cube points and returns their costs, running the rollouts as
-    batches of compiled closed loops on all cores (``engine.run_batch``).
-    """
-
-    # every state of every rollout of one batch call is kept: below glibc's largest mmap threshold (32 MB) the
-    # buffer comes back from the heap on the next call instead of being page-faulted in anew (~2x slower)
-    MAX_CHUNK_BYTES = 24e6
-
-    def __init__(self, loop, config: TuningConfig, loop_name: str, robot):
-        if loop_name not in LOOPS:
-            raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
-        self.loop = loop
-        self.config = config
-        self.loop_name = loop_name
-        self.lc = config.loops[loop_name]
-        self.kind = loop.kind
-        self.robot = robot
-        self.defaults = default_gains(robot, self.kind)
-        self.space = SearchSpace(self.defaults, self.lc.channels, self.lc.box[self.kind])
-        self.dt = loop.dt
-        self.n = int(round(self.lc.duration / self.dt))
-        self.t = np.arange(self.n + 1) * self.dt
-        self.W = self._inputs()
-        self.reference = np.vstack([self.W[:, 0:8], self.W[-1:, 0:8]])      # at each state's time (n + 1, 8)
-        self._xp0 = loop.plant.hover_state(1.0)
-        self._xp0[0:8] = _initial_reference()
-        self.cols = [CHANNELS.index(c) for c in LOOPS[loop_name]]       # every channel of the loop is scored
-        idx = loop.cascade.index
-        from ..sim.plant import NX
-        self._u_col = [NX + idx["u_app"].start + j for j in self.cols]
-        self._ref_att_col = NX + idx["ref_att"].start                      # pitch, roll commands of the position loop
-        self._windows = self._step_windows()
-        bytes_per = (self.n + 1) * loop.nx * 8
-        chunk = int(max(2, min(64, self.MAX_CHUNK_BYTES // bytes_per)))
-        self.chunk = chunk - chunk % 2
-        self._W_tiled = None
-
-    # -- scenario --------------------------------------------------------------------------------------------------
-    def _inputs(self) -> np.ndarray:
-        lc, n = self.lc, self.n
-        t = np.arange(n) * self.dt
-        ref = np.tile(_initial_reference(), (n, 1))
-        for s in lc.steps:
-            ref[t >= s.time - 1e-12, CHANNELS.index(s.channel)] = s.value
-        rng = np.random.default_rng(lc.noise_seed)
-        noise_in = np.zeros((n, 6))
-        noise_in[:, 0:4] = rng.normal(0.0, math.sqrt(lc.input_variance), (n, 4))
-        noise_meas = rng.normal(0.0, lc.measurement_std, (n, 8))
-        return self.loop.inputs(n, reference=ref, input_noise=noise_in, measurement_noise=noise_meas,
-                                horizontal=1.0 if lc.position_hold == "xyz" else 0.0)
-
-    def _step_windows(self):
-        out = []
-        ref = _initial_reference()
-        ends = [s.time for s in self.lc.steps[1:]] + [self.lc.duration]
-        for s, end in zip(self.lc.steps, ends):
-            i0 = int(np.searchsorted(self.t, s.time - 1e-12))
-            i1 = int(np.searchsorted(self.t, end - 1e-12)) if end < self.lc.duration else self.n + 1
-            j = CHANNELS.index(s.channel)
-            out.append({"channel": s.channel, "col": self.cols.index(j), "i0": i0, "i1": i1, "time": s.time,
-                        "target": s.value, "size": s.value - ref[j]})
-            ref[j] = s.value
-        return out
-
-    @property
-    def steps(self):
-        """The scenario's steps as :class:`uar_pin.scenario.Step` (for :func:`uar_pin.metrics.scenario_metrics`)."""
-        from ..scenario.spec import Step
-        return tuple(Step(s.channel, s.time, s.value) for s in self.lc.steps)
-
-    # -- evaluation ------------------------------------------------------------------------------------------------
-    def initial_state(self, gains: CascadeGains) -> np.ndarray:
-        return self.loop.initial_state(gains, self._xp0[0:8])
-
-    def _batch_inputs(self, m: int) -> np.ndarray:
-        if self._W_tiled is None:
-            self._W_tiled = np.ascontiguousarray(np.tile(self.W, (self.chunk, 1, 1)))
-        return self._W_tiled[:m]
-
-    def simulate_states(self, gain_sets: list) -> tuple[np.ndarray, np.ndarray]:
-        """Every state of the rollouts of ``gain_sets`` (list of :class:`CascadeGains`) in one batch call."""
-        X0 = np.stack([self.initial_state(g) for g in gain_sets])
-        P = np.stack([self.loop.parameters(g) for g in gain_sets])
-        return self.loop.engine.run_batch(X0, self._batch_inputs(len(gain_sets)), P, keep="all")
-
-    def evaluate(self, U: np.ndarray) -> np.ndarray:
-        """Costs (b,) of unit-cube points ``U`` (b, D): batches of compiled rollouts on all cores; always finite."""
-        U = np.atleast_2d(np.asarray(U, dtype=float))
-        out = np.empty(U.shape[0])
-        for a in range(0, U.shape[0], self.chunk):
-            gains = [self.space.gains(u) for u in U[a:a + self.chunk]]
-            states, bad = self.simulate_states(gains)
-            for i in range(len(gains)):
-                out[a + i] = self.cost_of_states(states[i], int(bad[i]))["cost"]
-        return out
-
-    def evaluate_gains(self, gains: CascadeGains) -> dict:
-        """Cost and its terms (:meth:`cost_of_states`) of one full gain set."""
-        states, bad = self.simulate_states([gains])
-        return self.cost_of_states(states[0], int(bad[0]))
-
-    def simulate(self, gains: CascadeGains):
-        """One rollout of the scenario with ``gains`` as a :class:`~uar_pin.closedloop.ClosedLoopResult`."""
-        return self.loop.run(self.initial_state(gains), self.W, gains)
-
-    def cost_of_states(self, X: np.ndarray, first_bad: int) -> dict:
-        """Eq. 41 on one rollout's states ``X`` (n + 1, nx): ``{"cost", "diverged", "steps": [terms per step]}``."""
-        cfg = self.config
-        T = self.lc.duration
-        if first_bad >= 0:
-            t_div = first_bad * self.dt
-            return {"cost": float(cfg.diverged_cost * (2.0 - min(t_div, T) / T)), "diverged": True,
-                    "diverged_at": float(t_div), "steps": []}
-        c1, c2, c3, c4 = self.lc.weights
-        q = np.ascontiguousarray(X[:, self.cols])
-        ref = np.ascontiguousarray(self.reference[:, self.cols])
-        if self.loop_name == "attitude":       # pitch and roll track the position loop's command plus the reference
-            for k, j in enumerate(self.cols):
-                if j in (4, 5):
-                    ref[:, k] = ref[:, k] + X[:, self._ref_att_col + (j - 4)]
-        u = np.ascontiguousarray(X[:, self._u_col])
-        u = u - u[0]
-        e = np.abs(ref - q)
-        total, terms = 0.0, []
-        for w in self._windows:
-            i0, i1 = w["i0"], w["i1"]
-            tw = self.t[i0:i1] - w["time"]
-            itae = float(np.sum(tw[:, None] * e[i0:i1]) * self.dt)
-            effort = float(np.sum(u[i0:i1] ** 2) * self.dt)
-            y = q[i0:i1, w["col"]]
-            size = w["size"]
-            outside = np.flatnonzero(np.abs(y - w["target"]) > cfg.band * abs(size))
-            settled = outside.size == 0 or outside[-1] < len(y) - 1
-            if outside.size == 0:
-                ts = 0.0
-            elif settled:
-                ts = float(tw[outside[-1] + 1])
-            else:
-                ts = float(len(y) * self.dt)
-            overshoot = float(max(0.0, float(np.max((y - w["target"]) * np.sign(size)))) / abs(size) * 100.0)
-            f = c1 * itae + c2 * effort + c3 * ts + c4 * overshoot + (0.0 if settled else cfg.unsettled_penalty)
-            terms.append({"channel": w["channel"], "time": w["time"], "itae": itae, "effort": effort,
-                          "settling_time": ts, "overshoot": overshoot, "settled": bool(settled), "cost": float(f)})
-            total += f
-        if not math.isfinite(total):
-            return {"cost": float(cfg.diverged_cost * 2.0), "diverged": True, "diverged_at": None, "steps": terms}
-        return {"cost": float(min(total, cfg.diverged_cost)), "diverged": False, "steps": terms}
-
-
-_LOOP_CACHE: dict = {}
-_ROBOT: list = []
-
-
-def _robot():
-    if not _ROBOT:
-        from ..robot.model import load_robot
-        _ROBOT.append(load_robot())
-    return _ROBOT[0]
-
-
-def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConfig | str | Path | None = None,
-                   robot=None) -> TuningProblem:
-    """The tuning problem of ``loop_name`` ("attitude", "position", "arm") for ``controller`` ("ladrc", "pid").
-
-    ``config``: a :class:`TuningConfig`, a path to a tuning TOML, or ``None`` for :data:`DEFAULT_CONFIG`.
-    The compiled closed loop is built once per process (and cached on disk).
-    """
-    if loop_name not in LOOPS:
-        raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
-    if controller not in ("ladrc", "pid"):
-        raise TuningError(f"controller = {controller!r}: expected 'ladrc' or 'pid'")
-    if not isinstance(config, TuningConfig):
-        config = load_config(config)
-    robot = robot or _robot()
-    key = (id(robot), controller)
-    if key not in _LOOP_CACHE:
-        from ..sim.closedloop import ClosedLoop
-        _LOOP_CACHE[key] = ClosedLoop(robot, controller)
-    return TuningProblem(_LOOP_CACHE[key], config, loop_name, robot)
-
-
-assert set(DEFAULT_WO_RATIO) == set(LOOPS)

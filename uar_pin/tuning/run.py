@@ -5,7 +5,7 @@ One job, :func:`run_tuning`::
     result = run_tuning("attitude", controller="ladrc", budget=8000, seed=0, out="runs/att")
 
 * the cost, its scenario and the search box come from a tuning config
-  (:data:`uar_pin.cost.DEFAULT_CONFIG`, printed by :func:`print_config`):
+  (:data:`uar_pin.tuning.config.DEFAULT_CONFIG`, printed by :func:`print_config`):
   steps on the loop's channels, Eq. 41 summed over them, a finite penalty for
   a diverged or unsettled rollout (:mod:`uar_pin.cost`);
 * the optimizer is Karaboga's ABC (:mod:`uar_pin.abc`) or, as its peer at the
@@ -59,7 +59,8 @@ import numpy as np
 
 from .colony import ArtificialBeeColony
 from ..control.gains import LOOPS, CascadeGains
-from .cost import DEFAULT_CONFIG, TuningConfig, TuningError, TuningProblem, load_config, print_config, tuning_problem
+from .config import DEFAULT_CONFIG, TuningConfig, TuningError, load_config, print_config
+from .cost import TuningProblem, tuning_problem
 
 __all__ = ["run_tuning", "TuningResult", "TuningError", "tuning_benchmark", "print_config", "DEFAULT_CONFIG",
            "CmaesOptimizer", "OPTIMIZERS"]
