@@ -1,7 +1,9 @@
 """The ``uar`` command.
 
-Every failure the user can cause (a bad file, a bad value) ends in one line on
-stderr, ``uar: error: ...``, and exit status 1 -- never a traceback.
+Every failure the user can cause (a bad file, a bad value: a
+:class:`~uar_pin.core.errors.UarError`) ends in one line on stderr,
+``uar: error: ...``, and exit status 1 -- never a traceback. Any other
+exception is a bug in uar-pin and shows as one, with its traceback.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from .core.errors import UsageError
+from .core.errors import UarError, UsageError
 
 __all__ = ["main"]
 
@@ -138,7 +140,7 @@ def _montecarlo(args) -> int:
 
 
 def _tune(args) -> int:
-    from .tuning.cost import DEFAULT_CONFIG
+    from .tuning.config import DEFAULT_CONFIG
 
     if args.print_config:
         print(DEFAULT_CONFIG, end="")
@@ -225,26 +227,12 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``uar`` console script; returns the exit status."""
     start = time.perf_counter()
-    from .sim.compile import CompileError
-    from .robot.model import ModelError
-    from .robot.params import ParameterError
-    from .sim.plant import PlantError
-    from .control.gains import GainsError
-    from .tuning.cost import TuningError
-    from .jobs.montecarlo import McError
-    from .scenario.spec import ScenarioError
-    from .dynamics.twin import UnsupportedJointError
-
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(argv)   # before any heavy import: --help and argument errors answer at once
     args.start = start
     try:
         return args.func(args)
-    except (ModelError, ParameterError, UnsupportedJointError, PlantError, CompileError, ScenarioError, GainsError,
-            UsageError, McError, TuningError) as exc:
+    except UarError as exc:             # the user's to fix; anything else is a bug and keeps its traceback
         print(f"uar: error: {exc}", file=sys.stderr)
-        return 1
-    except (RuntimeError, ValueError) as exc:  # Pinocchio's own parser errors
-        print(f"uar: error: {exc}".splitlines()[0], file=sys.stderr)
         return 1
     except BrokenPipeError:  # `uar model | head`: the reader left, which is not an error
         sys.stdout = open(os.devnull, "w")

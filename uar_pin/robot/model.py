@@ -322,6 +322,19 @@ class Robot:
         return pin.neutral(self.model)
 
 
+def _build_model(text: str, source: str, *root_joint) -> pin.Model:
+    """``pin.buildModelFromXML``, with a failure of Pinocchio's URDF parser reported as a ModelError naming the file.
+
+    :func:`validate_urdf` catches what it knows first; this is for what only the parser finds.
+    """
+    try:
+        return pin.buildModelFromXML(text, *root_joint)
+    except (RuntimeError, ValueError) as exc:      # the parser's std::exception (e.g. a malformed number)
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ModelError(f"{source}: Pinocchio's URDF parser refused it ({reason}): expected a URDF the parser "
+                         "accepts (its own messages, above, say where)") from exc
+
+
 def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload_mass: float = 0.0,
                params: VehicleParams | None = None) -> Robot:
     """Load the aerial robot as a Pinocchio model.
@@ -365,9 +378,9 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
             raise ModelError(f"{source}: cannot read the URDF: {reason}") from None
     validate_urdf(text, source)
     if root == "euler":
-        model = reroot_euler(pin.buildModelFromXML(text))
+        model = reroot_euler(_build_model(text, source))
     else:
-        model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+        model = _build_model(text, source, pin.JointModelFreeFlyer())
     model.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity]), np.zeros(3))
     if payload_mass > 0.0:
         joint, inertia = payload_inertia(model, EE_FRAME, payload_mass)
