@@ -139,3 +139,41 @@ def test_codegen_embedded(tmp_path, capsys):
     assert main(["codegen", "--embedded", "--out", str(tmp_path), "--precision", "float"]) == 0
     assert (tmp_path / "uar_ctrl.h").read_text().count("typedef float uar_real;") == 1
     assert "wrote" in capsys.readouterr().out
+
+
+def test_a_bug_is_not_a_user_error(monkeypatch, capsys):
+    """Only UarError becomes `uar: error`; any other exception inside a command propagates with its traceback."""
+    import uar_pin.jobs.mission as mission
+
+    def broken(*args, **kwargs):
+        return 1 / 0
+
+    monkeypatch.setattr(mission, "run_mission", broken)
+    with pytest.raises(ZeroDivisionError):
+        main(["mission", "--no-gif"])
+    assert "uar: error" not in capsys.readouterr().err
+    monkeypatch.setattr(mission, "run_mission", lambda *a, **k: (_ for _ in ()).throw(ValueError("a plain bug")))
+    with pytest.raises(ValueError, match="a plain bug"):          # a ValueError that is not a UarError, too
+        main(["mission", "--no-gif"])
+
+
+def test_a_urdf_only_pinocchio_refuses_is_one_line(tmp_path, capfd):
+    """What validate_urdf lets through but Pinocchio's parser refuses is a ModelError naming the file."""
+    joint = re.search(r'<joint name="arm_joint1".*?</joint>', GOOD, re.S).group(0)
+    path = tmp_path / "robot.urdf"
+    path.write_text(GOOD.replace(joint, joint.replace("</joint>", '<dynamics damping="wet"/></joint>')))
+    code = main(["model", "--check", str(path)])
+    out, err = capfd.readouterr()
+    ours = [line for line in err.splitlines() if line.startswith("uar:")]     # urdfdom also prints to fd 2
+    assert code == 1 and out == "" and len(ours) == 1, err
+    assert ours[0].startswith(f"uar: error: {path}: Pinocchio's URDF parser refused it"), ours[0]
+
+
+def test_help_and_argument_errors_come_before_heavy_imports():
+    code = ("import sys\nfrom uar_pin.cli import main\n"
+            "for argv in (['--help'], ['simulate', '--bogus']):\n"
+            "    try:\n        main(argv)\n    except SystemExit:\n        pass\n"
+            "print('loaded:', *(m for m in ('pinocchio', 'casadi', 'matplotlib', 'numpy') if m in sys.modules))")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and "unrecognized arguments: --bogus" in run.stderr, run.stderr
+    assert run.stdout.splitlines()[-1] == "loaded:", run.stdout
