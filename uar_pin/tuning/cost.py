@@ -25,7 +25,7 @@ diverged, so that an optimizer still sees a slope -- and every other cost is
 capped at ``diverged_cost``: a diverged gain set never beats one that flew.
 
 **Search space.** Each tuned channel contributes three coordinates, given in
-the config as factor ranges (:data:`DEFAULT_CONFIG`): LADRC ``wc`` (x the
+the config as factor ranges (:data:`uar_pin.tuning.config.DEFAULT_CONFIG`): LADRC ``wc`` (x the
 default ``wc``), ``wo_ratio`` (``wo / wc``) and ``b0`` (x the nominal
 ``b0``); PID ``kp``, ``ki``, ``kd`` (x the bandwidth-matched default; the
 derivative filter ``tf`` stays at its default ``1 / (10 wc)``: it is a noise
