@@ -35,15 +35,14 @@ derivative filter at ``10 wc`` -- a fair, not a detuned, baseline.
 
 from __future__ import annotations
 
-import math
-import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..core.config import Checker, read_toml
 from ..robot.model import CHANNELS, LOOPS
-from .kinds import GainsError, controller_kind
+from .kinds import KIND_NAMES, POSITIVE_GAIN, GainsError, controller_kind
 from .ladrc import LadrcGains
 from .pid import PID_FILTER_RATIO, PidGains
 
@@ -117,34 +116,21 @@ def load_gains(path: str | Path, robot=None) -> CascadeGains:
     Channels left out of the file take the defaults for ``robot`` (when given).
     """
     name = str(path)
-    try:
-        table = tomllib.loads(Path(path).read_text())
-    except OSError as exc:
-        raise GainsError(f"{name}: cannot read the gains file: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise GainsError(f"{name}: not valid TOML: {exc}") from None
-    kind = table.pop("kind", None)
-    if kind not in ("ladrc", "pid"):
-        raise GainsError(f"{name}: kind = {kind!r}: expected 'ladrc' or 'pid'")
-    cls = LadrcGains if kind == "ladrc" else PidGains
-    keys = [f.name for f in fields(cls)]
+    chk = Checker(GainsError, name)
+    table = read_toml(path, "gains file", GainsError)
+    kind = chk.choice("kind", table.pop("kind", None), KIND_NAMES, " or ".join(repr(k) for k in KIND_NAMES))
+    cls = controller_kind(kind).gains
+    keys = list(controller_kind(kind).gain_fields())
     base = default_gains(robot, kind).channels if robot is not None else {}
     channels = dict(base)
+    chk.keys(table, CHANNELS, section="channel")
     for channel, values in table.items():
-        if channel not in CHANNELS:
-            raise GainsError(f"{name}: [{channel}]: unknown channel: expected one of {CHANNELS}")
-        if not isinstance(values, dict):
-            raise GainsError(f"{name}: {channel} = {values!r}: expected a table [{channel}]")
-        unknown = sorted(set(values) - set(keys))
-        if unknown:
-            raise GainsError(f"{name}: [{channel}] {unknown[0]} = {values[unknown[0]]!r}: unknown key for "
-                             f"{kind}: expected {keys}")
+        where = f"[{channel}]"
+        chk.keys(chk.table(channel, values), keys, where, unknown=f"key for {kind}")
         merged = {**(vars(base[channel]) if channel in base else {}), **values}
-        absent = [k for k in keys if k not in merged]
-        if absent:
-            raise GainsError(f"{name}: [{channel}] has no {absent[0]}: expected all of {keys}")
-        channels[channel] = cls(**{k: merged[k] for k in keys}).validated(f"{name}: [{channel}] ")
+        channels[channel] = cls(**{k: chk.number(chk.name(where, k), chk.present(merged, k, where, f"all of {keys}"),
+                                                 lo=0.0, lo_open=True, expected=POSITIVE_GAIN) for k in keys})
     missing = [c for c in CHANNELS if c not in channels]
     if missing:
-        raise GainsError(f"{name}: no gains for channels {missing}: expected all of {CHANNELS}")
+        chk.error_at(f"no gains for channels {missing}: expected all of {CHANNELS}")
     return CascadeGains(kind, channels)

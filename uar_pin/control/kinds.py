@@ -16,14 +16,14 @@ This module imports nothing heavy, so the ``uar`` command can list the kinds
 from __future__ import annotations
 
 import importlib
-import math
 from dataclasses import dataclass, fields
 from typing import Callable
 
+from ..core.config import Checker
 from ..core.errors import UarError
 
-__all__ = ["GainsError", "ControllerKind", "KIND_NAMES", "controller_kind", "positive_gain", "N_OBS", "N_GAIN",
-           "N_DER"]
+__all__ = ["GainsError", "ControllerKind", "KIND_NAMES", "controller_kind", "positive_gain", "POSITIVE_GAIN",
+           "N_OBS", "N_GAIN", "N_DER"]
 
 # the registry: kind name -> module that defines ``KIND`` (imported when the kind is first used)
 _MODULES = {
@@ -41,11 +41,12 @@ class GainsError(UarError):
     """An invalid gain value or gains file; the message names file, key, value and expectation."""
 
 
+POSITIVE_GAIN = "a finite number > 0"    # what every gain must be
+
+
 def positive_gain(where: str, name: str, value) -> float:
     """``value`` as a float, or a :class:`GainsError` naming ``where`` + ``name`` unless finite and > 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise GainsError(f"{where}{name} = {value!r}: expected a finite number > 0")
-    return float(value)
+    return Checker(GainsError, "").number(f"{where}{name}", value, lo=0.0, lo_open=True, expected=POSITIVE_GAIN)
 
 
 @dataclass(frozen=True)

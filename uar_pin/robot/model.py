@@ -379,6 +379,19 @@ class Robot:
         return pin.neutral(self.model)
 
 
+def _build_model(text: str, source: str, *root_joint) -> pin.Model:
+    """``pin.buildModelFromXML``, with a failure of Pinocchio's URDF parser reported as a ModelError naming the file.
+
+    :func:`validate_urdf` catches what it knows first; this is for what only the parser finds.
+    """
+    try:
+        return pin.buildModelFromXML(text, *root_joint)
+    except (RuntimeError, ValueError) as exc:      # the parser's std::exception (e.g. a malformed number)
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ModelError(f"{source}: Pinocchio's URDF parser refused it ({reason}): expected a URDF the parser "
+                         "accepts (its own messages, above, say where)") from exc
+
+
 def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload_mass: float = 0.0,
                params: VehicleParams | None = None) -> Robot:
     """Load the aerial robot as a Pinocchio model.
@@ -424,9 +437,9 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
 
     def build(on_root: str) -> pin.Model:
         if on_root == "euler":
-            m = reroot_euler(pin.buildModelFromXML(text))
+            m = reroot_euler(_build_model(text, source))
         else:
-            m = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+            m = _build_model(text, source, pin.JointModelFreeFlyer())
         m.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity]), np.zeros(3))
         if payload_mass > 0.0:
             joint, inertia = payload_inertia(m, EE_FRAME, payload_mass)

@@ -6,7 +6,7 @@ One job, :func:`run_tuning` (the optimizers in :mod:`uar_pin.tuning.optimizers`,
     result = run_tuning("attitude", controller="ladrc", budget=8000, seed=0, out="runs/att")
 
 * the cost, its scenario and the search box come from a tuning config
-  (:data:`uar_pin.cost.DEFAULT_CONFIG`, printed by :func:`print_config`):
+  (:data:`uar_pin.tuning.config.DEFAULT_CONFIG`, printed by :func:`print_config`):
   steps on the loop's channels, Eq. 41 summed over them, a finite penalty for
   a diverged or unsettled rollout (:mod:`uar_pin.cost`);
 * the optimizer is Karaboga's ABC (:mod:`uar_pin.abc`) or, as its peer at the
@@ -56,7 +56,8 @@ import numpy as np
 
 from ..control.gains import LOOPS
 from .checkpoint import checkpoint_path, read_checkpoint, write_atomic, write_checkpoint
-from .cost import TuningConfig, TuningError, load_config, tuning_problem
+from .config import TuningConfig, TuningError, load_config
+from .cost import tuning_problem
 from .figures import tuning_figures
 from .optimizers import OPTIMIZER_CLASSES, OPTIMIZERS
 from .result import TuningResult

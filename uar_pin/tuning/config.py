@@ -1,0 +1,314 @@
+"""The tuning config: which steps each loop is tuned on, the Eq. 41 weights, the search box, the optimizers.
+
+:data:`DEFAULT_CONFIG` (printed by ``uar tune --print-config``) holds every
+key with its unit and meaning; a user's file needs only the keys it changes and
+is read over the defaults by :func:`load_config` / :func:`parse_config` into a
+frozen :class:`TuningConfig`. Unknown keys, wrong types and impossible values
+are refused with one line naming the file, the key, the value and what was
+expected (:mod:`uar_pin.core.config`). The cost itself and the search space are
+in :mod:`uar_pin.tuning.cost`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..control.gains import CHANNELS, LOOPS
+from ..core.config import Checker, parse_toml, read_text
+from ..core.errors import UarError
+from ..scenario.spec import Step
+
+__all__ = ["TuningError", "DEFAULT_CONFIG", "BOX_KEYS", "TuningConfig", "LoopConfig", "TuneStep", "parse_config",
+           "load_config", "print_config"]
+
+
+class TuningError(UarError):
+    """An invalid tuning config or tuning request; the message names file, key, value and what was expected."""
+
+
+DEFAULT_CONFIG = '''\
+# uar-pin tuning config: uar tune --loop attitude|position|arm --out DIR [--config FILE]
+# SI units: m, rad, s, N, N m. A file needs only the keys it changes; a [[LOOP.steps]] list, when
+# given, replaces that loop's default steps.
+#
+# Cost of one gain set (Eq. 41), summed over the loop's reference steps k, each on its own clock
+# t' = t - t_k over its window [t_k, t_(k+1)) (the last one until `duration`):
+#     F = sum_k  c1 int t'|e| dt'  +  c2 int u^2 dt'  +  c3 t_s  +  c4 o_s
+# e: tracking error of every channel of the loop (m or rad); u: the input every channel of the loop
+# applied (after saturation; N on x y z, N m on the angles and joints) minus its hover value;
+# t_s: settling time of the stepped channel (s); o_s: its overshoot (% of the step size).
+# Units of the weights: c1 1/(m s^2) or 1/(rad s^2), c2 1/(N^2 s) or 1/(N^2 m^2 s), c3 1/s, c4 1/%.
+
+[cost]
+band = 0.02                 # settling band, fraction of the step size
+unsettled_penalty = 10.0    # added per step not settled by the end of its window (t_s = the window)
+diverged_cost = 1.0e6       # a rollout leaving the plant's bounds at t_div costs this x (2 - t_div / duration)
+
+[abc]                       # artificial bee colony (Karaboga)
+food_sources = 40           # SN: employed bees = onlookers = food sources; a cycle is 2 SN evaluations
+limit = 40                  # failed trials after which a food source is abandoned (one scout per cycle)
+start_from_defaults = true  # food source 0 starts at the default gains (the others uniform in the box)
+
+[cmaes]                     # the peer: CMA-ES (package cmaes), on the same cost and box
+population = 0              # lambda; 0 = the package's default 4 + floor(3 ln D)
+sigma = 0.25                # initial step size, fraction of the (log-scaled) box; mean = the default gains
+
+# ---- one table per loop: scenario, weights, search box -----------------------------------------
+# channels: which of the loop's channels are tuned (the others, and the other loops, keep defaults).
+# Box, per tuned channel, as factors: LADRC wc (x default wc), wo_ratio (wo / wc), b0 (x nominal b0);
+# PID kp, ki, kd (x the bandwidth-matched default; tf stays at its default 1 / (10 wc)).
+
+[attitude]
+channels = ["yaw", "pitch", "roll"]
+duration = 5.0              # s
+position_hold = "z"         # "z": altitude hold only, attitude references straight from the steps (Fig. 7)
+c1 = 100.0
+c2 = 1.0
+c3 = 1.0
+c4 = 0.1
+measurement_std = 0.0       # m, rad: white noise on every measured coordinate (the same sequence for all gains)
+input_variance = 0.0        # N^2, (N m)^2: white noise on the thrust and body torques
+noise_seed = 0              # without noise nothing penalises a fast observer: wo / wc ends at its upper bound;
+                            # measurement_std = 0.001 makes the observer's noise cost part of c2's effort term
+ladrc = { wc = [0.3, 3.0], wo_ratio = [2.0, 30.0], b0 = [0.5, 2.0] }
+pid = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
+
+[[attitude.steps]]
+channel = "roll"            # one of the loop's channels
+time = 0.25                 # s
+value = 0.2                 # m or rad, absolute reference from `time` on
+
+[[attitude.steps]]
+channel = "pitch"
+time = 1.75
+value = -0.2
+
+[[attitude.steps]]
+channel = "yaw"
+time = 3.25
+value = 0.3
+
+[position]
+channels = ["x", "y", "z"]
+duration = 12.0
+position_hold = "xyz"       # hold x, y, z: the position loop commands pitch and roll
+c1 = 10.0
+c2 = 0.01
+c3 = 1.0
+c4 = 0.1
+measurement_std = 0.0
+input_variance = 0.0
+noise_seed = 0
+ladrc = { wc = [0.3, 3.0], wo_ratio = [2.0, 30.0], b0 = [0.5, 2.0] }
+pid = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
+
+[[position.steps]]
+channel = "x"
+time = 0.5
+value = 1.0
+
+[[position.steps]]
+channel = "y"
+time = 4.5
+value = 1.0
+
+[[position.steps]]
+channel = "z"
+time = 8.5
+value = 1.5
+
+[arm]
+channels = ["eps1", "eps2"]
+duration = 4.0
+position_hold = "xyz"       # the vehicle holds its position while the arm moves
+c1 = 100.0
+c2 = 10.0
+c3 = 1.0
+c4 = 0.1
+measurement_std = 0.0
+input_variance = 0.0
+noise_seed = 0
+ladrc = { wc = [0.3, 3.0], wo_ratio = [2.0, 30.0], b0 = [0.5, 2.0] }
+pid = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
+
+[[arm.steps]]
+channel = "eps1"
+time = 0.25
+value = -0.5
+
+[[arm.steps]]
+channel = "eps2"
+time = 1.5
+value = 0.5
+
+[[arm.steps]]
+channel = "eps1"
+time = 2.75
+value = -0.2
+'''
+
+BOX_KEYS = {"ladrc": ("wc", "wo_ratio", "b0"), "pid": ("kp", "ki", "kd")}
+
+
+def print_config() -> str:
+    """Print the default tuning config (every key, with its unit and meaning) and return it."""
+    print(DEFAULT_CONFIG, end="")
+    return DEFAULT_CONFIG
+
+
+TuneStep = Step  # a reference step of a tuning scenario is a scenario's reference step
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """One loop's tuning scenario, weights and search box (see :data:`DEFAULT_CONFIG`)."""
+
+    name: str
+    channels: tuple
+    duration: float
+    position_hold: str
+    weights: tuple          # c1, c2, c3, c4
+    measurement_std: float
+    input_variance: float
+    noise_seed: int
+    box: dict               # {"ladrc": {"wc": (lo, hi), ...}, "pid": {...}}
+    steps: tuple
+
+
+@dataclass(frozen=True)
+class TuningConfig:
+    """A validated tuning config."""
+
+    source: str
+    text: str
+    band: float
+    unsettled_penalty: float
+    diverged_cost: float
+    food_sources: int
+    limit: int
+    start_from_defaults: bool
+    cmaes_population: int
+    cmaes_sigma: float
+    loops: dict = field(default_factory=dict)
+
+
+_DEFAULT_TABLE = parse_toml(DEFAULT_CONFIG, "<default tuning config>", TuningError)
+_LOOP_KEYS = ("channels", "duration", "position_hold", "c1", "c2", "c3", "c4", "measurement_std",
+              "input_variance", "noise_seed", "ladrc", "pid", "steps")
+
+
+def parse_config(text: str | None = None, source: str = "<tuning config>") -> TuningConfig:
+    """Validate tuning-config TOML ``text`` over the defaults (``None``: the defaults); errors name ``source``.
+
+    Parameters
+    ----------
+    text : str, optional
+        TOML in the layout of :data:`DEFAULT_CONFIG`; only the keys it changes are needed.
+    source : str
+        The file's name, first in every message.
+
+    Returns
+    -------
+    TuningConfig
+
+    Raises
+    ------
+    TuningError
+        Bad TOML, an unknown section or key, or a bad value.
+    """
+    text = DEFAULT_CONFIG if text is None else text
+    chk = Checker(TuningError, source)
+    user = parse_toml(text, source, TuningError)
+    sections = ("cost", "abc", "cmaes", *LOOPS)
+    chk.keys(user, sections, section="section (an unknown loop)")
+    merged = {}
+    for sec in sections:
+        given = chk.table(sec, user.get(sec, {}))
+        chk.keys(given, _LOOP_KEYS if sec in LOOPS else tuple(_DEFAULT_TABLE[sec]), sec)
+        merged[sec] = {**_DEFAULT_TABLE[sec], **given}
+
+    cost, abc, cma = merged["cost"], merged["abc"], merged["cmaes"]
+    band = chk.number("cost.band", cost["band"], lo=0.0, lo_open=True, hi=1.0, hi_open=True,
+                      expected="a fraction in (0, 1)")
+    unsettled = chk.number("cost.unsettled_penalty", cost["unsettled_penalty"], lo=0.0)
+    diverged = chk.number("cost.diverged_cost", cost["diverged_cost"], lo=0.0, lo_open=True,
+                          expected="a finite number > 0")
+    sn = chk.integer("abc.food_sources", abc["food_sources"], lo=2,
+                     expected="an integer >= 2 (a neighbour needs a partner)")
+    limit = chk.integer("abc.limit", abc["limit"], lo=1)
+    start_from_defaults = chk.boolean("abc.start_from_defaults", abc["start_from_defaults"])
+    population = "0 (the package's default) or an integer >= 2"
+    pop = chk.integer("cmaes.population", cma["population"], lo=0, expected=population)
+    if pop == 1:
+        chk.fail("cmaes.population", pop, population)
+    sigma = chk.number("cmaes.sigma", cma["sigma"], lo=0.0, lo_open=True, hi=1.0,
+                       expected="a fraction of the box in (0, 1]")
+
+    loops = {}
+    for name, chans in LOOPS.items():
+        sec = merged[name]
+        k = name
+        given = sec["channels"]
+        if not isinstance(given, list) or not given or not all(isinstance(c, str) for c in given):
+            chk.fail(f"{k}.channels", given, f"a non-empty list of the {name} loop's channels {list(chans)}")
+        for c in given:
+            if c not in chans:
+                chk.fail(f"{k}.channels", given, f"channels of the {name} loop: {list(chans)} ({c!r} is not one)")
+        if len(set(given)) != len(given):
+            chk.fail(f"{k}.channels", given, "each channel once")
+        duration = chk.number(f"{k}.duration", sec["duration"], lo=0.0, lo_open=True, hi=600.0,
+                              expected="a duration in (0, 600] s")
+        hold = chk.choice(f"{k}.position_hold", sec["position_hold"], ("xyz", "z"), expected="'xyz' or 'z'")
+        weights = tuple(chk.number(f"{k}.{c}", sec[c], lo=0.0, expected="a weight >= 0 (finite)")
+                        for c in ("c1", "c2", "c3", "c4"))
+        mstd = chk.number(f"{k}.measurement_std", sec["measurement_std"], lo=0.0)
+        ivar = chk.number(f"{k}.input_variance", sec["input_variance"], lo=0.0)
+        nseed = chk.integer(f"{k}.noise_seed", sec["noise_seed"], lo=0)
+        box = {}
+        for kind, keys in BOX_KEYS.items():
+            given_box = chk.keys(chk.table(f"{k}.{kind}", sec[kind]), keys, f"{k}.{kind}")
+            table = {**_DEFAULT_TABLE[name][kind], **given_box}
+            box[kind] = {key: chk.interval(f"{k}.{kind}.{key}", table[key], lo=0.0, lo_open=True,
+                                           names=("lower", "upper"), noun="factors") for key in keys}
+        steps = []
+        for i, st in enumerate(chk.tables(f"{k}.steps", sec["steps"], nonempty=True)):
+            where = f"{k}.steps[{i}]"
+            chk.keys(st, ("channel", "time", "value"), where, required=("channel", "time", "value"))
+            channel = chk.choice(f"{where}.channel", st["channel"], chans,
+                                 expected=f"one of the {name} loop's channels {list(chans)}")
+            t = chk.number(f"{where}.time", st["time"], lo=0.0, hi=duration, hi_open=True,
+                           expected=f"a time in [0, {k}.duration = {duration:g}) s")
+            steps.append(TuneStep(channel, t, chk.number(f"{where}.value", st["value"])))
+        times = [s.time for s in steps]
+        if sorted(times) != times or len(set(times)) != len(times):
+            chk.fail(f"{k}.steps", times, "strictly increasing times (one step at a time, in order)")
+        ref = _initial_reference()
+        for i, s in enumerate(steps):
+            j = CHANNELS.index(s.channel)
+            if abs(s.value - ref[j]) < 1e-9:
+                chk.fail(f"{k}.steps[{i}].value", s.value, f"a change of {s.channel}'s reference (it is already "
+                                                           f"{ref[j]:g} before the step)")
+            ref[j] = s.value
+        loops[name] = LoopConfig(name=name, channels=tuple(given), duration=duration, position_hold=hold,
+                                 weights=weights, measurement_std=mstd, input_variance=ivar, noise_seed=nseed,
+                                 box=box, steps=tuple(steps))
+    return TuningConfig(source=source, text=text, band=band, unsettled_penalty=unsettled, diverged_cost=diverged,
+                        food_sources=sn, limit=limit, start_from_defaults=start_from_defaults,
+                        cmaes_population=pop, cmaes_sigma=sigma, loops=loops)
+
+
+def load_config(path: str | Path | None) -> TuningConfig:
+    """Read and validate a tuning config file (``None``: the defaults)."""
+    if path is None:
+        return parse_config(None, "<default tuning config>")
+    return parse_config(read_text(path, "tuning config", TuningError), str(path))
+
+
+def _initial_reference() -> np.ndarray:
+    """Hover at z = 1 m: the reference every channel holds before its first step."""
+    q = np.zeros(8)
+    q[2] = 1.0
+    return q
