@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from .control.kinds import KIND_NAMES
 from .core.errors import UarError, UsageError
 
 __all__ = ["main"]
@@ -117,7 +118,7 @@ def _mission(args) -> int:
     if args.print_config:
         print(MISSION_CONFIG, end="")
         return 0
-    kinds = ("ladrc", "pid") if args.compare else (args.controller,)
+    kinds = KIND_NAMES if args.compare else (args.controller,)
     runs = run_mission(args.config, kinds=kinds, out=args.out, gif=not args.no_gif)
     return 0 if all(r["success"] for r in runs.values()) else 3
 
@@ -130,7 +131,7 @@ def _montecarlo(args) -> int:
         return 0
     if not args.out:
         raise UsageError("uar montecarlo --trials N --out DIR [--resume] (or --print-config)")
-    kinds = ("ladrc", "pid") if args.controller == "both" else (args.controller,)
+    kinds = KIND_NAMES if args.controller == "both" else (args.controller,)
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
                            scheduler=args.scheduler, workers=args.workers)
     for kind in kinds:
@@ -181,7 +182,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="write the controller's embedded C library instead (uar_ctrl.h/.c, gains, Makefile)")
     c.add_argument("--precision", choices=("double", "float"), default="double",
                    help="with --embedded: uar_real (default double)")
-    c.add_argument("--kind", choices=("ladrc", "pid"), default="ladrc", help="with --embedded: controller")
+    c.add_argument("--kind", choices=KIND_NAMES, default="ladrc", help="with --embedded: controller")
     c.add_argument("--gains", default=None, help="with --embedded: gains TOML (default: the built-in gains)")
     c.set_defaults(func=_codegen)
     b = sub.add_parser("bench", help="time the compiled plant against MuJoCo and a Python+Pinocchio loop")
@@ -196,7 +197,7 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_simulate)
     t = sub.add_parser("tune", help="tune one loop's gains (ABC or CMA-ES) on the IITAE cost of Eq. 41")
     t.add_argument("--loop", choices=("attitude", "position", "arm"), help="the loop whose channels are tuned")
-    t.add_argument("--controller", choices=("ladrc", "pid"), default="ladrc", help="default: ladrc")
+    t.add_argument("--controller", choices=KIND_NAMES, default="ladrc", help="default: ladrc")
     t.add_argument("--budget", type=int, default=8000, help="closed-loop evaluations (default 8000)")
     t.add_argument("--seed", type=int, default=0, help="seed of the optimizer (default 0)")
     t.add_argument("--out", help="output folder: gains.toml, tuning.json, PNG plots, checkpoint.json")
@@ -208,7 +209,7 @@ def _parser() -> argparse.ArgumentParser:
     t.set_defaults(func=_tune)
     mi = sub.add_parser("mission", help="fly the pick-and-place mission: metrics, plots, 3D replay, report")
     mi.add_argument("--config", default=None, help="mission TOML (default: the built-in mission; see --print-config)")
-    mi.add_argument("--controller", choices=("ladrc", "pid"), default="ladrc", help="controller (default ladrc)")
+    mi.add_argument("--controller", choices=KIND_NAMES, default="ladrc", help="controller (default ladrc)")
     mi.add_argument("--compare", action="store_true", help="fly it with LADRC and with PID, side by side")
     mi.add_argument("--out", default="mission_out", help="output folder (default mission_out)")
     mi.add_argument("--no-gif", action="store_true", help="skip the animated 3D replay")
@@ -216,7 +217,7 @@ def _parser() -> argparse.ArgumentParser:
     mi.set_defaults(func=_mission)
     mc = sub.add_parser("montecarlo", help="the mission under random uncertainty: success rate and error spread")
     mc.add_argument("--trials", type=int, default=20, help="trials per controller (default 20)")
-    mc.add_argument("--controller", choices=("ladrc", "pid", "both"), default="both")
+    mc.add_argument("--controller", choices=(*KIND_NAMES, "both"), default="both")
     mc.add_argument("--config", default=None, help="Monte-Carlo TOML (see --print-config)")
     mc.add_argument("--out", default=None, help="output folder (trials.jsonl, summary.json, distributions.png)")
     mc.add_argument("--resume", action="store_true", help="continue the campaign already in --out")

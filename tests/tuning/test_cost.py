@@ -14,7 +14,8 @@ from uar_pin.scenario import run as scenario_run
 from uar_pin.scenario.metrics import scenario_metrics
 from uar_pin.sim.closedloop import ClosedLoopResult
 from uar_pin.sim.rollout import make_result
-from uar_pin.tuning.cost import parse_config, tuning_problem
+from uar_pin.tuning.config import parse_config
+from uar_pin.tuning.cost import tuning_problem
 
 # Two roll steps: each step's window is the same for the cost (until the next step of any channel) and for the
 # scenario metrics (until the channel's next step), so the two must give the same numbers on the same rollouts.

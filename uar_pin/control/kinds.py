@@ -78,12 +78,16 @@ class ControllerKind:
         commanded input and the nominal ``b0`` (for feed-forward).
     tuning_keys : tuple of str
         The three factors a tuner moves per channel (``tuning.cost``).
+    tuned_gains : tuple of str
+        The gains those factors move (the others keep their defaults).
     factors_to_gains : callable
         ``factors_to_gains(default_gains, factors) -> gains``.
     default_factor : callable
         ``default_factor(default_gains, key) -> float``: the factor that gives the default back.
     factor_bounds : callable
         ``factor_bounds(default_gains, lo, hi) -> {gain: [lo, hi]}`` in the gains' own units.
+    disturbance_state : int or None
+        Which of the channel's states estimates the lumped disturbance (LADRC's ``z3``), if any.
     state_doc, gain_doc, gain_names_doc, derived_doc : str
         What the states, gain entries and derived constants are (generated C comments).
     """
@@ -97,9 +101,11 @@ class ControllerKind:
     initial: Callable
     update: Callable
     tuning_keys: tuple
+    tuned_gains: tuple
     factors_to_gains: Callable
     default_factor: Callable
     factor_bounds: Callable
+    disturbance_state: int | None
     state_doc: str
     gain_doc: str
     gain_names_doc: str

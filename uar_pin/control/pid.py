@@ -73,10 +73,12 @@ KIND = ControllerKind(
     initial=lambda y0, u0, g: [u0 / g[1], 0.0, y0],                            # the integral that holds u0
     update=_update,
     tuning_keys=("kp", "ki", "kd"),
+    tuned_gains=("kp", "ki", "kd"),
     factors_to_gains=lambda d, f: PidGains(kp=f[0] * d.kp, ki=f[1] * d.ki, kd=f[2] * d.kd, tf=d.tf),
     default_factor=lambda d, key: 1.0,
     factor_bounds=lambda d, lo, hi: {**{k: [lo[k] * getattr(d, k), hi[k] * getattr(d, k)] for k in ("kp", "ki", "kd")},
                                      "tf": [d.tf, d.tf]},
+    disturbance_state=None,
     state_doc="[integral, filtered derivative, last y] (PID)",
     gain_doc="kp, ki, kd, tf (PID)",
     gain_names_doc="kp, ki, kd, tf",

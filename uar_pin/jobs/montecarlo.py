@@ -36,6 +36,7 @@ import numpy as np
 
 from ..core.config import Checker, parse_toml, read_toml
 from ..core.errors import UarError
+from ..control.kinds import KIND_NAMES
 from .mission import CRITERIA, evaluate_mission, mission_scenario
 from ..scenario.inputs import build_inputs
 from ..scenario.spec import Gust, check_gains
@@ -214,7 +215,7 @@ def _plot(rows, kinds, path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
-def run_campaign(trials: int, out: str | Path, kinds=("ladrc", "pid"), config: str | Path | None = None,
+def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
                  progress: bool = True) -> dict:
     """Run (or resume) a campaign of ``trials`` per controller; return the summary.
@@ -225,7 +226,8 @@ def run_campaign(trials: int, out: str | Path, kinds=("ladrc", "pid"), config: s
         Trials per controller.
     out : path
         Folder for trials.jsonl, summary.json, distributions.png.
-    kinds : sequence of {"ladrc", "pid"}
+    kinds : sequence of str
+        Registered controller kinds (default: all of them).
     config : path, optional
         Monte-Carlo config (:data:`MC_CONFIG`).
     resume : bool

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control.gains import CHANNELS
+from ..control.kinds import controller_kind
 from .metrics import tracked_reference
 
 __all__ = ["new_figure", "scenario_figures", "mission_figures", "replay_gif"]
@@ -66,12 +67,13 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
     fig.tight_layout()
     fig.savefig(out / "actuators.png", dpi=110)
     paths.append(out / "actuators.png")
-    if result.loop.kind == "ladrc":
+    state = controller_kind(result.loop.kind).disturbance_state
+    if state is not None:
         z = result.observer
         fig = new_figure(figsize=(9, 8))
         axes = fig.subplots(4, 2, sharex=True)
         for ax, (i, c) in zip(axes.T.ravel(), enumerate(CHANNELS)):
-            ax.plot(result.t, z[:, i, 2], lw=1)
+            ax.plot(result.t, z[:, i, state], lw=1)
             ax.set_ylabel(f"z3 {c}")
             ax.grid(alpha=0.3)
         for ax in axes[-1]:

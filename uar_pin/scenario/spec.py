@@ -26,6 +26,7 @@ import numpy as np
 from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
 from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, load_gains
+from ..control.kinds import KIND_NAMES
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
            "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS"]
@@ -190,7 +191,7 @@ class Scenario:
 
 _SCHEMA = {
     "sim": {"duration": "positive", "dt": "positive", "seed": "int"},
-    "controller": {"kind": ("ladrc", "pid"), "gains": "str", "position_hold": ("xyz", "z")},
+    "controller": {"kind": KIND_NAMES, "gains": "str", "position_hold": ("xyz", "z")},
     "initial": {c: "number" for c in CHANNELS},
     "vehicle": {"mass_scale": "positive", "inertia_scale": "positive"},
     "payload": {"mass": "nonneg", "grasp_time": "time", "release_time": "time"},

@@ -111,7 +111,8 @@ class ClosedLoop:
     ----------
     robot : Robot
         Euler root; the controller's nominal model and (scaled by the inputs) the plant.
-    kind : {"ladrc", "pid"}
+    kind : str
+        A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`).
     plant_options : PlantOptions, optional
     cascade_options : CascadeOptions, optional
         Its ``dt`` is taken from the plant options.

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control.gains import CHANNELS, LOOPS
+from ..control.kinds import KIND_NAMES, controller_kind
 from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
 from ..scenario.spec import Step
@@ -150,7 +151,8 @@ time = 2.75
 value = -0.2
 '''
 
-BOX_KEYS = {"ladrc": ("wc", "wo_ratio", "b0"), "pid": ("kp", "ki", "kd")}
+# the factors a tuner moves, per controller kind (each kind's tuning_keys)
+BOX_KEYS = {name: controller_kind(name).tuning_keys for name in KIND_NAMES}
 
 
 def print_config() -> str:
@@ -197,7 +199,7 @@ class TuningConfig:
 
 _DEFAULT_TABLE = parse_toml(DEFAULT_CONFIG, "<default tuning config>", TuningError)
 _LOOP_KEYS = ("channels", "duration", "position_hold", "c1", "c2", "c3", "c4", "measurement_std",
-              "input_variance", "noise_seed", "ladrc", "pid", "steps")
+              "input_variance", "noise_seed", *KIND_NAMES, "steps")
 
 
 def parse_config(text: str | None = None, source: str = "<tuning config>") -> TuningConfig:

@@ -49,11 +49,10 @@ from ..control.gains import (
     DEFAULT_WO_RATIO,
     LOOPS,
     CascadeGains,
-    LadrcGains,
-    PidGains,
     default_gains,
 )
-from .config import BOX_KEYS, TuningConfig, TuningError, _initial_reference, load_config
+from .config import TuningConfig, TuningError, _initial_reference, load_config
+from ..control.kinds import KIND_NAMES, controller_kind
 
 __all__ = ["SearchSpace", "TuningProblem", "tuning_problem"]
 
@@ -72,14 +71,15 @@ class SearchSpace:
     channels : tuple of str
         Tuned channels.
     box : dict
-        ``{key: (lo, hi)}`` factor ranges (:data:`BOX_KEYS` of the controller kind).
+        ``{key: (lo, hi)}`` factor ranges (the controller kind's ``tuning_keys``).
     """
 
     def __init__(self, defaults: CascadeGains, channels: tuple, box: dict):
         self.defaults = defaults
         self.kind = defaults.kind
         self.channels = tuple(channels)
-        self.keys = BOX_KEYS[self.kind]
+        self.law = controller_kind(self.kind)
+        self.keys = self.law.tuning_keys
         self.names = [f"{c}.{k}" for c in self.channels for k in self.keys]
         self.factor_lo = np.array([box[k][0] for c in self.channels for k in self.keys])
         self.factor_hi = np.array([box[k][1] for c in self.channels for k in self.keys])
@@ -115,12 +115,7 @@ class SearchSpace:
         f = self.factors(u).reshape(len(self.channels), len(self.keys))
         changes = {}
         for c, fc in zip(self.channels, f):
-            d = self.defaults.channels[c]
-            if self.kind == "ladrc":
-                wc = fc[0] * d.wc
-                changes[c] = LadrcGains(wo=fc[1] * wc, wc=wc, b0=fc[2] * d.b0)
-            else:
-                changes[c] = PidGains(kp=fc[0] * d.kp, ki=fc[1] * d.ki, kd=fc[2] * d.kd, tf=d.tf)
+            changes[c] = self.law.factors_to_gains(self.defaults.channels[c], fc)
         return self.defaults.with_channels(**changes)
 
     def values(self, u: np.ndarray) -> dict:
@@ -135,13 +130,7 @@ class SearchSpace:
             d = self.defaults.channels[c]
             lo = dict(zip(self.keys, self.factor_lo[[self.names.index(f"{c}.{k}") for k in self.keys]]))
             hi = dict(zip(self.keys, self.factor_hi[[self.names.index(f"{c}.{k}") for k in self.keys]]))
-            if self.kind == "ladrc":
-                out[c] = {"wc": [lo["wc"] * d.wc, hi["wc"] * d.wc],
-                          "wo": [lo["wo_ratio"] * lo["wc"] * d.wc, hi["wo_ratio"] * hi["wc"] * d.wc],
-                          "b0": [lo["b0"] * d.b0, hi["b0"] * d.b0]}
-            else:
-                out[c] = {k: [lo[k] * getattr(d, k), hi[k] * getattr(d, k)] for k in self.keys}
-                out[c]["tf"] = [d.tf, d.tf]
+            out[c] = self.law.factor_bounds(d, lo, hi)
             out[c]["factors"] = {k: [float(lo[k]), float(hi[k])] for k in self.keys}
             out[c] = {k: ([float(x) for x in v] if isinstance(v, list) else v) for k, v in out[c].items()}
         return out
@@ -337,7 +326,7 @@ class TuningProblem:
 
 def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConfig | str | Path | None = None,
                    robot=None) -> TuningProblem:
-    """The tuning problem of ``loop_name`` ("attitude", "position", "arm") for ``controller`` ("ladrc", "pid").
+    """The tuning problem of ``loop_name`` ("attitude", "position", "arm") for ``controller`` (a registered kind).
 
     ``config``: a :class:`TuningConfig`, a path to a tuning TOML, or ``None`` for :data:`DEFAULT_CONFIG`.
     ``robot``: default :func:`uar_pin.load_robot`. The compiled closed loop is built once per process for
@@ -346,8 +335,8 @@ def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConf
     """
     if loop_name not in LOOPS:
         raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
-    if controller not in ("ladrc", "pid"):
-        raise TuningError(f"controller = {controller!r}: expected 'ladrc' or 'pid'")
+    if controller not in KIND_NAMES:
+        raise TuningError(f"controller = {controller!r}: expected " + " or ".join(repr(k) for k in KIND_NAMES))
     if not isinstance(config, TuningConfig):
         config = load_config(config)
     from ..robot.model import load_robot

@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 
 from ..control.gains import LOOPS
+from ..control.kinds import controller_kind
 from ..scenario.figures import new_figure
 from ..scenario.metrics import tracked_reference
 from .cost import TuningProblem
@@ -42,7 +43,7 @@ def tuning_figures(result: TuningResult, out) -> list[Path]:
     fig.savefig(paths[-1], dpi=110)
 
     per = result.best_values_per_cycle()
-    keys = ("wo", "wc", "b0") if result.controller == "ladrc" else ("kp", "ki", "kd")
+    keys = controller_kind(result.controller).tuned_gains
     units = {"wo": "rad/s", "wc": "rad/s", "b0": "", "kp": "", "ki": "", "kd": ""}
     fig = new_figure(figsize=(10, 2.4 * len(space.channels)))
     axes = fig.subplots(len(space.channels), len(keys), squeeze=False, sharex=True)

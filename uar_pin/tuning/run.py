@@ -55,6 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control.gains import LOOPS
+from ..control.kinds import KIND_NAMES
 from .checkpoint import checkpoint_path, read_checkpoint, write_atomic, write_checkpoint
 from .config import TuningConfig, TuningError, load_config
 from .cost import tuning_problem
@@ -68,8 +69,8 @@ __all__ = ["run_tuning", "TuningResult", "tuning_benchmark"]
 def _validate_request(loop_name, controller, budget, seed, optimizer):
     if loop_name not in LOOPS:
         raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
-    if controller not in ("ladrc", "pid"):
-        raise TuningError(f"controller = {controller!r}: expected 'ladrc' or 'pid'")
+    if controller not in KIND_NAMES:
+        raise TuningError(f"controller = {controller!r}: expected " + " or ".join(repr(k) for k in KIND_NAMES))
     if optimizer not in OPTIMIZERS:
         raise TuningError(f"optimizer = {optimizer!r}: expected one of {list(OPTIMIZERS)}")
     if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
@@ -86,7 +87,8 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     Parameters
     ----------
     loop_name : {"attitude", "position", "arm"}
-    controller : {"ladrc", "pid"}
+    controller : str
+        A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`).
     budget : int
         Closed-loop evaluations the optimizer may make (ABC: at least ``food_sources``).
     seed : int
