@@ -90,8 +90,6 @@ def _simulate(args) -> int:
     if args.print_config:
         print(DEFAULT_CONFIG, end="")
         return 0
-    if not args.config or not args.out:
-        raise UsageError("uar simulate CONFIG.toml --out DIR (or --print-config)")
     from .scenario.run import run_scenario, write_outputs
 
     scn = load_scenario(args.config)
@@ -123,8 +121,6 @@ def _montecarlo(args) -> int:
     if args.print_config:
         print(MC_CONFIG, end="")
         return 0
-    if not args.out:
-        raise UsageError("uar montecarlo --trials N --out DIR [--resume] (or --print-config)")
     kinds = ("ladrc", "pid") if args.controller == "both" else (args.controller,)
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
                            scheduler=args.scheduler, workers=args.workers)
@@ -143,8 +139,6 @@ def _tune(args) -> int:
     if args.print_config:
         print(DEFAULT_CONFIG, end="")
         return 0
-    if not args.loop or not args.out:
-        raise UsageError("uar tune --loop attitude|position|arm --out DIR (or --print-config)")
     from .tuning.run import run_tuning
 
     res = run_tuning(args.loop, controller=args.controller, budget=args.budget, seed=args.seed, out=args.out,
@@ -157,9 +151,39 @@ def _tune(args) -> int:
     return 0
 
 
+# what a command needs unless it is asked for --print-config (argparse cannot say "required unless")
+_REQUIRED_UNLESS_PRINT_CONFIG = {
+    "simulate": ("config", "--out"),
+    "tune": ("--loop", "--out"),
+    "montecarlo": ("--out",),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """The ``uar`` parser: every argument error is argparse's (usage line, exit status 2), raised while parsing.
+
+    Parsing imports nothing heavy, so ``uar --help``, a bad choice and a missing option all answer before
+    NumPy, CasADi, Pinocchio or matplotlib load. On top of argparse's own checks it enforces
+    ``_REQUIRED_UNLESS_PRINT_CONFIG``.
+    """
+
+    def add_subparsers(self, **kwargs):
+        self._commands = super().add_subparsers(**kwargs)
+        return self._commands
+
+    def parse_args(self, args=None, namespace=None):
+        ns = super().parse_args(args, namespace)
+        needs = _REQUIRED_UNLESS_PRINT_CONFIG.get(getattr(ns, "command", None), ())
+        missing = [opt for opt in needs if getattr(ns, opt.lstrip("-").replace("-", "_")) is None]
+        if missing and not ns.print_config:
+            self._commands.choices[ns.command].error(
+                f"the following arguments are required: {', '.join(missing)} (or --print-config)")
+        return ns
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uar", description=__doc__.splitlines()[0] if __doc__ else None)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="uar", description=__doc__.splitlines()[0] if __doc__ else None)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=argparse.ArgumentParser)
     m = sub.add_parser("model", help="validate a URDF and print the robot's summary")
     m.add_argument("urdf", nargs="?", default=None,
                    help="URDF file (default: the robot generated from the parameters = urdf/uar.urdf)")
@@ -225,6 +249,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``uar`` console script; returns the exit status."""
     start = time.perf_counter()
+    args = _parser().parse_args(argv)  # before any heavy import: --help and argument errors answer at once
     from .sim.compile import CompileError
     from .robot.model import ModelError
     from .robot.params import ParameterError
@@ -235,7 +260,6 @@ def main(argv: list[str] | None = None) -> int:
     from .scenario.spec import ScenarioError
     from .dynamics.twin import UnsupportedJointError
 
-    args = _parser().parse_args(argv)
     args.start = start
     try:
         return args.func(args)
