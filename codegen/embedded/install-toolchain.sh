@@ -4,6 +4,12 @@
 #
 #   bash codegen/embedded/install-toolchain.sh
 set -euo pipefail
+# already there (the README's test command runs this every time): nothing to install, no root needed
+if command -v arm-none-eabi-gcc >/dev/null && command -v qemu-system-arm >/dev/null \
+   && [[ "$(arm-none-eabi-gcc -print-file-name=librdimon.a)" == /* ]]; then
+  echo "cross toolchain and QEMU already installed: $(arm-none-eabi-gcc --version | head -n 1)"
+  exit 0
+fi
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then
   SUDO="sudo"
