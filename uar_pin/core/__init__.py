@@ -8,5 +8,4 @@ from .lazy import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "UarError": ".errors",
-    "UsageError": ".errors",
 })

@@ -13,12 +13,8 @@ is also a ``ValueError`` (it is a bad value) -- except where noted.
 
 from __future__ import annotations
 
-__all__ = ["UarError", "UsageError"]
+__all__ = ["UarError"]
 
 
 class UarError(ValueError):
     """A bad input the user can fix; the message names the file, the field, the value and what was expected."""
-
-
-class UsageError(UarError):
-    """A wrong or missing command-line option; the message names the option."""
