@@ -31,7 +31,7 @@ def test_an_unknown_kind_is_one_clear_line():
 
 @pytest.fixture
 def pd_registered(monkeypatch):
-    monkeypatch.setitem(kinds._MODULES, "pd", "pd_kind")     # tests/control/pd_kind.py: the one file
+    monkeypatch.setitem(kinds._MODULES, "pd", "pd_kind")     # = register_kind("pd", "pd_kind"), undone after the test
     return controller_kind("pd")
 
 
@@ -69,3 +69,13 @@ def test_gains_of_another_kind_are_refused(pd_registered):
         cascade.parameters(default_gains(robot, "ladrc"))
     with pytest.raises(GainsError, match="kind = 'nope'"):
         CascadeGains("nope", {})
+
+
+def test_a_registered_kind_is_accepted_by_scenario_files(pd_registered):
+    from uar_pin.scenario.spec import ScenarioError, parse_scenario
+
+    text = '[controller]\nkind = "pd"\n'
+    assert parse_scenario(text, "pd.toml").kind == "pd"
+    kinds._MODULES.pop("pd")
+    with pytest.raises(ScenarioError, match=r"pd.toml: controller.kind = 'pd': expected one of \['ladrc', 'pid'\]"):
+        parse_scenario(text, "pd.toml")

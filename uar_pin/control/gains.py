@@ -42,7 +42,7 @@ import numpy as np
 
 from ..core.config import Checker, read_toml
 from ..robot.model import CHANNELS, LOOPS
-from .kinds import KIND_NAMES, POSITIVE_GAIN, GainsError, controller_kind
+from .kinds import POSITIVE_GAIN, GainsError, controller_kind
 from .ladrc import LadrcGains
 from .pid import PID_FILTER_RATIO, PidGains
 
@@ -118,9 +118,9 @@ def load_gains(path: str | Path, robot=None) -> CascadeGains:
     name = str(path)
     chk = Checker(GainsError, name)
     table = read_toml(path, "gains file", GainsError)
-    kind = chk.choice("kind", table.pop("kind", None), KIND_NAMES, " or ".join(repr(k) for k in KIND_NAMES))
-    cls = controller_kind(kind).gains
-    keys = list(controller_kind(kind).gain_fields())
+    kind = table.pop("kind", None)
+    law = controller_kind(kind, f"{name}: ")
+    cls, keys = law.gains, list(law.gain_fields())
     base = default_gains(robot, kind).channels if robot is not None else {}
     channels = dict(base)
     chk.keys(table, CHANNELS, section="channel")

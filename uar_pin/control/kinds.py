@@ -7,7 +7,8 @@ per channel, the constants derived from its gains for the loop's period, its
 update law, and how a tuner moves its gains. :mod:`uar_pin.control.ladrc`
 and :mod:`uar_pin.control.pid` are the two kinds; **adding a controller is
 one file defining** ``KIND = ControllerKind(...)`` **and one line in**
-:data:`_MODULES`. Nothing else branches on a kind's name.
+:data:`_MODULES` (or, from outside the package, :func:`register_kind`). Nothing else branches on a
+kind's name.
 
 This module imports nothing heavy, so the ``uar`` command can list the kinds
 (:data:`KIND_NAMES`) before it loads CasADi.
@@ -22,7 +23,7 @@ from typing import Callable
 from ..core.config import Checker
 from ..core.errors import UarError
 
-__all__ = ["GainsError", "ControllerKind", "KIND_NAMES", "controller_kind", "positive_gain", "POSITIVE_GAIN",
+__all__ = ["GainsError", "ControllerKind", "KIND_NAMES", "kind_names", "register_kind", "controller_kind", "positive_gain", "POSITIVE_GAIN",
            "N_OBS", "N_GAIN", "N_DER"]
 
 # the registry: kind name -> module that defines ``KIND`` (imported when the kind is first used)
@@ -30,7 +31,7 @@ _MODULES = {
     "ladrc": ".ladrc",
     "pid": ".pid",
 }
-KIND_NAMES = tuple(_MODULES)
+KIND_NAMES = tuple(_MODULES)   # the kinds shipped (the CLI's choices); kind_names() adds any registered later
 
 N_OBS = 3    # states a kind keeps per channel (LADRC: the observer's z; PID: integral, derivative, last y)
 N_GAIN = 4   # gain entries per channel (the gain set's fields, padded with zeros)
@@ -116,9 +117,19 @@ class ControllerKind:
         return tuple(f.name for f in fields(self.gains))
 
 
+def kind_names() -> tuple[str, ...]:
+    """Every registered kind's name, the shipped ones first."""
+    return tuple(_MODULES)
+
+
+def register_kind(name: str, module: str) -> None:
+    """Register the kind ``name``, defined as ``KIND`` in the importable ``module`` (absolute name)."""
+    _MODULES[name] = module
+
+
 def controller_kind(name, where: str = "") -> ControllerKind:
     """The registered kind ``name``; a :class:`GainsError` naming ``where`` and the known kinds otherwise."""
     if name not in _MODULES:
-        known = " or ".join(repr(k) for k in KIND_NAMES)
+        known = " or ".join(repr(k) for k in _MODULES)
         raise GainsError(f"{where}kind = {name!r}: expected {known}")
     return importlib.import_module(_MODULES[name], __package__).KIND

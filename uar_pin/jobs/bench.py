@@ -37,7 +37,7 @@ import pinocchio as pin
 from ..control.allocation import allocator
 from ..sim.compile import compile_functions
 from ..robot.model import load_robot
-from ..sim.plant import INPUT_DEFAULTS, INPUT_INDEX, NU, Plant, PlantOptions
+from ..sim.plant import INPUT_DEFAULTS, INPUT_INDEX, NU, Q_INDEX, Plant, PlantOptions
 from ..sim.reference_plant import ReferencePlant
 from ..sim.rollout import CompiledRollout
 from ..dynamics.twin import dynamics_functions
@@ -83,7 +83,8 @@ def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix) -> float:
     worst = 0.0
     for _ in range(20):
         q = rng.uniform(-1.0, 1.0, model.nq)
-        q[6:8] = rng.uniform(model.lowerPositionLimit[6:8], model.upperPositionLimit[6:8])
+        arm = Q_INDEX["joints"]
+        q[arm] = rng.uniform(model.lowerPositionLimit[arm], model.upperPositionLimit[arm])
         v = rng.normal(size=model.nv)
         d.qpos[:], d.qvel[:] = q, v
         mujoco.mj_forward(mj, d)
@@ -144,7 +145,8 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     aba_batch = ca.Function("aba_batch", [qs, vs, ts, mp], [F["aba"].map(n_states)(qs, vs, ts, mp)])
     aba_c = compile_functions([aba_batch], "uar_bench_aba")["aba_batch"]
     Q = rng.uniform(-1, 1, (n_states, 8))
-    Q[:, 6:8] = rng.uniform(robot.model.lowerPositionLimit[6:8], robot.model.upperPositionLimit[6:8], (n_states, 2))
+    arm = Q_INDEX["joints"]
+    Q[:, arm] = rng.uniform(robot.joints.lower, robot.joints.upper, (n_states, robot.joints.count))
     V, T = rng.normal(size=(n_states, 8)), rng.normal(size=(n_states, 8))
     P = np.zeros(n_states)
     (ddq_c,) = aba_c(Q, V, T, P)
@@ -175,7 +177,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
         hover_w[INPUT_INDEX[name].start - 2] = value
     W = np.tile(hover_w, (steps, 1))
     W[:, 1] = 0.05 * np.sin(2 * np.pi * t_grid)          # a gentle roll torque, so nothing is trivially constant
-    x0 = plant.hover_state(1.0)
+    x0 = plant.hover_state()
     ref = ReferencePlant(robot, options)
     alloc = allocator(robot)
     U_ref = np.zeros((steps, NU))

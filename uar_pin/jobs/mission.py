@@ -48,6 +48,7 @@ from ..robot.model import load_robot
 from ..scenario.spec import Scenario, load_scenario, parse_scenario
 from ..scenario.run import run_scenario, write_outputs
 from ..dynamics.twin import frame_functions
+from ..sim.plant import Q_INDEX
 
 __all__ = ["MISSION_CONFIG", "mission_scenario", "end_effector_positions", "evaluate_mission", "run_mission",
            "CRITERIA"]
@@ -164,7 +165,7 @@ def mission_scenario(path: str | Path | None = None, kind: str | None = None) ->
 
 def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
     """World positions (n, 3) of the end effector for the configurations ``q`` (n, 8), one vectorized call."""
-    f = frame_functions(robot, "ee")["placement"]
+    f = frame_functions(robot, robot.payload_frame)["placement"]
     _, p = f.map(q.shape[0])(ca.DM(q.T))
     return np.asarray(p).T
 
@@ -190,10 +191,10 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
                                   "distance_m": drop_error, "radius_m": m["drop_radius"]}
     end_ok = not result.diverged and abs(t[-1] - (scn.n_steps * scn.dt)) < 1.5 * scn.dt
     height_error = float(abs(q[-1, 2] - m["ground_height"]))
-    speed = float(np.linalg.norm(v[-1, 0:3]))
+    speed = float(np.linalg.norm(v[-1, Q_INDEX["position"]]))
     out["criteria"]["landed"] = {"ok": end_ok and height_error <= m["landing_tolerance"] and
                                  speed <= m["landing_speed"], "height_error_m": height_error, "speed_m_s": speed}
-    tilt = float(np.degrees(np.abs(q[:, 4:6]).max()))
+    tilt = float(np.degrees(np.abs(q[:, Q_INDEX["tilt"]]).max()))
     out["criteria"]["attitude"] = {"ok": tilt < m["max_tilt_deg"], "max_tilt_deg": tilt,
                                    "limit_deg": m["max_tilt_deg"]}
     out["criteria"]["no_divergence"] = {"ok": not result.diverged, "diverged_at": result.divergence_time}
@@ -207,7 +208,7 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
     out["control_effort"] = {
         "thrust_impulse_N_s": float(np.sum(result.thrust.sum(axis=1) * dt)),
         "joint_torque_sq_integral": float(np.sum((result.arm_torque ** 2).sum(axis=1) * dt)),
-        "body_torque_sq_integral": float(np.sum((u_app[:, 3:6] ** 2).sum(axis=1) * dt))}
+        "body_torque_sq_integral": float(np.sum((u_app[:, Q_INDEX["attitude"]] ** 2).sum(axis=1) * dt))}
     out["ee_path"] = ee
     return out
 

@@ -15,8 +15,11 @@ import numpy as np
 from ..control.gains import CHANNELS
 from ..control.kinds import controller_kind
 from .metrics import tracked_reference
+from ..sim.plant import Q_INDEX
 
 __all__ = ["new_figure", "scenario_figures", "mission_figures", "replay_gif"]
+
+POS, ATT = Q_INDEX["position"], Q_INDEX["attitude"]
 
 
 def new_figure(**kwargs):
@@ -103,15 +106,14 @@ def _series(t, ys, labels, ylabel, title, path, refs=None):
 
 
 def _robot_points(robot, q):
-    """Hub centre, rotor centres (6, 3) and the arm polyline (joint 1, joint 2, ee) in world coordinates."""
+    """Hub centre, rotor centres (rotors, 3) and the arm polyline (its joints, then ee) in world coordinates."""
     import pinocchio as pin
 
     model, data = robot.model, robot.model.createData()
     pin.framesForwardKinematics(model, data, q)
     hub = data.oMf[robot.body_frame_id].translation.copy()
     rotors = np.array([data.oMf[f].translation for f in robot.rotor_frame_ids])
-    arm = np.array([data.oMi[model.getJointId("arm_joint1")].translation,
-                    data.oMi[model.getJointId("arm_joint2")].translation,
+    arm = np.array([*(data.oMi[model.getJointId(name)].translation for name in robot.joints.names),
                     data.oMf[robot.ee_frame_id].translation])
     return hub, rotors, arm
 
@@ -123,13 +125,13 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
     ref = tracked_reference(result)
     deg = np.degrees(1.0)
     paths = [
-        _series(t, q[:, 0:3].T, ("x", "y", "z"), "m", f"{title}: position (Fig. 13)", out / "position.png",
-                ref[:, 0:3].T),
-        _series(t, q[:, 3:6].T * deg, ("yaw", "pitch", "roll"), "deg", f"{title}: attitude (Fig. 14)",
-                out / "attitude.png", ref[:, 3:6].T * deg),
-        _series(t, v[:, 0:3].T, ("dx/dt", "dy/dt", "dz/dt"), "m/s", f"{title}: linear velocity (Fig. 15)",
+        _series(t, q[:, POS].T, ("x", "y", "z"), "m", f"{title}: position (Fig. 13)", out / "position.png",
+                ref[:, POS].T),
+        _series(t, q[:, ATT].T * deg, ("yaw", "pitch", "roll"), "deg", f"{title}: attitude (Fig. 14)",
+                out / "attitude.png", ref[:, ATT].T * deg),
+        _series(t, v[:, POS].T, ("dx/dt", "dy/dt", "dz/dt"), "m/s", f"{title}: linear velocity (Fig. 15)",
                 out / "velocity.png"),
-        _series(t, v[:, 3:6].T * deg, ("dyaw/dt", "dpitch/dt", "droll/dt"), "deg/s",
+        _series(t, v[:, ATT].T * deg, ("dyaw/dt", "dpitch/dt", "droll/dt"), "deg/s",
                 f"{title}: angular velocity (Fig. 16)", out / "angular_velocity.png"),
     ]
     fig = new_figure(figsize=(10, 5))
@@ -152,9 +154,9 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
     m = scn.mission
     fig = new_figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(*q[:, 0:3].T, lw=1.5, label="hub")
+    ax.plot(*q[:, POS].T, lw=1.5, label="hub")
     ax.plot(*ee.T, lw=1, label="end effector")
-    ax.plot(*ref[:, 0:3].T, "k--", lw=0.8, label="reference")
+    ax.plot(*ref[:, POS].T, "k--", lw=0.8, label="reference")
     ax.scatter(*m["bottle"], color="tab:green", s=40, label="bottle")
     a = np.linspace(0, 2 * np.pi, 60)
     ax.plot(m["drop_center"][0] + m["drop_radius"] * np.cos(a), m["drop_center"][1] + m["drop_radius"] * np.sin(a),
@@ -180,8 +182,8 @@ def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60
     spin = robot.rotors.spin
     fig = new_figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
-    lo = np.minimum(q[:, 0:3].min(axis=0), ee.min(axis=0)) - 0.4
-    hi = np.maximum(q[:, 0:3].max(axis=0), ee.max(axis=0)) + 0.4
+    lo = np.minimum(q[:, POS].min(axis=0), ee.min(axis=0)) - 0.4
+    hi = np.maximum(q[:, POS].max(axis=0), ee.max(axis=0)) + 0.4
     span = (hi - lo).max()
     centre = (hi + lo) / 2
 
@@ -193,7 +195,7 @@ def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60
             ax.plot(*np.c_[hub, r], color="0.3", lw=1.5)
             ax.scatter(*r, color="tab:blue" if s > 0 else "tab:red", s=25)
         ax.plot(*np.vstack([hub, arm]).T, color="tab:orange", lw=2.5)
-        ax.plot(*q[:i + 1, 0:3].T, color="tab:blue", lw=0.8, alpha=0.6)
+        ax.plot(*q[:i + 1, POS].T, color="tab:blue", lw=0.8, alpha=0.6)
         ax.scatter(*mission["bottle"], color="tab:green", s=30)
         ax.set_xlim(centre[0] - span / 2, centre[0] + span / 2)
         ax.set_ylim(centre[1] - span / 2, centre[1] + span / 2)

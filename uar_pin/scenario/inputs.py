@@ -16,6 +16,8 @@ import numpy as np
 
 from ..control.gains import CHANNELS
 from .spec import Scenario
+from ..sim.closedloop import NOISE_INDEX
+from ..sim.plant import Q_INDEX
 
 __all__ = ["reference_signals", "build_inputs"]
 
@@ -32,7 +34,7 @@ def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndar
     ref = np.tile(scn.q0(), (len(t), 1))
     rate, accel = np.zeros_like(ref), np.zeros_like(ref)
     if scn.position_hold == "xyz":
-        ref[:, 4:6] = 0.0                      # pitch and roll: offsets on the position loop's commands
+        ref[:, Q_INDEX["tilt"]] = 0.0                      # pitch and roll: offsets on the position loop's commands
     current = {c: ref[0, CHANNELS.index(c)] for c in ("x", "y", "z", "yaw")}
     for w in scn.waypoints:
         for c, target in w.targets:
@@ -46,9 +48,10 @@ def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndar
     if scn.joints:
         times = [j.time for j in scn.joints]
         knots = np.array([[j.eps1, j.eps2] for j in scn.joints])
-        ref[:, 6:8] = cubic_through(t, times, knots)
-        rate[:, 6:8] = cubic_through(t, times, knots, order=1)
-        accel[:, 6:8] = cubic_through(t, times, knots, order=2)
+        arm = Q_INDEX["joints"]
+        ref[:, arm] = cubic_through(t, times, knots)
+        rate[:, arm] = cubic_through(t, times, knots, order=1)
+        accel[:, arm] = cubic_through(t, times, knots, order=2)
     for s in sorted(scn.steps, key=lambda s: s.time):
         i = CHANNELS.index(s.channel)
         later = t >= s.time
@@ -73,8 +76,9 @@ def build_inputs(scn: Scenario, loop) -> tuple[np.ndarray, np.ndarray]:
         tau_D[(t >= d.time) & (t < d.time + d.duration), CHANNELS.index(d.channel)] += d.value
     rng = np.random.default_rng(scn.seed)
     noise_in = np.zeros((n, 6))
-    noise_in[:, 0:4] = rng.normal(0.0, math.sqrt(scn.input_variance), (n, 4))
-    noise_in[:, 4:6] = rng.normal(0.0, math.sqrt(scn.arm_input_variance), (n, 2))
+    wrench, arm = NOISE_INDEX["wrench"], NOISE_INDEX["arm_torque"]
+    noise_in[:, wrench] = rng.normal(0.0, math.sqrt(scn.input_variance), (n, wrench.stop - wrench.start))
+    noise_in[:, arm] = rng.normal(0.0, math.sqrt(scn.arm_input_variance), (n, arm.stop - arm.start))
     noise_meas = rng.normal(0.0, scn.measurement_std, (n, 8))
     W = loop.inputs(n, reference=ref, reference_rate=ref_rate, reference_accel=ref_accel, tau_D=tau_D, wind=wind,
                     payload_mass=payload_schedule(t, scn.payload_mass, scn.grasp_time, scn.release_time),

@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.gains import CHANNELS
+from ..sim.plant import Q_INDEX
 
 __all__ = ["tracked_reference", "channel_metrics", "step_response", "step_metrics", "scenario_metrics",
            "BAND"]
@@ -38,7 +39,7 @@ BAND = 0.02  # settling band, fraction of the step size
 def tracked_reference(result) -> np.ndarray:
     """(n + 1, 8) reference each channel tracked: pitch/roll include the position loop's commands."""
     ref = result.reference.copy()
-    ref[:, 4:6] += result.attitude_reference
+    ref[:, Q_INDEX["tilt"]] += result.attitude_reference
     return ref
 
 

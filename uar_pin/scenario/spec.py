@@ -26,7 +26,8 @@ import numpy as np
 from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
 from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, load_gains
-from ..control.kinds import KIND_NAMES
+from ..control.kinds import kind_names
+from ..sim.plant import hover_pose
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
            "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS"]
@@ -49,8 +50,8 @@ kind = "ladrc"           # "ladrc" or "pid" (the PID's poles are placed at the s
 gains = ""               # gains TOML (as written by `uar tune`); "" = built-in defaults; relative to this file
 position_hold = "xyz"    # "xyz": hold x, y, z (pitch/roll references are offsets); "z": altitude only (Fig. 7)
 
-[initial]                # any of x y z yaw pitch roll eps1 eps2 (m, rad); default: hover at z = 1 m
-z = 1.0
+[initial]                # any of x y z yaw pitch roll eps1 eps2 (m, rad); default: the hover start
+# z = 1.0                # (level, arm at zero, z = 1 m: uar_pin.sim.plant.HOVER_HEIGHT)
 
 [vehicle]                # the true plant against the controller's nominal model
 mass_scale = 1.0         # every body's mass times this
@@ -168,9 +169,9 @@ class Scenario:
         return int(round(self.duration / self.dt))
 
     def q0(self) -> np.ndarray:
-        """Initial pose (8): hover at z = 1 m unless ``[initial]`` says otherwise."""
-        q = np.zeros(8)
-        q[2] = 1.0
+        """Initial pose (nq): the hover start (:func:`uar_pin.sim.plant.hover_pose`) unless ``[initial]`` says
+        otherwise."""
+        q = hover_pose()
         for k, v in self.initial.items():
             q[CHANNELS.index(k)] = v
         return q
@@ -191,7 +192,7 @@ class Scenario:
 
 _SCHEMA = {
     "sim": {"duration": "positive", "dt": "positive", "seed": "int"},
-    "controller": {"kind": KIND_NAMES, "gains": "str", "position_hold": ("xyz", "z")},
+    "controller": {"kind": "controller kind", "gains": "str", "position_hold": ("xyz", "z")},
     "initial": {c: "number" for c in CHANNELS},
     "vehicle": {"mass_scale": "positive", "inertia_scale": "positive"},
     "payload": {"mass": "nonneg", "grasp_time": "time", "release_time": "time"},
@@ -212,6 +213,8 @@ def _value(chk: Checker, raw, kind, key: str):
         return chk.string(key, raw)
     if isinstance(kind, tuple):
         return chk.choice(key, raw, kind)
+    if kind == "controller kind":
+        return chk.choice(key, raw, kind_names())
     if kind == "int":
         return chk.integer(key, raw, lo=0)
     if kind in ("vec2", "vec3"):

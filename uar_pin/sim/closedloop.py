@@ -164,7 +164,8 @@ class ClosedLoop:
 
     def initial_state(self, gains: CascadeGains, q0=None, payload_mass: float = 0.0,
                       mass_scale: float = 1.0) -> np.ndarray:
-        """At rest at ``q0`` (default hover at z = 1 m), rotors at hover thrust, controller initialised."""
+        """At rest at ``q0`` (default: the hover start, :func:`uar_pin.sim.plant.hover_pose`), rotors at hover
+        thrust, controller initialised."""
         xp = self.plant.hover_state(payload_mass=payload_mass, mass_scale=mass_scale)
         if q0 is not None:
             xp[STATE_INDEX["q"]] = q0

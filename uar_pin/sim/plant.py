@@ -60,6 +60,8 @@ __all__ = [
     "INPUT_DEFAULTS",
     "Q_INDEX",
     "layout",
+    "HOVER_HEIGHT",
+    "hover_pose",
     "paper_generalized_force",
 ]
 
@@ -79,8 +81,18 @@ _NQ, _NR, _NJ = len(EULER_COORDINATES), len(ROTOR_NAMES), len(ARM_JOINT_NAMES)
 STATE_INDEX, NX = layout([("q", _NQ), ("v", _NQ), ("thrust", _NR)])
 INPUT_INDEX, NU = layout([("thrust_cmd", _NR), ("arm_torque", _NJ), ("tau_D", _NQ), ("wind", 3),
                           ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1)])
+HOVER_HEIGHT = 1.0   # m: the hover start -- level, arm at zero, at this height -- where every run begins unless told
+
+
+def hover_pose() -> np.ndarray:
+    """q (nq) of the hover start: level, arm at zero, at :data:`HOVER_HEIGHT` above the origin."""
+    q = np.zeros(_NQ)
+    q[Q_INDEX["position"].start + 2] = HOVER_HEIGHT
+    return q
+
+
 Q_INDEX = {"position": slice(0, 3), "attitude": slice(3, 6), "joints": slice(6, _NQ),
-           "psi": 3, "theta": 4, "phi": 5}   # blocks of q (and of v) on the Euler root
+           "tilt": slice(4, 6), "psi": 3, "theta": 4, "phi": 5}   # blocks of q (and of v) on the Euler root
 INPUT_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0}  # every other input defaults to 0
 INTEGRATORS = ("rk4", "semi_implicit_euler")
 
@@ -265,10 +277,12 @@ class Plant:
         return Plant(robot=robot, options=options, ode=ode, step=step, generalized_force=gforce,
                      in_bounds=in_bounds)
 
-    def hover_state(self, z: float = 1.0, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
-        """State (NX) at rest at height ``z`` (m), arm at zero, rotors at the hover thrust with this payload."""
+    def hover_state(self, z: float = HOVER_HEIGHT, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
+        """State (NX) at rest at height ``z`` (m; the hover start by default), level, arm at zero, rotors at the
+        hover thrust with this payload."""
         x = np.zeros(NX)
-        x[STATE_INDEX["q"]][2] = z
+        x[STATE_INDEX["q"]] = hover_pose()
+        x[STATE_INDEX["q"]][Q_INDEX["position"].start + 2] = z
         x[STATE_INDEX["thrust"]] = self.hover_thrust(payload_mass, mass_scale)
         return x
 

@@ -92,7 +92,7 @@ class RolloutResult:
             return "no divergence"
         s = self.divergence_state
         return (f"rollout diverged at t = {self.divergence_time:.4f} s: q = {np.array2string(s[:8], precision=4)}, "
-                f"v = {np.array2string(s[8:16], precision=4)} (kept {len(self.t) - 1} good steps)")
+                f"v = {np.array2string(s[STATE_INDEX['v']], precision=4)} (kept {len(self.t) - 1} good steps)")
 
     def raise_if_diverged(self) -> "RolloutResult":
         if self.diverged:

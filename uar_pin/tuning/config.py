@@ -21,6 +21,7 @@ from ..control.kinds import KIND_NAMES, controller_kind
 from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
 from ..scenario.spec import Step
+from ..sim.plant import hover_pose
 
 __all__ = ["TuningError", "DEFAULT_CONFIG", "BOX_KEYS", "TuningConfig", "LoopConfig", "TuneStep", "parse_config",
            "load_config", "print_config"]
@@ -287,7 +288,7 @@ def parse_config(text: str | None = None, source: str = "<tuning config>") -> Tu
         times = [s.time for s in steps]
         if sorted(times) != times or len(set(times)) != len(times):
             chk.fail(f"{k}.steps", times, "strictly increasing times (one step at a time, in order)")
-        ref = _initial_reference()
+        ref = hover_pose()              # every channel holds the hover start until its first step
         for i, s in enumerate(steps):
             j = CHANNELS.index(s.channel)
             if abs(s.value - ref[j]) < 1e-9:
@@ -307,10 +308,3 @@ def load_config(path: str | Path | None) -> TuningConfig:
     if path is None:
         return parse_config(None, "<default tuning config>")
     return parse_config(read_text(path, "tuning config", TuningError), str(path))
-
-
-def _initial_reference() -> np.ndarray:
-    """Hover at z = 1 m: the reference every channel holds before its first step."""
-    q = np.zeros(8)
-    q[2] = 1.0
-    return q

@@ -51,8 +51,10 @@ from ..control.gains import (
     CascadeGains,
     default_gains,
 )
-from .config import TuningConfig, TuningError, _initial_reference, load_config
-from ..control.kinds import KIND_NAMES, controller_kind
+from ..sim.plant import STATE_INDEX, hover_pose
+from .config import TuningConfig, TuningError, load_config
+from ..control.kinds import controller_kind, kind_names
+from ..sim.closedloop import NOISE_INDEX, W_INDEX
 
 __all__ = ["SearchSpace", "TuningProblem", "tuning_problem"]
 
@@ -167,9 +169,9 @@ class TuningProblem:
         self.n = int(round(self.lc.duration / self.dt))
         self.t = np.arange(self.n + 1) * self.dt
         self.W = self._inputs()
-        self.reference = np.vstack([self.W[:, 0:8], self.W[-1:, 0:8]])      # at each state's time (n + 1, 8)
-        self._xp0 = loop.plant.hover_state(1.0)
-        self._xp0[0:8] = _initial_reference()
+        ref = W_INDEX["reference"]
+        self.reference = np.vstack([self.W[:, ref], self.W[-1:, ref]])      # at each state's time (n + 1, channels)
+        self._xp0 = loop.plant.hover_state()          # the hover start
         self.cols = [CHANNELS.index(c) for c in LOOPS[loop_name]]       # every channel of the loop is scored
         idx = loop.cascade.index
         from ..sim.plant import NX
@@ -185,19 +187,20 @@ class TuningProblem:
     def _inputs(self) -> np.ndarray:
         lc, n = self.lc, self.n
         t = np.arange(n) * self.dt
-        ref = np.tile(_initial_reference(), (n, 1))
+        ref = np.tile(hover_pose(), (n, 1))
         for s in lc.steps:
             ref[t >= s.time - 1e-12, CHANNELS.index(s.channel)] = s.value
         rng = np.random.default_rng(lc.noise_seed)
         noise_in = np.zeros((n, 6))
-        noise_in[:, 0:4] = rng.normal(0.0, math.sqrt(lc.input_variance), (n, 4))
+        wrench = NOISE_INDEX["wrench"]
+        noise_in[:, wrench] = rng.normal(0.0, math.sqrt(lc.input_variance), (n, wrench.stop - wrench.start))
         noise_meas = rng.normal(0.0, lc.measurement_std, (n, 8))
         return self.loop.inputs(n, reference=ref, input_noise=noise_in, measurement_noise=noise_meas,
                                 horizontal=1.0 if lc.position_hold == "xyz" else 0.0)
 
     def _step_windows(self):
         out = []
-        ref = _initial_reference()
+        ref = hover_pose()
         ends = [s.time for s in self.lc.steps[1:]] + [self.lc.duration]
         for s, end in zip(self.lc.steps, ends):
             i0 = int(np.searchsorted(self.t, s.time - 1e-12))
@@ -216,7 +219,7 @@ class TuningProblem:
 
     # -- evaluation ------------------------------------------------------------------------------------------------
     def initial_state(self, gains: CascadeGains) -> np.ndarray:
-        return self.loop.initial_state(gains, self._xp0[0:8])
+        return self.loop.initial_state(gains, self._xp0[STATE_INDEX["q"]])
 
     def _batch_inputs(self, m: int) -> np.ndarray:
         if self._W_tiled is None:
@@ -335,8 +338,8 @@ def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConf
     """
     if loop_name not in LOOPS:
         raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
-    if controller not in KIND_NAMES:
-        raise TuningError(f"controller = {controller!r}: expected " + " or ".join(repr(k) for k in KIND_NAMES))
+    if controller not in kind_names():
+        raise TuningError(f"controller = {controller!r}: expected " + " or ".join(repr(k) for k in kind_names()))
     if not isinstance(config, TuningConfig):
         config = load_config(config)
     from ..robot.model import load_robot

@@ -55,7 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control.gains import LOOPS
-from ..control.kinds import KIND_NAMES
+from ..control.kinds import kind_names
 from .checkpoint import checkpoint_path, read_checkpoint, write_atomic, write_checkpoint
 from .config import TuningConfig, TuningError, load_config
 from .cost import tuning_problem
@@ -69,8 +69,8 @@ __all__ = ["run_tuning", "TuningResult", "tuning_benchmark"]
 def _validate_request(loop_name, controller, budget, seed, optimizer):
     if loop_name not in LOOPS:
         raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
-    if controller not in KIND_NAMES:
-        raise TuningError(f"controller = {controller!r}: expected " + " or ".join(repr(k) for k in KIND_NAMES))
+    if controller not in kind_names():
+        raise TuningError(f"controller = {controller!r}: expected " + " or ".join(repr(k) for k in kind_names()))
     if optimizer not in OPTIMIZERS:
         raise TuningError(f"optimizer = {optimizer!r}: expected one of {list(OPTIMIZERS)}")
     if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
