@@ -33,7 +33,7 @@ body axes) into torques. At hover this is exactly ``(T^T R_B)^-1 u``; away
 from it, the coupling is the nominal model's, and only the mismatch is left
 to the observers. The applied torque is mapped back the same way.
 
-**Allocation** (:mod:`uar_pin.allocation`) turns ``[F, tau_B]`` into six rotor
+**Allocation** (:mod:`uar_pin.control.allocation`) turns ``[F, tau_B]`` into six rotor
 thrusts with the flight-stack saturation rule; the wrench the rotors will
 actually make is mapped back to each channel's input and fed to its observer
 (or to the PID's anti-windup), so nothing winds up. Arm torques are limited

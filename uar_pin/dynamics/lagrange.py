@@ -1,8 +1,8 @@
 """Euler-Lagrange dynamics of the aerial robot, Eqs. 10-19, from the energies.
 
-Independent of the recursive algorithms of :mod:`uar_pin.twin` and of
+Independent of the recursive algorithms of :mod:`uar_pin.dynamics.twin` and of
 Pinocchio: the energies of Eqs. 12-15 are written from the paper's
-kinematics (:mod:`uar_pin.kinematics`, Eqs. 2-9) and the parameters, and
+kinematics (:mod:`uar_pin.dynamics.kinematics`, Eqs. 2-9) and the parameters, and
 CasADi's symbolic differentiation gives
 
 * ``M(q)`` as the Hessian of the kinetic energy in ``q_dot`` (and, as a

@@ -543,7 +543,7 @@ def dynamics_functions(robot_or_model) -> dict[str, ca.Function]:
     Parameters
     ----------
     robot_or_model : uar_pin.Robot or pinocchio.Model
-        For a :class:`~uar_pin.model.Robot`, every function takes the payload
+        For a :class:`~uar_pin.robot.model.Robot`, every function takes the payload
         mass (kg, a point mass at ``ee``) as its last input, so one function
         serves before and after a grasp. A bare ``pinocchio.Model`` (any
         robot) gives the same functions without that input.

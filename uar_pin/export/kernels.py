@@ -2,7 +2,7 @@
 
 One C file and its header, from the same CasADi definitions the simulator
 compiles: ``M``, ``C``, ``G``, ``aba`` (each with the payload mass as last
-input), ``plant_step`` (one RK4 step of the plant, :mod:`uar_pin.plant`) and
+input), ``plant_step`` (one RK4 step of the plant, :mod:`uar_pin.sim.plant`) and
 ``plant_in_bounds`` (the divergence guard), and in ``NAME_rollout.c`` the time
 loop ``uar_plant_rollout`` the simulator itself compiles around them (it stops
 at the first state that fails the guard and returns its index).

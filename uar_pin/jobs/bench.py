@@ -7,10 +7,10 @@ noisy: a ratio measured in one run holds, a single time does not):
    a batch of states) vs ``pinocchio.aba`` called once per state from Python.
 2. **Plant RK4 step, us per step, with allocation**: a compiled rollout of
    allocator + exact actuation + RK4 of the twin, vs (a) the loop a user would
-   write with Pinocchio (:class:`uar_pin.reference.ReferencePlant`: ``pin.aba``
+   write with Pinocchio (:class:`uar_pin.sim.reference_plant.ReferencePlant`: ``pin.aba``
    + RK4 in Python, NumPy allocation) and (b) MuJoCo's ``mj_step`` with its
    RK4 integrator on the equivalent MJCF generated from the same model
-   (:mod:`uar_pin.mjcf`; its mass matrix and bias forces are checked against
+   (:mod:`uar_pin.export.mjcf`; its mass matrix and bias forces are checked against
    Pinocchio before anything is timed). MuJoCo steps without actuation, run
    by its own C loop (``nstep``) -- the most favourable setting for the peer.
 3. **Closed loop**: the full step -- plant RK4, allocation, the 8-channel

@@ -1,6 +1,6 @@
 """``uar montecarlo``: the mission under uncertainty, many times, with a success rate and its confidence.
 
-Each trial flies the mission (:mod:`uar_pin.mission`) with, drawn from its own
+Each trial flies the mission (:mod:`uar_pin.jobs.mission`) with, drawn from its own
 seeded generator (trial ``i`` of seed ``s`` draws from ``default_rng([s, i])``,
 so a trial is the same whatever the order, the batch or the machine):
 

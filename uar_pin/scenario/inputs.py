@@ -61,7 +61,7 @@ def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 def build_inputs(scn: Scenario, loop) -> tuple[np.ndarray, np.ndarray]:
-    """Time grid (n,) and closed-loop inputs (n, NW) of a scenario (:mod:`uar_pin.closedloop`)."""
+    """Time grid (n,) and closed-loop inputs (n, NW) of a scenario (:mod:`uar_pin.sim.closedloop`)."""
     from ..sim.closedloop import W_INDEX
     from ..sim.rollout import payload_schedule
 

@@ -113,7 +113,7 @@ def channel_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray) -> dict:
 
 
 def scenario_metrics(result, steps=()) -> dict:
-    """Metrics (module docstring) of a :class:`~uar_pin.closedloop.ClosedLoopResult` and its reference steps."""
+    """Metrics (module docstring) of a :class:`~uar_pin.sim.closedloop.ClosedLoopResult` and its reference steps."""
     t, q = result.t, result.q
     ref = tracked_reference(result)
     out = {"channels": {}, "diverged": bool(result.diverged), "diverged_at": result.divergence_time,

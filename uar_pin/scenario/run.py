@@ -28,7 +28,7 @@ def closed_loop(robot, kind: str, dt: float) -> ClosedLoop:
 
 
 def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
-    """Simulate ``scn``; return the result and its metrics (:func:`uar_pin.metrics.scenario_metrics`)."""
+    """Simulate ``scn``; return the result and its metrics (:func:`uar_pin.scenario.metrics.scenario_metrics`)."""
     robot = robot or load_robot()
     gains = check_gains(scn, robot)
     loop = closed_loop(robot, scn.kind, scn.dt)

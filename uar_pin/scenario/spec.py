@@ -199,7 +199,7 @@ _SCHEMA = {
     "noise": {"input_variance": "nonneg", "arm_input_variance": "nonneg", "measurement_std": "nonneg"},
     "wind": {"force": "vec3"},
 }
-# the mission's success criteria (uar_pin.mission); all optional, a [mission] section switches them on
+# the mission's success criteria (uar_pin.jobs.mission); all optional, a [mission] section switches them on
 MISSION_KEYS = {"bottle": "vec3", "grasp_tolerance": "positive", "drop_center": "vec2", "drop_radius": "positive",
                 "ground_height": "number", "landing_tolerance": "positive", "landing_speed": "positive",
                 "max_tilt_deg": "positive"}

@@ -12,7 +12,7 @@ Inputs per plant step (:data:`W_INDEX`, defaults in :data:`W_DEFAULTS`):
 * ``reference_rate``, ``reference_accel`` (8 each): their time derivatives,
   for the controllers' feed-forward (zero for steps and holds);
 * ``tau_D`` (8), ``wind`` (3), ``payload_mass``, ``mass_scale``,
-  ``inertia_scale``: as for the plant (:mod:`uar_pin.plant`);
+  ``inertia_scale``: as for the plant (:mod:`uar_pin.sim.plant`);
 * ``input_noise`` (4 + joints; :data:`NOISE_INDEX`): added to the actuator commands ``[F (N), tau_x,
   tau_y, tau_z (N m, body), tau_eps1, tau_eps2 (N m)]`` after the controller
   (mapped to the rotors through the mixer's inverse) -- an unknown input

@@ -1,6 +1,6 @@
 """The plant written again the way a user would with Pinocchio: readable, slow, independent.
 
-A second transcription of :mod:`uar_pin.plant` on Pinocchio's numeric API
+A second transcription of :mod:`uar_pin.sim.plant` on Pinocchio's numeric API
 (``pin.aba``, ``pin.computeFrameJacobian``) with a Python loop over time
 steps. It exists for two reasons: the tests hold the generated-C rollouts
 equal to it, and ``uar bench`` times it as "the loop a user would write".
@@ -19,7 +19,7 @@ __all__ = ["ReferencePlant"]
 
 
 class ReferencePlant:
-    """NumPy/Pinocchio plant with the same state, inputs and options as :class:`uar_pin.plant.Plant`."""
+    """NumPy/Pinocchio plant with the same state, inputs and options as :class:`uar_pin.sim.plant.Plant`."""
 
     def __init__(self, robot: Robot, options: PlantOptions | None = None):
         self.robot = robot

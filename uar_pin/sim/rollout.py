@@ -2,7 +2,7 @@
 
 A :class:`CompiledRollout` takes a CasADi step ``step(x, u[, p]) -> x_next``
 and a guard ``in_bounds(x)``, generates their C, and compiles them once
-(:mod:`uar_pin.compile`, cached) together with a small hand-written C loop
+(:mod:`uar_pin.sim.compile`, cached) together with a small hand-written C loop
 over time: one call from Python runs a whole rollout on NumPy buffers, with
 no copy per step; batches of rollouts run on all cores in threads (the C code
 runs without the GIL). Parameters ``p`` (a gain set, ...) are passed once per
@@ -147,7 +147,7 @@ def make_result(X: np.ndarray, first_bad: int, t0: float, dt: float, cls=Rollout
 
 
 _DRIVER = r"""
-/* Rollout driver for {name}: the time loop over the generated step, written by uar_pin.rollout. */
+/* Rollout driver for {name}: the time loop over the generated step, written by uar_pin.sim.rollout. */
 #include <string.h>
 typedef long long int casadi_int;
 int {step}(const double** arg, double** res, casadi_int* iw, double* w, int mem);
@@ -339,10 +339,10 @@ class Simulator:
         return self.options.dt
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
-        """Input array (n_steps, 22) from named signals (:data:`uar_pin.plant.INPUT_INDEX`).
+        """Input array (n_steps, 22) from named signals (:data:`uar_pin.sim.plant.INPUT_INDEX`).
 
         Each signal is a constant (scalar or vector) or an array over time
-        (n_steps, width); unnamed signals take :data:`uar_pin.plant.INPUT_DEFAULTS`
+        (n_steps, width); unnamed signals take :data:`uar_pin.sim.plant.INPUT_DEFAULTS`
         (1 for the vehicle scales) or zero.
         """
         return input_array(n_steps, INPUT_INDEX, INPUT_DEFAULTS, signals)

@@ -14,10 +14,10 @@ the scenario's end)::
   z), so that holding the vehicle up is not "effort";
 * ``t_s``: settling time of the stepped channel (s, until ``|e|`` stays within
   ``band`` x the step size), ``o_s`` its overshoot (% of the step size), as in
-  :mod:`uar_pin.metrics`.
+  :mod:`uar_pin.scenario.metrics`.
 
 The integrals are rectangle sums over the 1 ms states, as in
-:func:`uar_pin.metrics.channel_metrics`. A step that has not settled by the
+:func:`uar_pin.scenario.metrics.channel_metrics`. A step that has not settled by the
 end of its window gets ``t_s`` = the window and ``unsettled_penalty`` on top.
 A rollout that leaves the plant's physical bounds (``first_bad >= 0``) costs
 ``diverged_cost x (2 - t_div / duration)`` -- finite, and worse the earlier it
@@ -213,7 +213,7 @@ class TuningProblem:
 
     @property
     def steps(self):
-        """The scenario's steps as :class:`uar_pin.scenario.Step` (for :func:`uar_pin.metrics.scenario_metrics`)."""
+        """The scenario's steps as :class:`uar_pin.scenario.Step` (for :func:`uar_pin.scenario.metrics.scenario_metrics`)."""
         from ..scenario.spec import Step
         return tuple(Step(s.channel, s.time, s.value) for s in self.lc.steps)
 
@@ -248,7 +248,7 @@ class TuningProblem:
         return self.cost_of_batch(states, bad)[0]
 
     def simulate(self, gains: CascadeGains):
-        """One rollout of the scenario with ``gains`` as a :class:`~uar_pin.closedloop.ClosedLoopResult`."""
+        """One rollout of the scenario with ``gains`` as a :class:`~uar_pin.sim.closedloop.ClosedLoopResult`."""
         return self.loop.run(self.initial_state(gains), self.W, gains)
 
     def cost_of_states(self, X: np.ndarray, first_bad: int) -> dict:

@@ -31,7 +31,7 @@ OPTIMIZERS = ("abc", "cmaes")
 
 
 class AbcOptimizer(ArtificialBeeColony):
-    """:class:`uar_pin.abc.ArtificialBeeColony` under the tuner's optimizer interface."""
+    """:class:`uar_pin.tuning.colony.ArtificialBeeColony` under the tuner's optimizer interface."""
 
     name = "abc"
 

@@ -8,8 +8,8 @@ One job, :func:`run_tuning` (the optimizers in :mod:`uar_pin.tuning.optimizers`,
 * the cost, its scenario and the search box come from a tuning config
   (:data:`uar_pin.tuning.config.DEFAULT_CONFIG`, printed by :func:`print_config`):
   steps on the loop's channels, Eq. 41 summed over them, a finite penalty for
-  a diverged or unsettled rollout (:mod:`uar_pin.cost`);
-* the optimizer is Karaboga's ABC (:mod:`uar_pin.abc`) or, as its peer at the
+  a diverged or unsettled rollout (:mod:`uar_pin.tuning.cost`);
+* the optimizer is Karaboga's ABC (:mod:`uar_pin.tuning.colony`) or, as its peer at the
   same budget, CMA-ES from the ``cmaes`` package (IPOP restarts when it
   stops early); both work on the same unit cube, start from the default
   gains (ABC: food source 0; CMA-ES: the mean, evaluated first) and evaluate

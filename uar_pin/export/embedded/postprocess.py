@@ -95,7 +95,7 @@ def postprocess(code: str, precision: str) -> str:
     if not sep:
         raise ValueError("CasADi's C does not include <math.h>: unexpected generator output")
     body, n_void = _void_unused_parameters(body)
-    note = ["/* uar_pin.embedded post-processed this file (see uar_pin/export/embedded/postprocess.py):",
+    note = ["/* uar_pin.export.embedded post-processed this file (see uar_pin/export/embedded/postprocess.py):",
             f" *  - (void) casts for {n_void} unused parameters of CasADi's calling convention (iw, w, mem)"]
     if precision == "float":
         lines = []

@@ -65,7 +65,7 @@ class RoundingModel:
                 lines.append(f"    w{i_out[0]} = _r({_ROUNDED[name].format(*w)}, S[{n_rounded}])")
                 n_rounded += 1
             else:
-                raise ValueError(f"{f.name()}: operation {name} has no rounding rule in uar_pin.embedded")
+                raise ValueError(f"{f.name()}: operation {name} has no rounding rule in uar_pin.export.embedded")
         scope = {"np": np}
         exec(compile("\n".join(lines), f"<rounding model of {f.name()}>", "exec"), scope)  # noqa: S102
         self._run = scope["run"]

@@ -91,7 +91,7 @@ def write_trace(out_dir: str | Path, y0, Y, R, H, DT) -> list[Path]:
     r = lambda v: repr(float(v))  # noqa: E731
     rows = lambda A: ",\n".join("    {" + ", ".join(r(v) for v in row) + "}" for row in A)  # noqa: E731
     (out / "uar_trace.h").write_text(
-        "/* a recorded closed-loop run for the harness; written by uar_pin.embedded.write_trace */\n"
+        "/* a recorded closed-loop run for the harness; written by uar_pin.export.embedded.write_trace */\n"
         "#ifndef UAR_TRACE_H\n#define UAR_TRACE_H\n"
         f"#define UAR_TRACE_N {n}\n"
         f"#define UAR_TRACE_NR {R.shape[1]}\n"

@@ -1,6 +1,6 @@
 /* Trace replay harness of the embedded controller (host and Cortex-M under QEMU semihosting).
  *
- * Links against libuar_ctrl.a (any precision) and a trace written by uar_pin.embedded.write_trace
+ * Links against libuar_ctrl.a (any precision) and a trace written by uar_pin.export.embedded.write_trace
  * (uar_trace.h / uar_trace.c: the measurements, references, horizontal flags and dt of a closed-loop run).
  *
  *   harness replay        one line per tick: status, thrust[6], torque[2], observer[24] as the hex bit patterns of
