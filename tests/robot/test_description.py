@@ -29,7 +29,7 @@ def test_rotors_read_from_the_urdf_frames(robot):
         np.testing.assert_allclose(r.geometry.positions[i], M.translation, rtol=0, atol=1e-15)
         np.testing.assert_allclose(r.geometry.axes[i], M.rotation[:, 2], rtol=0, atol=1e-15)
     np.testing.assert_array_equal(r.spin, robot.params.rotors.spin)
-    np.testing.assert_allclose(r.mixer, eq20_mixer(robot.params.rotors.arm_length, r.drag_to_thrust), rtol=0,
+    np.testing.assert_allclose(r.mixer, eq20_mixer(robot.params.rotors.arm_length, robot.params.rotors.drag_to_thrust), rtol=0,
                                atol=1e-15)
     np.testing.assert_array_equal(r.wrench, wrench_matrix(r.geometry, r.drag_to_thrust))
     assert r.total_thrust_max == 6 * robot.params.rotors.thrust_max

@@ -49,17 +49,17 @@ class Allocator:
     ----------
     B : ndarray (4, n)
         Mixer (Eq. 20 for the paper's robot): ``robot.rotors.mixer``.
-    f_min, f_max : float
-        Per-rotor thrust limits, N.
+    f_min, f_max : float or ndarray (n,)
+        Per-rotor thrust limits, N: one value for every rotor, or one each.
     """
 
     B: np.ndarray
-    f_min: float
-    f_max: float
+    f_min: float | np.ndarray
+    f_max: float | np.ndarray
 
     @property
     def B_pinv(self) -> np.ndarray:
-        """Minimum-norm inverse of the mixer, 6 x 4."""
+        """Minimum-norm inverse of the mixer, n x 4."""
         return np.linalg.pinv(self.B)
 
     def expression(self, w):
@@ -69,18 +69,27 @@ class Allocator:
         f_T = ca.mtimes(ca.DM(P[:, [0]]), w[0])
         f_rp = ca.mtimes(ca.DM(P[:, [1, 2]]), w[1:3])
         f_y = ca.mtimes(ca.DM(P[:, [3]]), w[3])
-        span = self.f_max - self.f_min
+        n = self.B.shape[1]
+        uniform = np.ndim(self.f_min) == 0 and np.ndim(self.f_max) == 0
+        lo = [float(v) for v in np.broadcast_to(self.f_min, (n,))]
+        hi = [float(v) for v in np.broadcast_to(self.f_max, (n,))]
+        span = self.f_max - self.f_min if uniform else float(np.min(np.subtract(hi, lo)))   # the tightest rotor's
         spread = vmax(f_rp) - vmin(f_rp)
         scale_rp = ca.if_else(spread > span, span / maximum(spread, 1e-300), 1.0)
         u = f_T + scale_rp * f_rp
-        lower = self.f_min - vmin(u)
-        upper = self.f_max - vmax(u)
+        if uniform:
+            lower = self.f_min - vmin(u)
+            upper = self.f_max - vmax(u)
+        else:       # the least shift that brings every rotor inside its own limits
+            lower = vmax(ca.vertcat(*[lo[i] - u[i] for i in range(n)]))
+            upper = vmin(ca.vertcat(*[hi[i] - u[i] for i in range(n)]))
         shift = maximum(lower, minimum(0.0, upper))
         u = u + shift
-        room = [ca.if_else(f_y[i] > 1e-12, (self.f_max - u[i]) / f_y[i],
-                           ca.if_else(f_y[i] < -1e-12, (self.f_min - u[i]) / f_y[i], 1.0)) for i in range(self.B.shape[1])]
+        room = [ca.if_else(f_y[i] > 1e-12, (hi[i] - u[i]) / f_y[i],
+                           ca.if_else(f_y[i] < -1e-12, (lo[i] - u[i]) / f_y[i], 1.0)) for i in range(n)]
         scale_y = clip(vmin(ca.vertcat(*room)), 0.0, 1.0)
-        f = clip(u + scale_y * f_y, self.f_min, self.f_max)
+        f = clip(u + scale_y * f_y, self.f_min, self.f_max) if uniform else \
+            ca.vertcat(*[clip(u[i] + scale_y * f_y[i], lo[i], hi[i]) for i in range(n)])
         saturated = ca.logic_or(ca.logic_or(scale_rp < 1.0, ca.fabs(shift) > 1e-12), scale_y < 1.0)
         return f, ca.if_else(saturated, 1.0, 0.0)
 
@@ -99,5 +108,5 @@ class Allocator:
 
 def allocator(robot: Robot) -> Allocator:
     """The allocator of ``robot``: its mixer and per-rotor thrust limits (``robot.rotors``)."""
-    r = robot.rotors
-    return Allocator(B=r.mixer, f_min=r.thrust_min, f_max=r.thrust_max)
+    f_min, f_max = robot.rotors.limits()
+    return Allocator(B=robot.rotors.mixer, f_min=f_min, f_max=f_max)

@@ -26,8 +26,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.errors import UarError
+from ..core.config import read_text
 from .nominal import ArmJoints, NominalModel, nominal_model
 from .params import VehicleParams, check_inertia, default_params
+from .robotfile import RobotSpec, paper_robot_spec, read_robot_file
 from .rotors import RotorGeometry, RotorSet
 from .urdf import ARM_JOINT_NAMES, BODY_LINK, EE_FRAME, ROTOR_NAMES, urdf_text
 
@@ -37,6 +39,7 @@ __all__ = [
     "UrdfSummary",
     "EULER_COORDINATES",
     "CHANNELS",
+    "HUB_CHANNELS",
     "LOOPS",
     "ROOTS",
     "validate_urdf",
@@ -48,10 +51,11 @@ __all__ = [
 ]
 
 EULER_COORDINATES = ("x", "y", "z", "psi", "theta", "phi", "eps1", "eps2")
-# the controller's channels, one per coordinate of the Euler root in q's order (Eq. 1), grouped into the
-# cascade's loops (Fig. 3); the angles are named as a flight stack names them
-CHANNELS = ("x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2")
-LOOPS = {"position": ("x", "y", "z"), "attitude": ("yaw", "pitch", "roll"), "arm": ("eps1", "eps2")}
+# the controller's channels, one per coordinate of the Euler root in q's order (Eq. 1): the hub's six (the angles
+# named as a flight stack names them), then one per arm joint (robot.channels); CHANNELS and LOOPS are the paper's
+HUB_CHANNELS = ("x", "y", "z", "yaw", "pitch", "roll")
+CHANNELS = HUB_CHANNELS + EULER_COORDINATES[6:]
+LOOPS = {"position": HUB_CHANNELS[:3], "attitude": HUB_CHANNELS[3:], "arm": EULER_COORDINATES[6:]}
 ROOTS = ("euler", "freeflyer")
 _EULER_JOINTS = (
     ("x", pin.JointModelPX), ("y", pin.JointModelPY), ("z", pin.JointModelPZ),
@@ -271,35 +275,42 @@ def reroot_euler(fixed: pin.Model) -> pin.Model:
 
 @dataclass(frozen=True)
 class Robot:
-    """The aerial robot: a Pinocchio model and the parameters it came from.
+    """The aerial robot: a Pinocchio model and every fact about it the rest of the toolkit needs.
+
+    Built once by :func:`load_robot` from a URDF and a robot file (or the paper's parameters).
 
     Attributes
     ----------
     model : pinocchio.Model
         Built once; algorithms never change it.
-    params : VehicleParams
-        Rotor, limit and gravity parameters (and the ones the URDF was made from).
+    spec : RobotSpec
+        The robot file (or the paper's robot) it was built from.
+    params : VehicleParams or None
+        The paper's parameters, when the robot is the paper's (None for a robot file).
     root : str
         ``"euler"`` or ``"freeflyer"``.
     payload_mass : float
-        Point mass at ``ee`` included in ``model``, kg.
+        Point mass at the payload frame included in ``model``, kg.
     urdf_text : str
         The URDF the model was built from.
     urdf_source : str
         Its file name, or a note that it was generated from the parameters.
     rotors : RotorSet
-        Rotor frames, geometry, spin, coefficients, limits, the wrench and mixer matrices.
+        Rotor names, geometry, spin, coefficients, limits, the wrench and mixer matrices.
     joints : ArmJoints
-        The arm's joints: names, coordinates, limits, efforts, the limit spring-damper.
+        The arm's joints: names, channel names, limits, efforts, the limit spring-damper.
     nominal : NominalModel
         The controller's model at hover: M, G, weight, b0 per channel, hover thrusts.
+    origins : dict
+        Where each fact came from (``"URDF"``, ``"robot file"``, ``"parameters"``, ``"robot file override"``).
 
     Everything downstream (plant, allocation, cascade, gains, scenarios, metrics,
     figures, code generation) reads these; none of it recomputes a robot fact.
     """
 
     model: pin.Model
-    params: VehicleParams
+    spec: RobotSpec = field(repr=False)
+    params: VehicleParams | None
     root: str
     payload_mass: float
     urdf_text: str = field(repr=False)
@@ -307,21 +318,22 @@ class Robot:
     rotors: RotorSet = field(repr=False)
     joints: ArmJoints = field(repr=False)
     nominal: NominalModel = field(repr=False)
+    origins: dict = field(repr=False, default_factory=dict)
 
     @property
     def channels(self) -> tuple[str, ...]:
         """The controller's channels, in q's order on the Euler root: x y z yaw pitch roll, then the joints."""
-        return CHANNELS
+        return HUB_CHANNELS + self.joints.coordinates
 
     @property
     def loops(self) -> dict:
         """The cascade's loops and their channels: ``{"position": (...), "attitude": (...), "arm": (...)}``."""
-        return LOOPS
+        return {"position": HUB_CHANNELS[:3], "attitude": HUB_CHANNELS[3:], "arm": self.joints.coordinates}
 
     @property
     def gravity(self) -> float:
         """Gravitational acceleration, m/s^2."""
-        return self.params.gravity
+        return self.spec.gravity
 
     @property
     def weight(self) -> float:
@@ -330,35 +342,41 @@ class Robot:
 
     def hover_thrust(self, payload_mass: float = 0.0, mass_scale: float = 1.0, gravity: bool = True) -> np.ndarray:
         """Per-rotor thrust (n,) N that holds the level robot, arm at zero, with ``payload_mass`` (kg) held and
-        every body's mass times ``mass_scale``: the weight shared equally by the rotors (vertical thrust axes)."""
-        g = self.gravity if gravity else 0.0
+        every body's mass times ``mass_scale``: the nominal hover thrusts scaled to that weight."""
+        if not gravity:
+            return np.zeros(self.rotors.count)
         total = mass_scale * (self.total_mass - self.payload_mass) + payload_mass
-        return np.full(self.rotors.count, total * g / self.rotors.count)
+        return self.nominal.hover_thrust * (total * self.gravity / self.nominal.weight)
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
         """Names of the entries of q."""
-        if self.root == "euler":
-            return EULER_COORDINATES
-        return ("x", "y", "z", "qx", "qy", "qz", "qw", "eps1", "eps2")
+        base = EULER_COORDINATES[:6] if self.root == "euler" else ("x", "y", "z", "qx", "qy", "qz", "qw")
+        return base + self.joints.coordinates
 
     @property
     def rotor_frame_ids(self) -> tuple[int, ...]:
+        """Frame ids of the rotors (only for rotors given as URDF frames)."""
         return tuple(self.model.getFrameId(n) for n in self.rotors.names)
 
     @property
     def body_frame(self) -> str:
-        """The hub's link (its origin is the hub's CoM; body axes)."""
-        return BODY_LINK
+        """The hub's frame (body axes; its origin should be the hub's CoM)."""
+        return self.spec.hub
 
     @property
     def payload_frame(self) -> str:
-        """The frame at which the payload is held (the end effector)."""
-        return EE_FRAME
+        """The frame at which the payload is held (on the arm)."""
+        return self.spec.payload_frame
+
+    @property
+    def ee_frame(self) -> str:
+        """The arm's tool frame."""
+        return self.spec.end_effector
 
     @property
     def ee_frame_id(self) -> int:
-        return self.model.getFrameId(self.payload_frame)
+        return self.model.getFrameId(self.ee_frame)
 
     @property
     def body_frame_id(self) -> int:
@@ -366,8 +384,8 @@ class Robot:
 
     @property
     def payload_joint(self) -> int:
-        """Index of the joint that carries ``ee`` (and so the payload)."""
-        return self.model.frames[self.ee_frame_id].parentJoint
+        """Index of the joint that carries the payload frame."""
+        return self.model.frames[self.model.getFrameId(self.payload_frame)].parentJoint
 
     @property
     def total_mass(self) -> float:
@@ -392,23 +410,109 @@ def _build_model(text: str, source: str, *root_joint) -> pin.Model:
                          "accepts (its own messages, above, say where)") from exc
 
 
+def _frame(model: pin.Model, name: str, where: str, source: str) -> int:
+    """The id of frame ``name`` (a link or frame of the URDF), or a ModelError naming the robot file's key."""
+    if not model.existFrame(name):
+        links = sorted({f.name for f in model.frames if f.type == pin.FrameType.BODY})
+        raise ModelError(f"{source}: {where} = {name!r}: expected a link or frame of the URDF (links: "
+                         f"{', '.join(links[:12])}{', ...' if len(links) > 12 else ''})")
+    return model.getFrameId(name)
+
+
+def _rotor_frames(model: pin.Model, spec: RobotSpec, source: str) -> tuple[str, ...]:
+    if spec.rotor_frames is not None:
+        for name in spec.rotor_frames:
+            _frame(model, name, "rotors.frames", source)
+        return spec.rotor_frames
+    names = sorted({f.name for f in model.frames if f.name.startswith(spec.rotor_prefix)})
+    if not names:
+        raise ModelError(f"{source}: rotors.prefix = {spec.rotor_prefix!r}: expected the prefix of the URDF's "
+                         "rotor frames (no frame starts so)")
+    return tuple(names)
+
+
+def _read_rotor_geometry(model: pin.Model, spec: RobotSpec, source: str) -> tuple[tuple, RotorGeometry]:
+    """Rotor names and geometry (body axes, neutral pose): from the rotor frames, or the robot file's poses."""
+    if spec.rotor_poses is not None:
+        names = tuple(f"pose{i + 1}" for i in range(len(spec.rotor_poses)))
+        positions = np.array([p.position for p in spec.rotor_poses])
+        axes = np.array([p.axis for p in spec.rotor_poses])
+    else:
+        names = _rotor_frames(model, spec, source)
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
+        oMb = data.oMf[model.getFrameId(spec.hub)]
+        placements = [oMb.actInv(data.oMf[model.getFrameId(name)]) for name in names]
+        positions = np.array([M.translation for M in placements])
+        axes = np.array([M.rotation[:, 2] for M in placements])
+    if len(spec.spin) != len(names):
+        raise ModelError(f"{source}: rotors.spin = {list(spec.spin)}: expected {len(names)} entries, one per rotor "
+                         f"({', '.join(names)})")
+    for key in ("thrust_min", "thrust_max", "drag_to_thrust", "motor_time_constant", "thrust_coefficient"):
+        if len(spec.per_rotor[key]) not in (1, len(names)):
+            raise ModelError(f"{source}: rotors.{key} = {list(spec.per_rotor[key])}: expected one value or "
+                             f"{len(names)}, one per rotor")
+    for i in range(len(names)):
+        for j in range(i):
+            if np.linalg.norm(positions[i] - positions[j]) < 1e-6 and np.dot(axes[i], axes[j]) > 0.0 \
+                    and spec.spin[i] == spec.spin[j]:
+                raise ModelError(f"{source}: rotors {names[j]} and {names[i]} are at the same position "
+                                 f"{np.round(positions[i], 4).tolist()} m with the same axis and spin: expected "
+                                 "distinct rotors (a coaxial pair spins opposite ways)")
+    return names, RotorGeometry(positions=positions, axes=axes, spin=np.array(spec.spin, dtype=float))
+
+
+def _arm_joints(model: pin.Model, spec: RobotSpec, first: int, source: str) -> tuple[tuple, tuple, list]:
+    """(joint names, channel names, joint ids) of the arm: a chain of 1-DOF joints from the hub outwards."""
+    movable = [j for j in range(first, model.njoints)]
+    given = spec.arm_joints if spec.arm_joints is not None else tuple(model.names[j] for j in movable)
+    ids = []
+    for name in given:
+        if not model.existJointName(name):
+            raise ModelError(f"{source}: arm.joints: {name!r}: expected a movable joint of the URDF (movable: "
+                             f"{', '.join(model.names[j] for j in movable) or 'none'})")
+        ids.append(model.getJointId(name))
+    extra = [model.names[j] for j in movable if j not in ids]
+    if extra:
+        raise ModelError(f"{source}: arm.joints leaves out the movable joint {extra[0]!r}: expected every movable "
+                         "joint of the URDF on the arm (fix the others in the URDF)")
+    parent = first - 1      # the hub's joint (the root joint, or the last of the Euler chain)
+    for name, j in zip(given, ids):
+        if model.nvs[j] != 1:
+            raise ModelError(f"{source}: arm joint {name!r} has {model.nvs[j]} degrees of freedom: expected 1 "
+                             "(revolute, continuous or prismatic)")
+        if model.parents[j] != parent:
+            raise ModelError(f"{source}: arm joint {name!r} hangs from {model.names[model.parents[j]]!r}: expected a "
+                             f"chain from the hub outwards ({model.names[parent]!r} comes before it)")
+        parent = j
+    names = spec.arm_names if spec.arm_names is not None else tuple(given)
+    if len(names) != len(given):
+        raise ModelError(f"{source}: arm.names = {list(names)}: expected {len(given)} names, one per arm joint")
+    for joint in spec.overrides:
+        if joint not in given:
+            raise ModelError(f"{source}: [arm.override.{joint}]: expected one of the arm's joints {list(given)}")
+    return tuple(given), tuple(names), ids
+
+
 def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload_mass: float = 0.0,
-               params: VehicleParams | None = None) -> Robot:
-    """Load the aerial robot as a Pinocchio model.
+               params: VehicleParams | None = None, robot_file: str | Path | RobotSpec | None = None) -> Robot:
+    """Load an aerial robot as a Pinocchio model and its description.
 
     Parameters
     ----------
     urdf_path : str or Path, optional
-        URDF file; by default the robot generated from ``params`` (the same
+        The paper's robot from another URDF file; by default the one generated from ``params`` (the same
         text as the committed ``urdf/uar.urdf``).
     root : {"euler", "freeflyer"}
-        ``"euler"``: q = [x, y, z, psi, theta, phi, eps1, eps2] (Eq. 1),
-        nq = nv = 8. ``"freeflyer"``: q = [x, y, z, qx, qy, qz, qw, eps1, eps2],
-        nq = 9, nv = 8.
+        ``"euler"``: q = [x, y, z, psi, theta, phi, joints] (Eq. 1), nq = nv = 6 + joints.
+        ``"freeflyer"``: q = [x, y, z, qx, qy, qz, qw, joints], nq = 7 + joints, nv = 6 + joints.
     payload_mass : float
-        Point mass (kg) rigidly attached at the ``ee`` frame.
+        Point mass (kg) rigidly attached at the payload frame.
     params : VehicleParams, optional
-        Vehicle parameters; the packaged ones by default.
+        The paper's vehicle parameters; the packaged ones by default.
+    robot_file : str, Path or RobotSpec, optional
+        A robot file (:mod:`uar_pin.robot.robotfile`): any multirotor with an arm, from its URDF. Not with
+        ``urdf_path`` or ``params``.
 
     Returns
     -------
@@ -417,66 +521,92 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
     Raises
     ------
     ModelError
-        Unreadable or invalid URDF, unknown root, negative payload.
+        Unreadable or invalid URDF, a frame or joint the robot file names that the URDF lacks, an arm that
+        is not a chain from the hub, a payload frame off the arm, a singular mass matrix, a rotor layout
+        that cannot make the wrench, an unknown root, a negative payload.
+    RobotFileError
+        An invalid robot file.
     """
-    params = params or default_params()
     if root not in ROOTS:
         raise ModelError(f"root={root!r}: expected one of {ROOTS}")
     if not (math.isfinite(payload_mass) and payload_mass >= 0.0):
         raise ModelError(f"payload_mass={payload_mass!r}: expected a finite mass >= 0 kg")
-    if urdf_path is None:
-        text, source = urdf_text(params), "<generated from the vehicle parameters>"
+    if robot_file is not None:
+        if urdf_path is not None or params is not None:
+            raise ModelError(f"{robot_file}: a robot file names its own URDF: expected no urdf_path or params with it")
+        spec = robot_file if isinstance(robot_file, RobotSpec) else read_robot_file(robot_file)
+        source = str(spec.urdf)
+        text = read_text(spec.urdf, "URDF", ModelError)
+        validate_urdf(text, source, require_uar=False)
+        where = spec.source
     else:
-        source = str(urdf_path)
-        try:
-            text = Path(urdf_path).read_text()
-        except (OSError, UnicodeDecodeError) as exc:
-            reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
-            raise ModelError(f"{source}: cannot read the URDF: {reason}") from None
-    validate_urdf(text, source)
+        params = params or default_params()
+        spec = paper_robot_spec(params)
+        if urdf_path is None:
+            text, source = urdf_text(params), "<generated from the vehicle parameters>"
+        else:
+            source = str(urdf_path)
+            text = read_text(urdf_path, "URDF", ModelError)
+        validate_urdf(text, source)
+        where = source
 
     def build(on_root: str) -> pin.Model:
         if on_root == "euler":
             m = reroot_euler(_build_model(text, source))
         else:
             m = _build_model(text, source, pin.JointModelFreeFlyer())
-        m.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity]), np.zeros(3))
+        m.gravity = pin.Motion(np.array([0.0, 0.0, -spec.gravity]), np.zeros(3))
         if payload_mass > 0.0:
-            joint, inertia = payload_inertia(m, EE_FRAME, payload_mass)
+            joint, inertia = payload_inertia(m, spec.payload_frame, payload_mass)
             m.inertias[joint] = m.inertias[joint] + inertia
         return m
 
     model = build(root)
-    r = params.rotors
-    rotors = RotorSet.build(ROTOR_NAMES, _read_rotor_geometry(model, BODY_LINK, ROTOR_NAMES, r.spin), r.drag_to_thrust,
-                            r.thrust_min, r.thrust_max, r.motor_time_constant)
-    # the arm's limits as the URDF states them (Pinocchio read them into the model)
-    ids = [model.getJointId(name) for name in ARM_JOINT_NAMES]
+    first = len(_EULER_JOINTS) + 1 if root == "euler" else 2          # the first joint after the hub's root
+    hub = _frame(model, spec.hub, "robot.hub", where)
+    if model.frames[hub].parentJoint != first - 1:
+        raise ModelError(f"{where}: robot.hub = {spec.hub!r}: expected the URDF's root link or a link fixed to it "
+                         f"(it moves with joint {model.names[model.frames[hub].parentJoint]!r})")
+    _frame(model, spec.end_effector, "robot.end_effector", where)
+    payload = _frame(model, spec.payload_frame, "robot.payload_frame", where)
+    names, geometry = _read_rotor_geometry(model, spec, where)
+    rotors = RotorSet.build(names, geometry, spec.rotor_values("drag_to_thrust", len(names)),
+                            spec.rotor_values("thrust_min", len(names)), spec.rotor_values("thrust_max", len(names)),
+                            spec.rotor_values("motor_time_constant", len(names)),
+                            spec.rotor_values("thrust_coefficient", len(names)))
+    lag = rotors.motor_time_constant
+    if np.any(lag > 0.0) and not np.all(lag > 0.0):
+        raise ModelError(f"{where}: rotors.motor_time_constant = {lag.tolist()}: expected every rotor with a lag "
+                         "(> 0 s) or none (0)")
+    joint_names, channel_names, ids = _arm_joints(model, spec, first, where)
+    if ids and model.frames[payload].parentJoint not in ids:
+        raise ModelError(f"{where}: robot.payload_frame = {spec.payload_frame!r}: expected a frame on the arm "
+                         f"(it is on {model.names[model.frames[payload].parentJoint]!r})")
+    # the arm's limits as the URDF states them (Pinocchio read them into the model), unless overridden
     iq = [model.joints[i].idx_q for i in ids]
     iv = [model.joints[i].idx_v for i in ids]
-    joints = ArmJoints(names=ARM_JOINT_NAMES, coordinates=EULER_COORDINATES[6:],
-                       lower=np.array(model.lowerPositionLimit[iq]), upper=np.array(model.upperPositionLimit[iq]),
-                       effort=np.array(model.effortLimit[iv]), velocity=np.array(model.velocityLimit[iv]),
-                       limit_stiffness=params.arm.limit_stiffness, limit_damping=params.arm.limit_damping)
+    values = {"lower": np.array(model.lowerPositionLimit[iq]), "upper": np.array(model.upperPositionLimit[iq]),
+              "effort": np.array(model.effortLimit[iv]), "velocity": np.array(model.velocityLimit[iv])}
+    origins = {"rotors": "robot file" if robot_file is not None else "parameters",
+               "rotor geometry": "robot file" if spec.rotor_poses is not None else "URDF",
+               **{f"{j}.{k}": "URDF" for j in joint_names for k in values}}
+    for k, joint in enumerate(joint_names):
+        for key, v in spec.overrides.get(joint, {}).items():
+            values[key][k] = v
+            origins[f"{joint}.{key}"] = "robot file override"
+        if values["lower"][k] >= values["upper"][k]:
+            raise ModelError(f"{where}: arm joint {joint!r}: lower = {values['lower'][k]!r} >= upper = "
+                             f"{values['upper'][k]!r} rad: expected lower < upper")
+    joints = ArmJoints(names=joint_names, coordinates=channel_names, limit_stiffness=spec.limit_stiffness,
+                       limit_damping=spec.limit_damping, **values)
     # the controller's channels are the Euler root's coordinates: its nominal model is taken there
     euler = model if root == "euler" else build("euler")
-    weight = (float(sum(i.mass for i in model.inertias)) - payload_mass) * params.gravity
-    nominal = nominal_model(euler, CHANNELS, weight, rotors.count)
-    return Robot(model=model, params=params, root=root, payload_mass=float(payload_mass),
-                 urdf_text=text, urdf_source=source, rotors=rotors, joints=joints, nominal=nominal)
+    weight = (float(sum(i.mass for i in model.inertias)) - payload_mass) * spec.gravity
+    nominal = nominal_model(euler, HUB_CHANNELS + channel_names, weight, rotors, where)
+    return Robot(model=model, spec=spec, params=params, root=root, payload_mass=float(payload_mass),
+                 urdf_text=text, urdf_source=source, rotors=rotors, joints=joints, nominal=nominal, origins=origins)
 
 
 def rotor_geometry(robot: Robot) -> RotorGeometry:
     """Rotor positions and thrust axes of ``robot`` in body axes (as read once into ``robot.rotors.geometry``)."""
     return robot.rotors.geometry
-
-
-def _read_rotor_geometry(model: pin.Model, body: str, rotors, spin) -> RotorGeometry:
-    """Rotor positions and thrust axes from the rotor frames, in body axes at the neutral pose."""
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, pin.neutral(model))
-    oMb = data.oMf[model.getFrameId(body)]
-    placements = [oMb.actInv(data.oMf[model.getFrameId(name)]) for name in rotors]
-    return RotorGeometry(positions=np.array([M.translation for M in placements]),
-                         axes=np.array([M.rotation[:, 2] for M in placements]),
-                         spin=np.array(spin, dtype=float))

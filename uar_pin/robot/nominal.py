@@ -71,7 +71,8 @@ class NominalModel:
     weight : float
         Weight of the vehicle without payload, N.
     hover_thrust : ndarray (n_rotors,)
-        Per-rotor thrust that holds the weight, N (shared equally: thrust axes vertical).
+        Per-rotor thrust that holds the weight, N: the least-norm thrusts whose collective thrust is the
+        weight and whose torques vanish (equal shares on a flat, symmetric layout).
     b0 : dict
         Per channel, the input-to-acceleration gain of Eq. 24: ``1 / M_jj`` (1/kg or 1/(kg m^2)).
     """
@@ -83,7 +84,7 @@ class NominalModel:
     b0: dict
 
 
-def nominal_model(euler_model: pin.Model, channels, weight: float, n_rotors: int) -> NominalModel:
+def nominal_model(euler_model: pin.Model, channels, weight: float, rotors, source: str = "") -> NominalModel:
     """The :class:`NominalModel` of a robot from its Euler-root Pinocchio model.
 
     Parameters
@@ -94,13 +95,43 @@ def nominal_model(euler_model: pin.Model, channels, weight: float, n_rotors: int
         The channel of each coordinate, in q's order.
     weight : float
         Weight without payload, N.
-    n_rotors : int
+    rotors : RotorSet
+        Its mixer gives the hover thrusts: the least-norm thrusts making ``[F, tau] = [weight, 0, 0, 0]``.
+    source : str
+        Named in errors.
+
+    Raises
+    ------
+    ModelError
+        A rotor layout whose mixer cannot make every component of ``[F, tau_x, tau_y, tau_z]``, hover thrusts
+        outside the rotors' limits, or a mass matrix that is not positive definite at hover.
     """
+    from .model import ModelError
+
     data = euler_model.createData()
     q0 = pin.neutral(euler_model)
     M = pin.crba(euler_model, data, q0)
     M = np.triu(M) + np.triu(M, 1).T
+    eig = np.linalg.eigvalsh(M)
+    if not eig.min() > 1e-12 * max(1.0, eig.max()):
+        weakest = channels[int(np.argmin(np.diag(M)))]
+        raise ModelError(f"{source}: the mass matrix at hover has eigenvalue {eig.min():.3g}: expected it positive "
+                         f"definite (a joint moving no mass? the smallest diagonal entry is {weakest}'s)")
     G = np.array(pin.computeGeneralizedGravity(euler_model, data, q0))
-    return NominalModel(M=M, gravity_torque=G, weight=float(weight),
-                        hover_thrust=np.full(n_rotors, weight / n_rotors),
+    B = rotors.mixer
+    sv = np.linalg.svd(B, compute_uv=False)
+    if len(sv) < 4 or sv[-1] < 1e-9 * sv[0]:
+        _, _, vt = np.linalg.svd(B.T)
+        lost = ["F", "tau_x", "tau_y", "tau_z"][int(np.argmax(np.abs(vt[-1])))]
+        same = len(set(rotors.spin.tolist())) == 1
+        why = " (every rotor spins the same way, so nothing makes a yaw torque)" if same and lost == "tau_z" else ""
+        raise ModelError(f"{source}: the rotor layout's mixer has rank {int(np.sum(sv > 1e-9 * sv[0]))}: expected 4, "
+                         f"so that thrust and all three torques can be commanded; it cannot make {lost}{why}")
+    hover = np.linalg.pinv(B) @ np.array([weight, 0.0, 0.0, 0.0])
+    lo, hi = rotors.thrust_min, rotors.thrust_max
+    if np.any(hover < lo) or np.any(hover > hi):
+        k = int(np.argmax(np.maximum(hover - hi, lo - hover)))
+        raise ModelError(f"{source}: rotor {rotors.names[k]} must make {hover[k]:.3f} N to hover (weight "
+                         f"{weight:.2f} N): expected within its limits [{lo[k]:g}, {hi[k]:g}] N")
+    return NominalModel(M=M, gravity_torque=G, weight=float(weight), hover_thrust=hover,
                         b0={c: float(1.0 / M[i, i]) for i, c in enumerate(channels)})

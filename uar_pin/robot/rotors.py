@@ -55,13 +55,17 @@ class RotorGeometry:
         return np.degrees(np.arctan2(self.positions[:, 1], self.positions[:, 0])) % 360.0
 
 
-def wrench_matrix(geometry: RotorGeometry, drag_to_thrust: float) -> np.ndarray:
-    """6 x n map from rotor thrusts (N) to the body wrench ``[force (N); torque (N m)]`` at the hub's CoM."""
+def wrench_matrix(geometry: RotorGeometry, drag_to_thrust) -> np.ndarray:
+    """6 x n map from rotor thrusts (N) to the body wrench ``[force (N); torque (N m)]`` at the hub's CoM.
+
+    ``drag_to_thrust``: ``k_m / k_f`` (m), one value or one per rotor.
+    """
     n = len(geometry.spin)
+    c = np.broadcast_to(np.asarray(drag_to_thrust, dtype=float), (n,))
     W = np.zeros((6, n))
     for i, (r, a, s) in enumerate(zip(geometry.positions, geometry.axes, geometry.spin)):
         W[0:3, i] = a
-        W[3:6, i] = np.cross(r, a) + s * drag_to_thrust * a
+        W[3:6, i] = np.cross(r, a) + s * c[i] * a
     return W
 
 
@@ -89,14 +93,16 @@ class RotorSet:
     Attributes
     ----------
     names : tuple of str
-        The rotors' URDF frames, in thrust-vector order.
+        The rotors, in thrust-vector order: their URDF frames, or ``pose1``... for rotors given as poses.
     geometry : RotorGeometry
-    drag_to_thrust : float
+    drag_to_thrust : ndarray (n,)
         ``k_m / k_f``, m: drag moment per newton of thrust.
-    thrust_min, thrust_max : float
+    thrust_min, thrust_max : ndarray (n,)
         Per-rotor thrust limits, N.
-    motor_time_constant : float
-        First-order lag between thrust command and thrust, s.
+    motor_time_constant : ndarray (n,)
+        First-order lag between thrust command and thrust, s (all zero: no lag).
+    thrust_coefficient : ndarray (n,)
+        ``k_f`` in ``f = k_f w^2``, N/(rad/s)^2 (NaN where not given; informative).
     wrench : ndarray (6, n)
         Thrusts (N) -> body wrench ``[force; torque]`` at the hub's CoM (module docstring).
     mixer : ndarray (4, n)
@@ -105,20 +111,24 @@ class RotorSet:
 
     names: tuple
     geometry: RotorGeometry
-    drag_to_thrust: float
-    thrust_min: float
-    thrust_max: float
-    motor_time_constant: float
+    drag_to_thrust: np.ndarray
+    thrust_min: np.ndarray
+    thrust_max: np.ndarray
+    motor_time_constant: np.ndarray
+    thrust_coefficient: np.ndarray = field(repr=False)
     wrench: np.ndarray = field(repr=False)
     mixer: np.ndarray = field(repr=False)
 
     @staticmethod
-    def build(names, geometry: RotorGeometry, drag_to_thrust: float, thrust_min: float, thrust_max: float,
-              motor_time_constant: float) -> "RotorSet":
-        W = wrench_matrix(geometry, drag_to_thrust)
-        return RotorSet(names=tuple(names), geometry=geometry, drag_to_thrust=float(drag_to_thrust),
-                        thrust_min=float(thrust_min), thrust_max=float(thrust_max),
-                        motor_time_constant=float(motor_time_constant), wrench=W, mixer=W[list(MIXER_ROWS)])
+    def build(names, geometry: RotorGeometry, drag_to_thrust, thrust_min, thrust_max, motor_time_constant,
+              thrust_coefficient=float("nan")) -> "RotorSet":
+        n = len(names)
+        per = lambda v: np.array(np.broadcast_to(np.asarray(v, dtype=float), (n,)))  # noqa: E731
+        W = wrench_matrix(geometry, per(drag_to_thrust))
+        return RotorSet(names=tuple(names), geometry=geometry, drag_to_thrust=per(drag_to_thrust),
+                        thrust_min=per(thrust_min), thrust_max=per(thrust_max),
+                        motor_time_constant=per(motor_time_constant), thrust_coefficient=per(thrust_coefficient),
+                        wrench=W, mixer=W[list(MIXER_ROWS)])
 
     @property
     def count(self) -> int:
@@ -131,5 +141,18 @@ class RotorSet:
 
     @property
     def total_thrust_max(self) -> float:
-        """Greatest collective thrust, N (every rotor at its limit)."""
-        return self.count * self.thrust_max
+        """Greatest collective thrust along body z, N (every rotor at its limit, through the mixer's F row)."""
+        return float(self.mixer[0] @ self.thrust_max)
+
+    def limits(self):
+        """``(f_min, f_max)``: floats when every rotor has the same limits (the generated code is then
+        scalar), else arrays (n,) N."""
+        lo, hi = self.thrust_min, self.thrust_max
+        if np.all(lo == lo[0]) and np.all(hi == hi[0]):
+            return float(lo[0]), float(hi[0])
+        return lo, hi
+
+    def lag(self):
+        """The motor time constant: a float when every rotor has the same (s), else an array (n,)."""
+        tau = self.motor_time_constant
+        return float(tau[0]) if np.all(tau == tau[0]) else tau

@@ -217,8 +217,11 @@ class Plant:
         data = cmodel.createData()
 
         r = robot.rotors
-        f_cmd = clip(u[INPUT_INDEX["thrust_cmd"]], r.thrust_min, r.thrust_max)
-        lag = options.motor_lag and r.motor_time_constant > 0.0
+        f_lo, f_hi = r.limits()
+        f_cmd = clip(u[INPUT_INDEX["thrust_cmd"]], ca.DM(f_lo), ca.DM(f_hi)) if np.ndim(f_lo) else \
+            clip(u[INPUT_INDEX["thrust_cmd"]], f_lo, f_hi)
+        tau_m = r.lag()
+        lag = options.motor_lag and bool(np.all(r.motor_time_constant > 0.0))
         thrust = f if lag else f_cmd
         W = ca.DM(r.wrench)
         body = robot.body_frame_id
@@ -242,7 +245,7 @@ class Plant:
                 limits.append(ca.if_else(qk > j.upper[k], above, ca.if_else(qk < j.lower[k], below, 0.0)))
             tau += ca.vertcat(*([0] * n_base), *limits)
         ddq = twin.aba(cmodel, data, q_dyn, v, tau)
-        df = (f_cmd - f) / r.motor_time_constant if lag else ca.SX.zeros(r.count, 1)
+        df = ((f_cmd - f) / (ca.DM(tau_m) if np.ndim(tau_m) else tau_m)) if lag else ca.SX.zeros(r.count, 1)
         xdot = ca.vertcat(v, ddq, df)
         ode = ca.Function("plant_ode", [x, u], [xdot], ["x", "u"], ["xdot"])
         gforce = ca.Function("generalized_force", [x, u], [tau], ["x", "u"], ["tau"])

@@ -37,7 +37,7 @@ class ReferencePlant:
         r = robot.rotors
         self.W = r.wrench
         self.f_min, self.f_max, self.tau_m = r.thrust_min, r.thrust_max, r.motor_time_constant
-        self.lag = self.options.motor_lag and self.tau_m > 0.0
+        self.lag = self.options.motor_lag and bool(np.all(self.tau_m > 0.0))
         self.body = robot.body_frame_id
         self._inertia_key = None
 
