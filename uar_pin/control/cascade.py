@@ -59,19 +59,19 @@ from .allocation import Allocator, allocator
 from ..dynamics.kinematics import body_rate_matrix, body_rate_matrix_inverse
 from ..dynamics.twin import gravity_torque
 from ..core.ops import clip
-from ..robot.urdf import ARM_JOINT_NAMES, ROTOR_NAMES
 from .gains import CHANNELS, LOOPS, CascadeGains, GainsError
 from .kinds import N_DER, N_GAIN, N_OBS, controller_kind
 from .schedule import LoopSchedule
 
-__all__ = ["CascadeOptions", "Cascade", "N_OBS", "N_GAIN", "N_PARAM"]
+__all__ = ["CascadeOptions", "Cascade", "N_OBS", "N_GAIN", "N_PARAM", "n_param"]
 
-NC = len(CHANNELS)   # channels: one per coordinate of q (the robot's count)
-N_PARAM = NC * (N_GAIN + N_DER)
-N_ROTORS, N_JOINTS = len(ROTOR_NAMES), len(ARM_JOINT_NAMES)
-POS = [CHANNELS.index(c) for c in LOOPS["position"]]
-ATT = [CHANNELS.index(c) for c in LOOPS["attitude"]]
-ARM = [CHANNELS.index(c) for c in LOOPS["arm"]]
+
+def n_param(n_channels: int) -> int:
+    """Length of the parameter vector of a cascade with ``n_channels`` channels: gains, then derived constants."""
+    return n_channels * (N_GAIN + N_DER)
+
+
+N_PARAM = n_param(len(CHANNELS))    # the paper's robot's; a cascade has its own (cascade.n_param)
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,9 @@ class CascadeOptions:
         return self.h_position if channel in LOOPS["position"] else self.h_attitude
 
 
-def _layout() -> dict[str, slice]:
+def _layout(NC: int, N_ROTORS: int, N_JOINTS: int) -> dict[str, slice]:  # noqa: N803
+    """The controller state: per channel the kind's states, commanded and applied inputs; the attitude
+    references; the held actuator commands; the step counter."""
     sizes = [("obs", NC * N_OBS), ("u_cmd", NC), ("u_app", NC), ("ref_att", 2), ("hold", N_ROTORS + N_JOINTS),
              ("counter", 1)]
     out, k = {}, 0
@@ -162,6 +164,8 @@ class Cascade:
     index: dict = field(repr=False)
     cases: tuple = field(repr=False, default=())
     params: ca.Function | None = field(repr=False, default=None)
+    channels: tuple = field(repr=False, default=CHANNELS)
+    n_param: int = field(repr=False, default=N_PARAM)
 
     def case_index(self, counter):
         """Which of :attr:`cases` runs at this counter value: 0 position + attitude, 1 attitude, 2 hold
@@ -177,7 +181,11 @@ class Cascade:
         options = options or CascadeOptions()
         kind = controller_kind(options.kind)
         alloc = allocator(robot)
-        idx = _layout()
+        channels, loops = robot.channels, robot.loops
+        NC, N_ROTORS, N_JOINTS = len(channels), robot.rotors.count, robot.joints.count   # noqa: N806
+        POS, ATT, ARM = ([channels.index(c) for c in loops[k]] for k in ("position", "attitude", "arm"))  # noqa: N806
+        N_PARAM = n_param(NC)                                                             # noqa: N806
+        idx = _layout(NC, N_ROTORS, N_JOINTS)
         nominal = robot.nominal
         weight = nominal.weight
         effort = robot.joints.effort
@@ -194,7 +202,7 @@ class Cascade:
         # ---- parameters and initial state ----------------------------------------------
         G = ca.SX.sym("gains", NC, N_GAIN)
         derived = []
-        for i, c in enumerate(CHANNELS):
+        for i, c in enumerate(channels):
             derived += kind.derived(G[i, :], options.period(c))   # e.g. LADRC's observer gain, PID's filter
         params = ca.Function("cascade_params", [G], [ca.vertcat(ca.reshape(G.T, NC * N_GAIN, 1), *derived)],
                              ["gains"], ["p"])
@@ -204,7 +212,7 @@ class Cascade:
         # the inputs that hold the robot at rest at y0: the weight on z, the arm's gravity torque on the joints
         gravity = gravity_torque(robot.model, ca.vertcat(0, 0, 0, y0[ATT[0]:]))
         hover_u = [0.0] * NC
-        hover_u[CHANNELS.index("z")] = weight
+        hover_u[channels.index("z")] = weight
         for i in ARM:
             hover_u[i] = gravity[i]
         obs = []
@@ -235,7 +243,7 @@ class Cascade:
                 """New states and commanded input of channel i (the kind's law); ``applied``: its input of the
                 last period; ``ref_dot``, ``ref_ddot``: the reference's rate and acceleration (0 for steps)."""
                 return kind.update(obs[:, i], y[i], applied, ref, ref_dot, ref_ddot, gains[:, i], der[:, i],
-                                   options.period(CHANNELS[i]), u_cmd[i], b0_nominal[i])
+                                   options.period(channels[i]), u_cmd[i], b0_nominal[i])
 
             psi, theta, phi = (y[i] for i in ATT)        # yaw, pitch, roll: q's ZYX angles (Eq. 1)
             cps, sps = ca.cos(psi), ca.sin(psi)
@@ -314,13 +322,13 @@ class Cascade:
         step = ca.Function("cascade_step", [xm, ym, rm, hm, pm], outs, ["xc", "y", "r", "horizontal", "p"],
                            ["xc_next", "thrust_cmd", "arm_torque", "saturated"])
         return Cascade(robot=robot, options=options, allocator=alloc, init=init, step=step, index=idx, cases=cases,
-                       params=params)
+                       params=params, channels=channels, n_param=N_PARAM)
 
     def parameters(self, gains: CascadeGains) -> np.ndarray:
-        """Parameter vector (:data:`N_PARAM`) of ``gains``: the gains and the constants derived from them."""
+        """Parameter vector (``n_param``) of ``gains``: the gains and the constants derived from them."""
         if gains.kind != self.options.kind:
             raise GainsError(f"gains of kind {gains.kind!r} for a {self.options.kind!r} cascade")
-        return np.asarray(self.params(gains.matrix())).ravel()
+        return np.asarray(self.params(gains.matrix(self.channels))).ravel()
 
     def initial_state(self, y0, gains: CascadeGains) -> np.ndarray:
         """Controller state (numeric) at rest at the measured pose ``y0`` (NC) with ``gains``."""
@@ -329,4 +337,4 @@ class Cascade:
     def observer(self, xc: np.ndarray) -> np.ndarray:
         """Observer states (..., NC, 3) from controller states (..., n): LADRC ``[z1, z2, z3]`` per channel."""
         xc = np.asarray(xc)
-        return xc[..., self.index["obs"]].reshape(*xc.shape[:-1], NC, N_OBS)
+        return xc[..., self.index["obs"]].reshape(*xc.shape[:-1], len(self.channels), N_OBS)

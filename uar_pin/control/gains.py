@@ -14,11 +14,27 @@ LADRC gains per channel: ``wo`` (observer bandwidth, rad/s), ``wc``
 (Eq. 33). PID gains per channel: ``kp``, ``ki``, ``kd`` in the channel's
 units and the derivative filter time constant ``tf`` (s).
 
-**Defaults.** ``b0`` comes from the nominal model (``1/m_total``,
-``1/M_jj`` at hover with the arm at zero); ``wc`` per loop (position 2.5,
-altitude 3, yaw 5, roll/pitch 10, arm 15 rad/s: each loop at least ~4x slower
-than the one it commands); ``wo = 10 wc`` for attitude and arm, ``wo = 5 wc``
-for position. The ratio is a trade-off, measured (``notebooks/03_ladrc_vs_pid``,
+**Defaults, for any robot** (:func:`default_gains`; the rule, and its numbers, are written here once).
+
+* ``b0`` from the nominal model at hover (``robot.nominal``): on the position and
+  arm channels the diagonal of the *inverse* mass matrix, ``(M^-1)_jj`` -- the
+  acceleration a unit input on that coordinate makes when the rest of the robot
+  is free to react (on an arm hung below a light hub, ``1/M_jj`` is several times
+  off); on the attitude channels ``1/M_jj``, because the attitude loop decouples
+  its channels through the nominal inertia (:mod:`uar_pin.control.cascade`), so
+  each attitude input is the Euler acceleration ``u/M_jj`` by construction.
+* ``wc`` per channel: the paper robot's choice per loop (position 2.5, altitude 3,
+  yaw 5, roll/pitch 10, arm 15 rad/s: each loop at least ~4x slower than the one
+  it commands), lowered where the robot lacks the authority for it: a reference
+  step of :data:`DEFAULT_STEP` (0.5 m, 0.2 rad, 0.3 rad) asks a PD loop of
+  bandwidth ``wc`` for an acceleration ``wc^2 x step`` at its start, which must
+  not exceed what the actuators give from hover -- ``g tan(max_tilt)`` sideways,
+  ``(F_max - weight)/m`` up, the torque the rotors have left around their hover
+  thrusts times ``b0`` on each attitude axis, ``(effort - |gravity torque|) b0``
+  on each joint -- so ``wc = min(paper's wc, sqrt(a_max / step))``. The paper's
+  robot keeps every one of its bandwidths (its authority is 1.3-3x what they need).
+* ``wo = 10 wc`` for attitude and arm, ``wo = 5 wc`` for position.
+The ratio is a trade-off, measured (``notebooks/03_ladrc_vs_pid``,
 ``tests/test_paper.py``): under a 0.5 N m roll torque step the roll error's peak
 is 1.26, 0.88, 0.61, 0.42 times the bandwidth-matched PID's at
 ``wo/wc`` = 5, 7, 10, 15, while white measurement noise (1 mm, 1 mrad at
@@ -47,9 +63,11 @@ from .ladrc import LadrcGains
 from .pid import PID_FILTER_RATIO, PidGains
 
 __all__ = ["CHANNELS", "LOOPS", "GainsError", "LadrcGains", "PidGains", "CascadeGains", "default_gains",
-           "load_gains", "nominal_b0", "DEFAULT_WC", "DEFAULT_WO_RATIO"]
+           "load_gains", "nominal_b0", "default_bandwidths", "DEFAULT_WC", "DEFAULT_WO_RATIO", "DEFAULT_STEP"]
 
-DEFAULT_WC = {"x": 2.5, "y": 2.5, "z": 3.0, "yaw": 5.0, "pitch": 10.0, "roll": 10.0, "eps1": 15.0, "eps2": 15.0}
+# the paper robot's bandwidths (rad/s): hub channels by name, every arm joint the same; capped per robot by authority
+DEFAULT_WC = {"x": 2.5, "y": 2.5, "z": 3.0, "yaw": 5.0, "pitch": 10.0, "roll": 10.0, "arm": 15.0}
+DEFAULT_STEP = {"position": 0.5, "attitude": 0.2, "arm": 0.3}   # m, rad, rad: the step a default loop must not saturate on
 DEFAULT_WO_RATIO = {"position": 5.0, "attitude": 10.0, "arm": 10.0}
 @dataclass(frozen=True)
 class CascadeGains:
@@ -61,20 +79,24 @@ class CascadeGains:
 
     def __post_init__(self):
         controller_kind(self.kind)
-        missing = [c for c in CHANNELS if c not in self.channels]
-        if missing:
-            raise GainsError(f"channels {missing} have no gains: expected all of {CHANNELS}")
 
-    def matrix(self) -> np.ndarray:
-        """Gains as a (channels, N_GAIN) array in channel order (LADRC: wo, wc, b0, 0; PID: kp, ki, kd, tf)."""
-        return np.array([self.channels[c].vector() for c in CHANNELS])
+    def matrix(self, channels=None) -> np.ndarray:
+        """Gains as a (channels, N_GAIN) array in the order of ``channels`` (a robot's ``robot.channels``;
+        default: the gains' own order). LADRC rows: wo, wc, b0, 0; PID: kp, ki, kd, tf."""
+        channels = tuple(self.channels) if channels is None else tuple(channels)
+        missing = [c for c in channels if c not in self.channels]
+        if missing:
+            raise GainsError(f"channels {missing} have no gains: expected all of {list(channels)}")
+        extra = [c for c in self.channels if c not in channels]
+        if extra:
+            raise GainsError(f"gains for {extra}, which this robot does not have: expected only {list(channels)}")
+        return np.array([self.channels[c].vector() for c in channels])
 
     def to_toml(self) -> str:
         """The gains as a TOML file (readable by :func:`load_gains`)."""
         kind = controller_kind(self.kind)
         lines = [f'kind = "{self.kind}"', ""]
-        for c in CHANNELS:
-            g = self.channels[c]
+        for c, g in self.channels.items():
             unit = "N" if c in LOOPS["position"] else "N m"         # the channel's input: a force or a torque
             lines.append(f"[{c}]")
             lines += [f"{name} = {float(getattr(g, name))!r}  # {kind.units[name].format(c=c, u=unit)}"
@@ -87,9 +109,46 @@ class CascadeGains:
 
 
 def nominal_b0(robot) -> dict[str, float]:
-    """``b0`` per channel from the nominal model at hover (arm at zero): ``robot.nominal.b0``, the inverse
-    diagonal of M (:mod:`uar_pin.robot.nominal`)."""
-    return dict(robot.nominal.b0)
+    """``b0`` per channel from the nominal model at hover (module docstring): ``(M^-1)_jj`` on the position and arm
+    channels, ``1/M_jj`` on the attitude channels (decoupled through the nominal inertia)."""
+    M = robot.nominal.M
+    inv = np.linalg.inv(M)
+    attitude = robot.loops["attitude"]
+    return {c: float(1.0 / M[i, i]) if c in attitude else float(inv[i, i]) for i, c in enumerate(robot.channels)}
+
+
+def _authority(robot, b0: dict, max_tilt: float) -> dict[str, float]:
+    """The acceleration (m/s^2 or rad/s^2) each channel's actuators give from hover (module docstring)."""
+    r, nom = robot.rotors, robot.nominal
+    mass = robot.total_mass - robot.payload_mass
+    lateral = robot.gravity * np.tan(max_tilt)
+    out = {"x": lateral, "y": lateral, "z": (r.total_thrust_max - nom.weight) / mass}
+    room = np.minimum(r.thrust_max - nom.hover_thrust, nom.hover_thrust - r.thrust_min)   # each rotor, either way
+    # half the torque all rotors' room makes (they share it with the collective thrust and the other axes)
+    for row, c in ((3, "yaw"), (2, "pitch"), (1, "roll")):
+        out[c] = 0.5 * float(np.abs(r.mixer[row]) @ room) * b0[c]
+    for k, c in enumerate(robot.loops["arm"]):
+        i = robot.channels.index(c)
+        out[c] = max(0.0, float(robot.joints.effort[k]) - abs(float(nom.gravity_torque[i]))) * b0[c]
+    return out
+
+
+def default_bandwidths(robot, max_tilt: float = 0.5) -> dict[str, float]:
+    """``wc`` per channel (rad/s): the paper's per loop, capped by the robot's authority (module docstring).
+
+    ``max_tilt``: the position loop's limit on the pitch and roll references, rad (``CascadeOptions.max_tilt``).
+    """
+    b0 = nominal_b0(robot)
+    a_max = _authority(robot, b0, max_tilt)
+    loop_of = {c: loop for loop, chans in robot.loops.items() for c in chans}
+    out = {}
+    for c in robot.channels:
+        paper = DEFAULT_WC[c] if c in DEFAULT_WC else DEFAULT_WC[loop_of[c]]
+        out[c] = float(min(paper, np.sqrt(a_max[c] / DEFAULT_STEP[loop_of[c]])))
+        if not out[c] > 0.0:
+            raise GainsError(f"{robot.spec.source}: channel {c} has no control authority at hover "
+                             f"({a_max[c]:.3g} per unit input): expected actuators that can move it")
+    return out
 
 
 def default_gains(robot, kind: str = "ladrc", wo_ratio: float | dict | None = None) -> CascadeGains:
@@ -100,14 +159,15 @@ def default_gains(robot, kind: str = "ladrc", wo_ratio: float | dict | None = No
     (``"position"``, ``"attitude"``, ``"arm"``); :data:`DEFAULT_WO_RATIO` by default.
     """
     b0 = nominal_b0(robot)
+    wc = default_bandwidths(robot)
     ratios = dict(DEFAULT_WO_RATIO)
     if isinstance(wo_ratio, dict):
         ratios.update(wo_ratio)
     elif wo_ratio is not None:
-        ratios = {loop: float(wo_ratio) for loop in LOOPS}
-    loop_of = {c: loop for loop, chans in LOOPS.items() for c in chans}
+        ratios = {loop: float(wo_ratio) for loop in DEFAULT_WO_RATIO}
+    loop_of = {c: loop for loop, chans in robot.loops.items() for c in chans}
     law = controller_kind(kind)
-    return CascadeGains(kind, {c: law.default(DEFAULT_WC[c], ratios[loop_of[c]], b0[c]) for c in CHANNELS})
+    return CascadeGains(kind, {c: law.default(wc[c], ratios[loop_of[c]], b0[c]) for c in robot.channels})
 
 
 def load_gains(path: str | Path, robot=None) -> CascadeGains:
@@ -121,16 +181,18 @@ def load_gains(path: str | Path, robot=None) -> CascadeGains:
     kind = table.pop("kind", None)
     law = controller_kind(kind, f"{name}: ")
     cls, keys = law.gains, list(law.gain_fields())
+    names = robot.channels if robot is not None else CHANNELS      # the paper's channels without a robot
     base = default_gains(robot, kind).channels if robot is not None else {}
-    channels = dict(base)
-    chk.keys(table, CHANNELS, section="channel")
+    chk.keys(table, names, section="channel")
+    given_gains = {}
     for channel, values in table.items():
         where = f"[{channel}]"
         chk.keys(chk.table(channel, values), keys, where, unknown=f"key for {kind}")
         merged = {**(vars(base[channel]) if channel in base else {}), **values}
-        channels[channel] = cls(**{k: chk.number(chk.name(where, k), chk.present(merged, k, where, f"all of {keys}"),
+        given_gains[channel] = cls(**{k: chk.number(chk.name(where, k), chk.present(merged, k, where, f"all of {keys}"),
                                                  lo=0.0, lo_open=True, expected=POSITIVE_GAIN) for k in keys})
-    missing = [c for c in CHANNELS if c not in channels]
+    channels = {c: given_gains[c] if c in given_gains else base[c] for c in names if c in given_gains or c in base}
+    missing = [c for c in names if c not in channels]
     if missing:
-        chk.error_at(f"no gains for channels {missing}: expected all of {CHANNELS}")
+        chk.error_at(f"no gains for channels {missing}: expected all of {list(names)}")
     return CascadeGains(kind, channels)

@@ -96,7 +96,8 @@ def nominal_model(euler_model: pin.Model, channels, weight: float, rotors, sourc
     weight : float
         Weight without payload, N.
     rotors : RotorSet
-        Its mixer gives the hover thrusts: the least-norm thrusts making ``[F, tau] = [weight, 0, 0, 0]``.
+        Its mixer gives the hover thrusts: equal shares when they make ``[F, tau] = [weight, 0, 0, 0]`` (a
+        symmetric layout), else the least-norm thrusts that do.
     source : str
         Named in errors.
 
@@ -127,7 +128,9 @@ def nominal_model(euler_model: pin.Model, channels, weight: float, rotors, sourc
         why = " (every rotor spins the same way, so nothing makes a yaw torque)" if same and lost == "tau_z" else ""
         raise ModelError(f"{source}: the rotor layout's mixer has rank {int(np.sum(sv > 1e-9 * sv[0]))}: expected 4, "
                          f"so that thrust and all three torques can be commanded; it cannot make {lost}{why}")
-    hover = np.linalg.pinv(B) @ np.array([weight, 0.0, 0.0, 0.0])
+    target = np.array([weight, 0.0, 0.0, 0.0])
+    equal = np.full(B.shape[1], weight / B[0].sum())          # equal shares: exact on a symmetric layout
+    hover = equal if np.allclose(B @ equal, target, rtol=0, atol=1e-12 * weight) else np.linalg.pinv(B) @ target
     lo, hi = rotors.thrust_min, rotors.thrust_max
     if np.any(hover < lo) or np.any(hover > hi):
         k = int(np.argmax(np.maximum(hover - hi, lo - hover)))

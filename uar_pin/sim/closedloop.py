@@ -31,21 +31,29 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..control.cascade import N_PARAM, Cascade, CascadeOptions
-from ..control.gains import CHANNELS, CascadeGains
+from ..control.cascade import Cascade, CascadeOptions
+from ..control.gains import CascadeGains
 from ..robot.model import Robot
-from .plant import INPUT_INDEX, NX, STATE_INDEX, Plant, PlantOptions, layout
+from .plant import PAPER_LAYOUT, Plant, PlantOptions, layout
 from .rollout import CompiledRollout, RolloutResult, input_array, make_result
 
-__all__ = ["ClosedLoop", "ClosedLoopResult", "W_INDEX", "W_DEFAULTS", "NW", "NOISE_INDEX"]
+__all__ = ["ClosedLoop", "ClosedLoopResult", "input_layout", "W_INDEX", "W_DEFAULTS", "NW", "NOISE_INDEX"]
 
-_NC = len(CHANNELS)                                          # one channel per coordinate of q
-_NJ = INPUT_INDEX["arm_torque"].stop - INPUT_INDEX["arm_torque"].start
-# the input noise: on the controller's wrench [F, tau_x, tau_y, tau_z] and on the joint torques
-NOISE_INDEX, _NNOISE = layout([("wrench", 4), ("arm_torque", _NJ)])
-W_INDEX, NW = layout([("reference", _NC), ("reference_rate", _NC), ("reference_accel", _NC), ("tau_D", _NC),
-                      ("wind", 3), ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1),
-                      ("input_noise", _NNOISE), ("measurement_noise", _NC), ("horizontal", 1)])
+
+def input_layout(n_channels: int, n_joints: int) -> tuple[dict, int, dict]:
+    """``(w_index, nw, noise_index)`` of a closed loop with ``n_channels`` channels (one per coordinate of q)
+    and ``n_joints`` arm joints: the inputs per plant step, and the blocks of the input noise -- on the
+    controller's wrench ``[F, tau_x, tau_y, tau_z]`` and on the joint torques."""
+    noise, n_noise = layout([("wrench", 4), ("arm_torque", n_joints)])
+    nc = n_channels
+    w, nw = layout([("reference", nc), ("reference_rate", nc), ("reference_accel", nc), ("tau_D", nc),
+                    ("wind", 3), ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1),
+                    ("input_noise", n_noise), ("measurement_noise", nc), ("horizontal", 1)])
+    return w, nw, noise
+
+
+# the paper's robot's input layout; code handed a loop uses that loop's (loop.w_index, loop.noise_index)
+W_INDEX, NW, NOISE_INDEX = input_layout(PAPER_LAYOUT.nq, PAPER_LAYOUT.n_joints)
 W_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0, "horizontal": 1.0}
 
 
@@ -68,13 +76,14 @@ class ClosedLoopResult(RolloutResult):
     def xc(self) -> np.ndarray:
         """Controller states (n + 1, n_controller); row k + 1 holds what was computed at step k and applied
         over [t_k, t_k+1] (held commands, the inputs ``u_app`` fed to the observers at the next update)."""
-        return self.x[:, NX:NX + self.loop.cascade.n_state]
+        nx = self.loop.plant.layout.nx
+        return self.x[:, nx:nx + self.loop.cascade.n_state]
 
     @property
     def reference(self) -> np.ndarray:
         """Reference input at each state's time (n + 1, channels); the last row repeats."""
         W = self.W[:len(self.t)] if len(self.t) <= len(self.W) else self.W
-        ref = W[:, W_INDEX["reference"]]
+        ref = W[:, self.loop.w_index["reference"]]
         return np.vstack([ref, ref[-1:]])[:len(self.t)]
 
     @property
@@ -131,6 +140,11 @@ class ClosedLoop:
         self.kind = kind
         self.dt = self.plant.options.dt
         nc = self.cascade.n_state
+        L = self.plant.layout
+        NX = L.nx                                                                   # noqa: N806
+        self.w_index, self.nw, self.noise_index = input_layout(L.nq, L.n_joints)
+        W_INDEX, NW, NOISE_INDEX = self.w_index, self.nw, self.noise_index         # noqa: N806
+        N_PARAM = self.cascade.n_param                                              # noqa: N806
         self.nx = NX + nc + 1
         # one function per controller case (position + attitude update, attitude update, hold) calling the one
         # plant step; an MX switch on the step counter picks the case, so the C code does the controller work
@@ -139,7 +153,7 @@ class ClosedLoop:
         for k, case in enumerate(self.cascade.cases):
             x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
             xp, xc, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc]
-            y = xp[STATE_INDEX["q"]] + w[W_INDEX["measurement_noise"]]
+            y = xp[L.state["q"]] + w[W_INDEX["measurement_noise"]]
             refs = ca.vertcat(w[W_INDEX["reference"]], w[W_INDEX["reference_rate"]], w[W_INDEX["reference_accel"]])
             xc_next, f_cmd, tau_arm, sat = case(xc, y, refs, w[W_INDEX["horizontal"]], p)
             noise = w[W_INDEX["input_noise"]]
@@ -147,7 +161,7 @@ class ClosedLoop:
                      "arm_torque": tau_arm + noise[NOISE_INDEX["arm_torque"]]}
             parts.update({name: w[W_INDEX[name]] for name in ("tau_D", "wind", "payload_mass", "mass_scale",
                                                                "inertia_scale")})
-            u = ca.vertcat(*[parts[name] for name in sorted(INPUT_INDEX, key=lambda n: INPUT_INDEX[n].start)])
+            u = ca.vertcat(*[parts[name] for name in sorted(L.input, key=lambda n: L.input[n].start)])
             x_next = ca.vertcat(self.plant.step(xp, u), xc_next, sat_count + sat)
             cases.append(ca.Function(f"closed_loop_{kind}_case{k}", [x, w, p], [x_next]))
         switch = ca.Function.conditional(f"closed_loop_{kind}_switch", cases[:2], cases[2])
@@ -159,8 +173,8 @@ class ClosedLoop:
         self.engine = CompiledRollout(self.step, in_bounds, f"uar_closed_loop_{kind}")
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
-        """Input array (n_steps, NW) from named signals (:data:`W_INDEX`); others take :data:`W_DEFAULTS` or 0."""
-        return input_array(n_steps, W_INDEX, W_DEFAULTS, signals)
+        """Input array (n_steps, nw) from named signals (``self.w_index``); others take :data:`W_DEFAULTS` or 0."""
+        return input_array(n_steps, self.w_index, W_DEFAULTS, signals)
 
     def initial_state(self, gains: CascadeGains, q0=None, payload_mass: float = 0.0,
                       mass_scale: float = 1.0) -> np.ndarray:
@@ -168,8 +182,8 @@ class ClosedLoop:
         thrust, controller initialised."""
         xp = self.plant.hover_state(payload_mass=payload_mass, mass_scale=mass_scale)
         if q0 is not None:
-            xp[STATE_INDEX["q"]] = q0
-        xc = self.cascade.initial_state(xp[STATE_INDEX["q"]], gains)
+            xp[self.plant.layout.state["q"]] = q0
+        xc = self.cascade.initial_state(xp[self.plant.layout.state["q"]], gains)
         return np.concatenate([xp, xc, [0.0]])
 
     def parameters(self, gains: CascadeGains) -> np.ndarray:
@@ -193,4 +207,4 @@ class ClosedLoop:
 
     @property
     def channels(self) -> tuple[str, ...]:
-        return CHANNELS
+        return self.plant.robot.channels

@@ -1,15 +1,17 @@
 """The plant: rigid-body dynamics + rotor actuation + payload + disturbances, one CasADi definition.
 
-State ``x`` (22, :data:`STATE_INDEX`): ``q`` (8, Eq. 1), ``v = dq/dt`` (8), and
-the six rotor thrusts ``f`` (N) that the first-order motor lag integrates.
+Everything is sized from the robot (:class:`PlantLayout`, ``plant.layout``;
+the paper's robot: nq = 8, six rotors, two joints, nx = nu = 22). State ``x``
+(``layout.state``): ``q`` (nq = 6 + joints, Eq. 1), ``v = dq/dt`` (nq), and the
+rotor thrusts ``f`` (N) that the first-order motor lag integrates.
 
-Input ``u`` per step (22, :data:`INPUT_INDEX`), held over the step:
+Input ``u`` per step (``layout.input``), held over the step:
 
-* ``thrust_cmd`` (6, N): rotor thrust commands, clipped to
+* ``thrust_cmd`` (rotors, N): rotor thrust commands, clipped to each rotor's
   ``[thrust_min, thrust_max]`` (the rotors cannot do more);
-* ``arm_torque`` (2, N m): joint torques on eps1, eps2;
-* ``tau_D`` (8): the external generalized disturbance of Eq. 10, in the
-  units of each coordinate (N on x, y, z; N m on psi, theta, phi, eps1, eps2);
+* ``arm_torque`` (joints, N m): joint torques;
+* ``tau_D`` (nq): the external generalized disturbance of Eq. 10, in the
+  units of each coordinate (N on x, y, z; N m on psi, theta, phi and the joints);
 * ``wind`` (3, N): a force on the hub's centre of mass, world axes;
 * ``payload_mass`` (kg): the point mass held at ``ee`` (0 before a grasp);
 * ``mass_scale``, ``inertia_scale`` (1): the true vehicle against the
@@ -59,6 +61,8 @@ __all__ = [
     "NU",
     "INPUT_DEFAULTS",
     "Q_INDEX",
+    "PlantLayout",
+    "PAPER_LAYOUT",
     "layout",
     "HOVER_HEIGHT",
     "hover_pose",
@@ -76,23 +80,71 @@ def layout(sizes) -> tuple[dict, int]:
     return index, k
 
 
-# sized from the robot description's counts (the paper's robot: nq = nv = 8, six rotors, two joints)
-_NQ, _NR, _NJ = len(EULER_COORDINATES), len(ROTOR_NAMES), len(ARM_JOINT_NAMES)
-STATE_INDEX, NX = layout([("q", _NQ), ("v", _NQ), ("thrust", _NR)])
-INPUT_INDEX, NU = layout([("thrust_cmd", _NR), ("arm_torque", _NJ), ("tau_D", _NQ), ("wind", 3),
-                          ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1)])
 HOVER_HEIGHT = 1.0   # m: the hover start -- level, arm at zero, at this height -- where every run begins unless told
 
 
-def hover_pose() -> np.ndarray:
-    """q (nq) of the hover start: level, arm at zero, at :data:`HOVER_HEIGHT` above the origin."""
-    q = np.zeros(_NQ)
-    q[Q_INDEX["position"].start + 2] = HOVER_HEIGHT
-    return q
+@dataclass(frozen=True)
+class PlantLayout:
+    """Where everything sits in the plant's state and input vectors, sized from a robot's counts.
+
+    Attributes
+    ----------
+    nq : int
+        Coordinates of the Euler root: 6 + joints (``v = dq/dt`` has as many).
+    n_rotors, n_joints : int
+    state : dict of slice
+        ``q``, ``v``, ``thrust`` in the state ``x`` (``nx`` entries).
+    input : dict of slice
+        ``thrust_cmd`` (rotors), ``arm_torque`` (joints), ``tau_D`` (nq), ``wind`` (3), ``payload_mass``,
+        ``mass_scale``, ``inertia_scale`` in the input ``u`` (``nu`` entries).
+    q : dict
+        Blocks of q (and v): ``position`` (x, y, z), ``attitude`` (psi, theta, phi), ``tilt`` (theta, phi),
+        ``joints``; and the indices ``psi``, ``theta``, ``phi``.
+    """
+
+    nq: int
+    n_rotors: int
+    n_joints: int
+    state: dict = field(repr=False)
+    nx: int = field(repr=False)
+    input: dict = field(repr=False)
+    nu: int = field(repr=False)
+    q: dict = field(repr=False)
+
+    @staticmethod
+    def sized(n_rotors: int, n_joints: int) -> "PlantLayout":
+        nq = 6 + n_joints
+        state, nx = layout([("q", nq), ("v", nq), ("thrust", n_rotors)])
+        inp, nu = layout([("thrust_cmd", n_rotors), ("arm_torque", n_joints), ("tau_D", nq), ("wind", 3),
+                          ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1)])
+        q = {"position": slice(0, 3), "attitude": slice(3, 6), "joints": slice(6, nq), "tilt": slice(4, 6),
+             "psi": 3, "theta": 4, "phi": 5}
+        return PlantLayout(nq=nq, n_rotors=n_rotors, n_joints=n_joints, state=state, nx=nx, input=inp, nu=nu, q=q)
+
+    @staticmethod
+    def of(robot: Robot) -> "PlantLayout":
+        """The layout of ``robot``'s plant (Euler root)."""
+        return PlantLayout.sized(robot.rotors.count, robot.joints.count)
+
+    def hover_pose(self) -> np.ndarray:
+        """q (nq) of the hover start: level, arm at zero, at :data:`HOVER_HEIGHT` above the origin."""
+        q = np.zeros(self.nq)
+        q[self.q["position"].start + 2] = HOVER_HEIGHT
+        return q
 
 
-Q_INDEX = {"position": slice(0, 3), "attitude": slice(3, 6), "joints": slice(6, _NQ),
-           "tilt": slice(4, 6), "psi": 3, "theta": 4, "phi": 5}   # blocks of q (and of v) on the Euler root
+# the paper's robot's layout (nq = nv = 8, six rotors, two joints), from its names in uar_pin.robot; code that is
+# handed a robot or a plant uses that one's layout (plant.layout), never these
+PAPER_LAYOUT = PlantLayout.sized(len(ROTOR_NAMES), len(ARM_JOINT_NAMES))
+STATE_INDEX, NX, INPUT_INDEX, NU, Q_INDEX = (PAPER_LAYOUT.state, PAPER_LAYOUT.nx, PAPER_LAYOUT.input, PAPER_LAYOUT.nu,
+                                             PAPER_LAYOUT.q)
+
+
+def hover_pose(layout: PlantLayout | None = None) -> np.ndarray:
+    """q of the hover start (:meth:`PlantLayout.hover_pose`; the paper's robot by default)."""
+    return (layout or PAPER_LAYOUT).hover_pose()
+
+
 INPUT_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0}  # every other input defaults to 0
 INTEGRATORS = ("rk4", "semi_implicit_euler")
 
@@ -162,7 +214,9 @@ def paper_generalized_force(q, wrench, arm_torque):
     tau_B = ca.vertcat(wrench[1], wrench[2], wrench[3])
     T = euler_rate_matrix(psi, theta, phi)
     R = rotation_zyx(psi, theta, phi)
-    return ca.vertcat(N * wrench[0], ca.mtimes([T.T, R, tau_B]), *[arm_torque[k] for k in range(_NJ)])
+    arm = ca.DM(np.asarray(arm_torque, dtype=float)) if isinstance(arm_torque, (list, tuple, np.ndarray)) \
+        else arm_torque
+    return ca.vertcat(N * wrench[0], ca.mtimes([T.T, R, tau_B]), arm)
 
 
 @dataclass(frozen=True)
@@ -192,6 +246,7 @@ class Plant:
     step: ca.Function = field(repr=False)
     generalized_force: ca.Function = field(repr=False)
     in_bounds: ca.Function = field(repr=False)
+    layout: PlantLayout = field(repr=False, default=PAPER_LAYOUT)
 
     @staticmethod
     def build(robot: Robot, options: PlantOptions | None = None) -> "Plant":
@@ -199,10 +254,8 @@ class Plant:
         if robot.root != "euler":
             raise PlantError(f"root={robot.root!r}: the plant integrates the Euler root "
                              "(load_robot(root='euler'))")
-        if (robot.model.nq, robot.rotors.count, robot.joints.count) != (_NQ, _NR, _NJ):
-            raise PlantError(f"{robot.urdf_source}: nq = {robot.model.nq}, {robot.rotors.count} rotors, "
-                             f"{robot.joints.count} arm joints: the plant is sized for nq = {_NQ}, {_NR} rotors, "
-                             f"{_NJ} joints")
+        L = PlantLayout.of(robot)
+        STATE_INDEX, INPUT_INDEX, Q_INDEX, NX, NU, _NQ = L.state, L.input, L.q, L.nx, L.nu, L.nq  # noqa: N806
         model = robot.model.copy()
         if not options.gravity:
             model.gravity = type(model.gravity)(np.zeros(3), np.zeros(3))
@@ -278,15 +331,16 @@ class Plant:
             ok = ca.logic_and(ok, c)
         in_bounds = ca.Function("in_bounds", [x], [ca.if_else(ok, 1.0, 0.0)], ["x"], ["ok"])
         return Plant(robot=robot, options=options, ode=ode, step=step, generalized_force=gforce,
-                     in_bounds=in_bounds)
+                     in_bounds=in_bounds, layout=L)
 
     def hover_state(self, z: float = HOVER_HEIGHT, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
         """State (NX) at rest at height ``z`` (m; the hover start by default), level, arm at zero, rotors at the
         hover thrust with this payload."""
-        x = np.zeros(NX)
-        x[STATE_INDEX["q"]] = hover_pose()
-        x[STATE_INDEX["q"]][Q_INDEX["position"].start + 2] = z
-        x[STATE_INDEX["thrust"]] = self.hover_thrust(payload_mass, mass_scale)
+        L = self.layout
+        x = np.zeros(L.nx)
+        x[L.state["q"]] = L.hover_pose()
+        x[L.state["q"]][L.q["position"].start + 2] = z
+        x[L.state["thrust"]] = self.hover_thrust(payload_mass, mass_scale)
         return x
 
     def hover_thrust(self, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
