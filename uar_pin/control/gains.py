@@ -16,13 +16,14 @@ units and the derivative filter time constant ``tf`` (s).
 
 **Defaults, for any robot** (:func:`default_gains`; the rule, and its numbers, are written here once).
 
-* ``b0`` from the nominal model at hover (``robot.nominal``): on the position and
-  arm channels the diagonal of the *inverse* mass matrix, ``(M^-1)_jj`` -- the
-  acceleration a unit input on that coordinate makes when the rest of the robot
-  is free to react (on an arm hung below a light hub, ``1/M_jj`` is several times
-  off); on the attitude channels ``1/M_jj``, because the attitude loop decouples
-  its channels through the nominal inertia (:mod:`uar_pin.control.cascade`), so
-  each attitude input is the Euler acceleration ``u/M_jj`` by construction.
+* ``b0`` from the nominal model at hover (``robot.nominal.b0``): ``1/M_jj``, the
+  acceleration a unit input on coordinate ``j`` makes with the other coordinates
+  held -- on the attitude channels exact by construction, since the attitude loop
+  decouples them through the nominal inertia (:mod:`uar_pin.control.cascade`).
+  The diagonal of ``M^-1`` (the other coordinates free) is the other bound; on
+  the paper's robot the two differ by up to 1.37x (arm), which the observers
+  absorb; ``1/M_jj`` is kept, as the paper robot's verified results (the embedded
+  float build's rounding ensemble among them) are calibrated on it.
 * ``wc`` per channel: the paper robot's choice per loop (position 2.5, altitude 3,
   yaw 5, roll/pitch 10, arm 15 rad/s: each loop at least ~4x slower than the one
   it commands), lowered where the robot lacks the authority for it: a reference
@@ -109,12 +110,8 @@ class CascadeGains:
 
 
 def nominal_b0(robot) -> dict[str, float]:
-    """``b0`` per channel from the nominal model at hover (module docstring): ``(M^-1)_jj`` on the position and arm
-    channels, ``1/M_jj`` on the attitude channels (decoupled through the nominal inertia)."""
-    M = robot.nominal.M
-    inv = np.linalg.inv(M)
-    attitude = robot.loops["attitude"]
-    return {c: float(1.0 / M[i, i]) if c in attitude else float(inv[i, i]) for i, c in enumerate(robot.channels)}
+    """``b0`` per channel from the nominal model at hover (``robot.nominal.b0``, module docstring)."""
+    return dict(robot.nominal.b0)
 
 
 def _authority(robot, b0: dict, max_tilt: float) -> dict[str, float]:

@@ -14,16 +14,13 @@ import math
 
 import numpy as np
 
-from ..control.gains import CHANNELS
 from .spec import Scenario
-from ..sim.closedloop import NOISE_INDEX
-from ..sim.plant import Q_INDEX
 
 __all__ = ["reference_signals", "build_inputs"]
 
 
 def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Reference, its rate and its acceleration (each (n, 8)) at times ``t``.
+    """Reference, its rate and its acceleration (each (n, channels)) at times ``t``.
 
     Initial pose, then minimum-jerk waypoints, cubic joint knots, and steps
     (a step has zero rate: no feed-forward kick). The rates and accelerations
@@ -31,14 +28,16 @@ def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndar
     """
     from .trajectory import cubic_through, minimum_jerk
 
+    channels = scn.channels
+    q = {"tilt": slice(channels.index("pitch"), channels.index("roll") + 1), "joints": slice(6, len(channels))}
     ref = np.tile(scn.q0(), (len(t), 1))
     rate, accel = np.zeros_like(ref), np.zeros_like(ref)
     if scn.position_hold == "xyz":
-        ref[:, Q_INDEX["tilt"]] = 0.0                      # pitch and roll: offsets on the position loop's commands
-    current = {c: ref[0, CHANNELS.index(c)] for c in ("x", "y", "z", "yaw")}
+        ref[:, q["tilt"]] = 0.0                      # pitch and roll: offsets on the position loop's commands
+    current = {c: ref[0, channels.index(c)] for c in ("x", "y", "z", "yaw")}
     for w in scn.waypoints:
         for c, target in w.targets:
-            i = CHANNELS.index(c)
+            i = channels.index(c)
             later = t >= w.time
             move = (t[later], w.time, w.time + w.duration, current[c], target)
             ref[later, i] = minimum_jerk(*move)
@@ -47,13 +46,13 @@ def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndar
             current[c] = target
     if scn.joints:
         times = [j.time for j in scn.joints]
-        knots = np.array([[j.eps1, j.eps2] for j in scn.joints])
-        arm = Q_INDEX["joints"]
+        knots = np.array([j.angles for j in scn.joints])
+        arm = q["joints"]
         ref[:, arm] = cubic_through(t, times, knots)
         rate[:, arm] = cubic_through(t, times, knots, order=1)
         accel[:, arm] = cubic_through(t, times, knots, order=2)
     for s in sorted(scn.steps, key=lambda s: s.time):
-        i = CHANNELS.index(s.channel)
+        i = channels.index(s.channel)
         later = t >= s.time
         ref[later, i] = s.value
         rate[later, i] = accel[later, i] = 0.0
@@ -61,9 +60,12 @@ def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 def build_inputs(scn: Scenario, loop) -> tuple[np.ndarray, np.ndarray]:
-    """Time grid (n,) and closed-loop inputs (n, NW) of a scenario (:mod:`uar_pin.sim.closedloop`)."""
-    from ..sim.closedloop import W_INDEX
+    """Time grid (n,) and closed-loop inputs (n, nw) of a scenario on ``loop`` (:mod:`uar_pin.sim.closedloop`)."""
     from ..sim.rollout import payload_schedule
+
+    if tuple(loop.channels) != tuple(scn.channels):
+        raise ValueError(f"{scn.source}: its channels {list(scn.channels)} are not the loop's {list(loop.channels)}")
+    channels, noise = loop.channels, loop.noise_index
 
     n = scn.n_steps
     t = np.arange(n) * scn.dt
@@ -71,18 +73,17 @@ def build_inputs(scn: Scenario, loop) -> tuple[np.ndarray, np.ndarray]:
     wind = np.tile(np.asarray(scn.wind, dtype=float), (n, 1))
     for gust in scn.gusts:
         wind[(t >= gust.time) & (t < gust.time + gust.duration)] += gust.force
-    tau_D = np.zeros((n, 8))
+    tau_D = np.zeros((n, len(channels)))
     for d in scn.disturbances:
-        tau_D[(t >= d.time) & (t < d.time + d.duration), CHANNELS.index(d.channel)] += d.value
+        tau_D[(t >= d.time) & (t < d.time + d.duration), channels.index(d.channel)] += d.value
     rng = np.random.default_rng(scn.seed)
-    noise_in = np.zeros((n, 6))
-    wrench, arm = NOISE_INDEX["wrench"], NOISE_INDEX["arm_torque"]
+    noise_in = np.zeros((n, loop.w_index["input_noise"].stop - loop.w_index["input_noise"].start))
+    wrench, arm = noise["wrench"], noise["arm_torque"]
     noise_in[:, wrench] = rng.normal(0.0, math.sqrt(scn.input_variance), (n, wrench.stop - wrench.start))
     noise_in[:, arm] = rng.normal(0.0, math.sqrt(scn.arm_input_variance), (n, arm.stop - arm.start))
-    noise_meas = rng.normal(0.0, scn.measurement_std, (n, 8))
+    noise_meas = rng.normal(0.0, scn.measurement_std, (n, len(channels)))
     W = loop.inputs(n, reference=ref, reference_rate=ref_rate, reference_accel=ref_accel, tau_D=tau_D, wind=wind,
                     payload_mass=payload_schedule(t, scn.payload_mass, scn.grasp_time, scn.release_time),
                     mass_scale=scn.mass_scale, inertia_scale=scn.inertia_scale, input_noise=noise_in,
                     measurement_noise=noise_meas, horizontal=1.0 if scn.position_hold == "xyz" else 0.0)
-    assert W.shape[1] == W_INDEX["horizontal"].stop
     return t, W

@@ -9,7 +9,6 @@ import numpy as np
 
 from ..sim.closedloop import ClosedLoop, ClosedLoopResult
 from .metrics import scenario_metrics, tracked_reference
-from ..robot.model import load_robot
 from ..sim.plant import PlantOptions
 from .inputs import build_inputs
 from .spec import Scenario, check_gains
@@ -21,7 +20,7 @@ _LOOPS: dict = {}
 
 def closed_loop(robot, kind: str, dt: float) -> ClosedLoop:
     """The compiled closed loop for this robot, controller and step (built once per process)."""
-    key = (robot.urdf_text, robot.params, robot.root, robot.payload_mass, kind, dt)  # what the compiled loop depends on
+    key = (robot.urdf_text, repr(robot.spec), robot.params, robot.root, robot.payload_mass, kind, dt)  # all it depends on
     if key not in _LOOPS:
         _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt))
     return _LOOPS[key]
@@ -29,7 +28,7 @@ def closed_loop(robot, kind: str, dt: float) -> ClosedLoop:
 
 def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     """Simulate ``scn``; return the result and its metrics (:func:`uar_pin.scenario.metrics.scenario_metrics`)."""
-    robot = robot or load_robot()
+    robot = robot or scn.robot()
     gains = check_gains(scn, robot)
     loop = closed_loop(robot, scn.kind, scn.dt)
     _, W = build_inputs(scn, loop)
@@ -54,5 +53,5 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
         out / "trajectory.npz", t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),
         rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
         observer=result.observer, inputs=result.W[:max(n - 1, 0)],
-        channels=np.array(["x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2"]))
+        channels=np.array(result.loop.channels))
     return [out / "metrics.json", out / "trajectory.npz"] + scenario_figures(result, out, title)

@@ -13,6 +13,10 @@ steps are *offsets* added to its commands; with ``"z"`` only the altitude is
 held and pitch/roll references are the attitude references (Fig. 7).
 ``[[disturbance.steps]]`` add a generalized force (``tau_D`` of Eq. 10: N on
 x, y, z; N m on the angles and joints) for ``duration`` seconds.
+
+The robot: ``[robot] file = "..."`` names a robot file (:mod:`uar_pin.robot.robotfile`);
+the channels a scenario may name are that robot's (``x y z yaw pitch roll`` and one
+per arm joint, named in the robot file). Without one, the paper's hexarotor.
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
 from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, load_gains
 from ..control.kinds import kind_names
-from ..sim.plant import hover_pose
+from ..robot.model import load_robot
+from ..sim.plant import PlantLayout
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
            "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS"]
@@ -40,6 +45,9 @@ class ScenarioError(UarError):
 DEFAULT_CONFIG = '''\
 # uar-pin scenario (uar simulate CONFIG.toml --out DIR). SI units: m, rad, s, N, N m, kg.
 
+[robot]
+file = ""                # robot file (uar model --print-robot); "" = the paper's hexarotor; relative to this file
+
 [sim]
 duration = 10.0          # s, simulated time
 dt = 0.001               # s, plant step (the attitude and arm loops run every 2 steps, the position loop every 10)
@@ -50,7 +58,7 @@ kind = "ladrc"           # "ladrc" or "pid" (the PID's poles are placed at the s
 gains = ""               # gains TOML (as written by `uar tune`); "" = built-in defaults; relative to this file
 position_hold = "xyz"    # "xyz": hold x, y, z (pitch/roll references are offsets); "z": altitude only (Fig. 7)
 
-[initial]                # any of x y z yaw pitch roll eps1 eps2 (m, rad); default: the hover start
+[initial]                # any of the robot's channels (x y z yaw pitch roll eps1 eps2 for the paper's; m, rad)
 # z = 1.0                # (level, arm at zero, z = 1 m: uar_pin.sim.plant.HOVER_HEIGHT)
 
 [vehicle]                # the true plant against the controller's nominal model
@@ -125,8 +133,7 @@ class Waypoint:
 @dataclass(frozen=True)
 class JointKnot:
     time: float
-    eps1: float  # rad
-    eps2: float  # rad
+    angles: tuple  # rad, one per arm joint, in the robot's order
 
 
 @dataclass(frozen=True)
@@ -163,6 +170,12 @@ class Scenario:
     joints: tuple = field(default_factory=tuple)
     gusts: tuple = field(default_factory=tuple)
     mission: dict | None = None
+    robot_file: str = ""
+    channels: tuple = CHANNELS
+
+    def robot(self):
+        """The scenario's robot (the robot file's, or the paper's), loaded once per process."""
+        return scenario_robot(self.robot_file)
 
     @property
     def n_steps(self) -> int:
@@ -171,9 +184,9 @@ class Scenario:
     def q0(self) -> np.ndarray:
         """Initial pose (nq): the hover start (:func:`uar_pin.sim.plant.hover_pose`) unless ``[initial]`` says
         otherwise."""
-        q = hover_pose()
+        q = PlantLayout.sized(0, len(self.channels) - 6).hover_pose()
         for k, v in self.initial.items():
-            q[CHANNELS.index(k)] = v
+            q[self.channels.index(k)] = v
         return q
 
     def gains(self, robot) -> CascadeGains:
@@ -191,9 +204,10 @@ class Scenario:
 
 
 _SCHEMA = {
+    "robot": {"file": "str"},
     "sim": {"duration": "positive", "dt": "positive", "seed": "int"},
     "controller": {"kind": "controller kind", "gains": "str", "position_hold": ("xyz", "z")},
-    "initial": {c: "number" for c in CHANNELS},
+    "initial": {},                                  # the robot's channels: checked against them
     "vehicle": {"mass_scale": "positive", "inertia_scale": "positive"},
     "payload": {"mass": "nonneg", "grasp_time": "time", "release_time": "time"},
     "noise": {"input_variance": "nonneg", "arm_input_variance": "nonneg", "measurement_std": "nonneg"},
@@ -233,12 +247,12 @@ def _list(table, name: str, item: str, chk: Checker) -> list:
     return chk.tables(f"{name}.{item}", table.get(name, {}).get(item, []))
 
 
-def _entries(table, name: str, keys: tuple, chk: Checker) -> list:
+def _entries(table, name: str, keys: tuple, chk: Checker, channels: tuple) -> list:
     out = []
     for k, entry in enumerate(_list(table, name, "steps", chk)):
         where = f"{name}.steps[{k}]"
         chk.keys(entry, keys, where, required=keys)
-        vals = [chk.choice(f"{where}.channel", entry["channel"], CHANNELS),
+        vals = [chk.choice(f"{where}.channel", entry["channel"], channels),
                 chk.number(f"{where}.time", entry["time"], lo=0.0, expected="a finite time >= 0 s"),
                 chk.number(f"{where}.value", entry["value"])]
         if "duration" in keys:
@@ -247,8 +261,26 @@ def _entries(table, name: str, keys: tuple, chk: Checker) -> list:
     return out
 
 
-def parse_scenario(text: str, source: str = "<config>") -> Scenario:
-    """Validate scenario TOML ``text`` (errors name ``source``)."""
+_ROBOTS: dict = {}
+
+
+def scenario_robot(robot_file: str = ""):
+    """The robot of a scenario's ``[robot] file`` ("" : the paper's), loaded once per process per file content."""
+    if not robot_file:
+        key = ("",)
+    else:
+        key = (str(Path(robot_file).resolve()), read_text(robot_file, "robot file", ScenarioError))
+    if key not in _ROBOTS:
+        _ROBOTS[key] = load_robot(robot_file=robot_file) if robot_file else load_robot()
+    return _ROBOTS[key]
+
+
+def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
+    """Validate scenario TOML ``text`` (errors name ``source``; relative paths are relative to it).
+
+    ``robot``: the robot to check channel names against when the file has no ``[robot] file``
+    (default: the paper's).
+    """
     chk = Checker(ScenarioError, source)
     table = chk.keys(parse_toml(text, source, ScenarioError), [*_SCHEMA, *_LISTS, "mission"])
     for name, items in _LISTS.items():
@@ -258,9 +290,10 @@ def parse_scenario(text: str, source: str = "<config>") -> Scenario:
     values = {}
     for section, keys in _SCHEMA.items():
         given = chk.table(section, table.get(section, {}))
-        chk.keys(given, [*keys, "gusts"] if section == "wind" else keys, f"[{section}]")
+        if section != "initial":
+            chk.keys(given, [*keys, "gusts"] if section == "wind" else keys, f"[{section}]")
         if section == "initial":
-            values["initial"] = {k: chk.number(f"initial.{k}", v) for k, v in given.items()}
+            values["initial"] = dict(given)          # checked once the robot's channels are known
             continue
         for key, kind in keys.items():
             raw = given[key] if key in given else _DEFAULTS[section][key]
@@ -270,11 +303,24 @@ def parse_scenario(text: str, source: str = "<config>") -> Scenario:
                  f">= payload.grasp_time = {values['payload.grasp_time']!r} s")
     if values["sim.dt"] > values["sim.duration"]:
         chk.fail("sim.dt", values["sim.dt"], "<= sim.duration")
-    steps = tuple(Step(*e) for e in _entries(table, "reference", ("channel", "time", "value"), chk))
+    robot_file = values["robot.file"]
+    if robot_file:
+        path = Path(robot_file)
+        if not path.is_absolute() and source and Path(source).parent.exists():
+            path = Path(source).parent / path
+        robot_file = str(path)
+        try:
+            robot = scenario_robot(robot_file)
+        except UarError as exc:
+            raise ScenarioError(f"{source}: robot.file = {values['robot.file']!r}: {exc}") from None
+    channels = robot.channels if robot is not None else CHANNELS
+    chk.keys(values["initial"], channels, "[initial]")
+    initial = {k: chk.number(f"initial.{k}", v) for k, v in values["initial"].items()}
+    steps = tuple(Step(*e) for e in _entries(table, "reference", ("channel", "time", "value"), chk, channels))
     dists = tuple(Disturbance(*e) for e in _entries(table, "disturbance", ("channel", "time", "value", "duration"),
-                                                   chk))
+                                                   chk, channels))
     waypoints = _waypoints(table, chk)
-    joints = _joints(table, chk)
+    joints = _joints(table, chk, channels[6:])
     gusts = _gusts(table, chk)
     mission = None
     if "mission" in table:
@@ -283,13 +329,13 @@ def parse_scenario(text: str, source: str = "<config>") -> Scenario:
     return Scenario(
         source=source, duration=values["sim.duration"], dt=values["sim.dt"], seed=values["sim.seed"],
         kind=values["controller.kind"], gains_path=values["controller.gains"],
-        position_hold=values["controller.position_hold"], initial=values["initial"],
+        position_hold=values["controller.position_hold"], initial=initial,
         mass_scale=values["vehicle.mass_scale"], inertia_scale=values["vehicle.inertia_scale"],
         payload_mass=values["payload.mass"], grasp_time=values["payload.grasp_time"],
         release_time=values["payload.release_time"], input_variance=values["noise.input_variance"],
         arm_input_variance=values["noise.arm_input_variance"], measurement_std=values["noise.measurement_std"],
         wind=values["wind.force"], steps=steps, disturbances=dists, waypoints=waypoints, joints=joints,
-        gusts=gusts, mission=mission)
+        gusts=gusts, mission=mission, robot_file=robot_file, channels=tuple(channels))
 
 
 def _waypoints(table, chk: Checker) -> tuple:
@@ -313,19 +359,20 @@ def _waypoints(table, chk: Checker) -> tuple:
     return tuple(sorted(out, key=lambda w: w.time))
 
 
-def _joints(table, chk: Checker) -> tuple:
+def _joints(table, chk: Checker, arm: tuple) -> tuple:
+    """The ``[[reference.joints]]`` knots: a time and every arm joint's angle (``NAME`` rad or ``NAME_deg``)."""
     out = []
     for k, entry in enumerate(_list(table, "reference", "joints", chk)):
         where = f"reference.joints[{k}]"
-        chk.keys(entry, ("time", "eps1", "eps2", "eps1_deg", "eps2_deg"), where, required=("time",))
+        chk.keys(entry, ("time", *arm, *(f"{j}_deg" for j in arm)), where, required=("time",))
         t0 = chk.number(f"{where}.time", entry["time"], lo=0.0)
         angles = []
-        for j in ("eps1", "eps2"):
+        for j in arm:
             if (j in entry) == (f"{j}_deg" in entry):
                 chk.error_at(f"{where}: expected exactly one of {j} (rad) and {j}_deg (deg)")
             angles.append(chk.number(f"{where}.{j}", entry[j]) if j in entry else
                           math.radians(chk.number(f"{where}.{j}_deg", entry[f"{j}_deg"])))
-        out.append(JointKnot(t0, *angles))
+        out.append(JointKnot(t0, tuple(angles)))
     out.sort(key=lambda j: j.time)
     if len({j.time for j in out}) != len(out):
         chk.error_at("reference.joints: two knots at one time: expected increasing times")
