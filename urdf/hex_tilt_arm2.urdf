@@ -76,7 +76,7 @@
   <joint name="motor_mount_1" type="fixed">
     <parent link="base_link"/>
     <child link="rotor_1"/>
-    <origin xyz="0.3 0 0.03" rpy="0.349066 0 0"/>
+    <origin xyz="0.3 0 0.03" rpy="0.349065850398866 0 0"/>
   </joint>
   <!-- rotor_2: azimuth 60 deg, tilt -20 deg about the radial axis, spin +1 -->
   <link name="rotor_2">
@@ -99,7 +99,7 @@
   <joint name="motor_mount_2" type="fixed">
     <parent link="base_link"/>
     <child link="rotor_2"/>
-    <origin xyz="0.15 0.259808 0.03" rpy="-0.349066 0 1.047198"/>
+    <origin xyz="0.15 0.259807621135332 0.03" rpy="-0.349065850398866 0 1.047197551196598"/>
   </joint>
   <!-- rotor_3: azimuth 120 deg, tilt +20 deg about the radial axis, spin -1 -->
   <link name="rotor_3">
@@ -122,7 +122,7 @@
   <joint name="motor_mount_3" type="fixed">
     <parent link="base_link"/>
     <child link="rotor_3"/>
-    <origin xyz="-0.15 0.259808 0.03" rpy="0.349066 0 2.094395"/>
+    <origin xyz="-0.15 0.259807621135332 0.03" rpy="0.349065850398866 0 2.094395102393195"/>
   </joint>
   <!-- rotor_4: azimuth 180 deg, tilt -20 deg about the radial axis, spin +1 -->
   <link name="rotor_4">
@@ -145,7 +145,7 @@
   <joint name="motor_mount_4" type="fixed">
     <parent link="base_link"/>
     <child link="rotor_4"/>
-    <origin xyz="-0.3 0 0.03" rpy="-0.349066 0 3.141593"/>
+    <origin xyz="-0.3 0 0.03" rpy="-0.349065850398866 0 3.141592653589793"/>
   </joint>
   <!-- rotor_5: azimuth 240 deg, tilt +20 deg about the radial axis, spin -1 -->
   <link name="rotor_5">
@@ -168,7 +168,7 @@
   <joint name="motor_mount_5" type="fixed">
     <parent link="base_link"/>
     <child link="rotor_5"/>
-    <origin xyz="-0.15 -0.259808 0.03" rpy="0.349066 0 4.18879"/>
+    <origin xyz="-0.15 -0.259807621135332 0.03" rpy="0.349065850398866 0 4.188790204786391"/>
   </joint>
   <!-- rotor_6: azimuth 300 deg, tilt -20 deg about the radial axis, spin +1 -->
   <link name="rotor_6">
@@ -191,7 +191,7 @@
   <joint name="motor_mount_6" type="fixed">
     <parent link="base_link"/>
     <child link="rotor_6"/>
-    <origin xyz="0.15 -0.259808 0.03" rpy="-0.349066 0 5.235988"/>
+    <origin xyz="0.15 -0.259807621135332 0.03" rpy="-0.349065850398866 0 5.235987755982989"/>
   </joint>
   <!-- the arm: shoulder and elbow about -y (q > 0 swings forward); hangs down at q = 0 -->
   <joint name="shoulder_pitch" type="revolute">

@@ -1,10 +1,14 @@
 """The CasADi twin against Pinocchio's numeric algorithms.
 
 One check run over (robot, reference) pairs: this project's robot on both
-roots (with a random payload mass as the symbolic input) and four
+roots (with a random payload mass as the symbolic input), four
 example-robot-data robots (a fixed arm with revolute joints, one with
 prismatic fingers on an unaligned axis, a free-flying quadrotor and a
-free-flying quadruped), to show the twin is a general transcription.
+free-flying quadruped), to show the twin is a general transcription, and the
+four example aerial manipulators under ``urdf/`` (a quadrotor with a 1-joint
+arm, a coaxial octorotor with a 3-joint arm, a tilted-rotor hexarotor with a
+2-joint arm, a CAD-exported quadrotor with rotated inertias and joint frames),
+each read by Pinocchio directly on a free-flyer root.
 Each at N_STATES seeded random states, relative tolerance RTOL (conftest).
 """
 
@@ -21,7 +25,7 @@ import pytest
 import uar_pin
 from uar_pin.dynamics import twin
 
-from conftest import N_STATES, assert_rel, erd_urdf, random_configuration
+from conftest import N_STATES, REPO, assert_rel, erd_urdf, random_configuration
 
 ERRORS: dict[str, float] = {}  # largest relative error per (case, quantity), printed at the end of the run
 
@@ -46,6 +50,12 @@ def _erd(path: str, freeflyer: bool) -> Callable[[float], pin.Model]:
     return build
 
 
+def _example(name: str) -> Callable[[float], pin.Model]:
+    def build(_mp: float) -> pin.Model:
+        return pin.buildModelFromXML((REPO / "urdf" / name).read_text(), pin.JointModelFreeFlyer())
+    return build
+
+
 CASES = {
     "uar-euler": lambda: Case("uar-euler", lambda mp: uar_pin.load_robot(root="euler", payload_mass=mp).model,
                               uar_pin.load_robot(root="euler"), True),
@@ -59,6 +69,10 @@ CASES = {
     "panda": lambda: Case("panda", _erd("panda_description/urdf/panda.urdf", False), None, False),
     "hector": lambda: Case("hector", _erd("hector_description/robots/quadrotor_base.urdf", True), None, False),
     "solo12": lambda: Case("solo12", _erd("solo_description/robots/solo12.urdf", True), None, False),
+    "quad_arm1": lambda: Case("quad_arm1", _example("quad_arm1.urdf"), None, False),
+    "x8_arm3": lambda: Case("x8_arm3", _example("x8_arm3.urdf"), None, False),
+    "hex_tilt_arm2": lambda: Case("hex_tilt_arm2", _example("hex_tilt_arm2.urdf"), None, False),
+    "cad_arm": lambda: Case("cad_arm", _example("cad_arm.urdf"), None, False),
 }
 
 
