@@ -272,3 +272,142 @@ def test_compiled_integrate_matches_casadi(rng):
                               for e in np.eye(model.nv)])
         record("integrate_dv at v = 0 vs central differences of pin.integrate",
                assert_rel(jac_c.reshape(fd.shape[::-1]).T, fd, rtol=1e-8, what="Jacobian at 0"))
+
+
+def _reference_exp_log(q0, v):
+    """q0 (+) v and its log back, for a lone free-flyer, from the closed forms in NumPy's long double (no series).
+
+    The forms' own cancellation (``t - sin t``, ``1/t^2 - cot(t/2)/(2t)``) costs ``eps_ld / t^2`` on a coefficient
+    that multiplies ``t^2``: about 1e-19 on the result (x86-64's 64-bit mantissa; more where long double is quad).
+    """
+    L = np.longdouble
+    q0, v = q0.astype(L), v.astype(L)
+
+    def mul(a, b):
+        return np.r_[a[3] * b[:3] + b[3] * a[:3] + np.cross(a[:3], b[:3]), a[3] * b[3] - a[:3] @ b[:3]]
+
+    def rotate(quat, x):
+        uv = 2 * np.cross(quat[:3], x)
+        return x + quat[3] * uv + np.cross(quat[:3], uv)
+
+    w, t = v[3:], np.sqrt(v[3:] @ v[3:])
+    wxv = np.cross(w, v[:3])
+    a = 2 * (np.sin(t / 2) / t) ** 2   # (1 - cos t)/t^2 without its cancellation
+    b = (t - np.sin(t)) / t ** 3
+    trans = v[:3] + a * wxv + b * np.cross(w, wxv)
+    quat = mul(q0[3:], np.r_[np.sin(t / 2) / t * w, np.cos(t / 2)])
+    q1 = np.r_[q0[:3] + rotate(q0[3:], trans), quat / np.sqrt(quat @ quat)]
+    d = mul(np.r_[-q0[3:6], q0[6]], q1[3:])
+    s = np.sqrt(d[:3] @ d[:3])
+    t1 = 2 * np.arctan2(s, d[3])
+    w1 = t1 / s * d[:3]
+    p = rotate(np.r_[-q0[3:6], q0[6]], q1[:3] - q0[:3])
+    beta = 1 / t1 ** 2 - d[3] / (2 * t1 * s)
+    wxp = np.cross(w1, p)
+    return q1.astype(float), np.r_[p - wxp / 2 + beta * np.cross(w1, wxp), w1].astype(float)
+
+
+def test_small_angles_against_extended_precision(rng):
+    """On a lone free-flyer, integrate and difference equal the closed forms evaluated in long double, relative
+    1e-14, for |omega| dt from 1e-9 to 3 rad (the Taylor branches are exact to double precision). Pinocchio's
+    own error against the same reference is recorded, not asserted."""
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
+    f = Symbolic(model)
+    for angle in rotation_steps(rng, N_STATES)[1:]:   # the closed forms are 0/0 at exactly zero
+        q0, v = random_configuration(model, rng), random_step(model, rng, angle)
+        q1_ref, d_ref = _reference_exp_log(q0, v)
+        q1 = pin.integrate(model, q0, v)
+        record("lone free-flyer: integrate vs long double", assert_rel(n(f.integrate(q0, v)), q1_ref, rtol=1e-14))
+        record("lone free-flyer: difference vs long double",
+               assert_rel(n(f.difference(q0, q1_ref)), d_ref, rtol=1e-14))
+        scale = max(1.0, np.abs(q1_ref).max())
+        record("(not asserted) pin.integrate vs long double", np.abs(q1 - q1_ref).max() / scale)
+        record("(not asserted) pin.difference vs long double",
+               np.abs(pin.difference(model, q0, q1_ref) - d_ref).max() / max(1.0, np.abs(d_ref).max()))
+
+
+# A C driver compiled into the same library: runs one generated function and reports which IEEE exceptions it
+# raised (1 divide-by-zero, 2 invalid, 4 overflow). Both sides of every if_else are evaluated in the generated C,
+# so a guard missing in the unused branch shows here even when the selected value is right.
+_FP_DRIVER = r"""
+#include <fenv.h>
+#include <stdlib.h>
+#include "test_integrate_fp.h"
+
+typedef int (*fn_t)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef int (*work_t)(casadi_int*, casadi_int*, casadi_int*, casadi_int*);
+
+static int raised_by(fn_t f, work_t work, const double* a, const double* b, double* out) {
+  casadi_int n_arg, n_res, n_iw, n_w;
+  work(&n_arg, &n_res, &n_iw, &n_w);
+  const casadi_real** arg = malloc(sizeof(casadi_real*) * (n_arg + 2));
+  casadi_real** res = malloc(sizeof(casadi_real*) * (n_res + 1));
+  casadi_int* iw = malloc(sizeof(casadi_int) * (n_iw + 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (n_w + 1));
+  arg[0] = a; arg[1] = b; res[0] = out;
+  feclearexcept(FE_ALL_EXCEPT);
+  f(arg, res, iw, w, 0);
+  int raised = fetestexcept(FE_DIVBYZERO | FE_INVALID | FE_OVERFLOW);
+  free(arg); free(res); free(iw); free(w);
+  return (raised & FE_DIVBYZERO ? 1 : 0) | (raised & FE_INVALID ? 2 : 0) | (raised & FE_OVERFLOW ? 4 : 0);
+}
+
+int fp_integrate(const double* q, const double* v, double* out) {
+  return raised_by(fp_ff_integrate, fp_ff_integrate_work, q, v, out);
+}
+int fp_integrate_dv(const double* q, const double* v, double* out) {
+  return raised_by(fp_ff_integrate_dv, fp_ff_integrate_dv_work, q, v, out);
+}
+int fp_difference(const double* q0, const double* q1, double* out) {
+  return raised_by(fp_ff_difference, fp_ff_difference_work, q0, q1, out);
+}
+int fp_difference_dq1(const double* q0, const double* q1, double* out) {
+  return raised_by(fp_ff_difference_dq1, fp_ff_difference_dq1_work, q0, q1, out);
+}
+"""
+
+
+def test_generated_c_raises_no_floating_point_exception(rng):
+    """At omega = 0 exactly, q1 = q0, a half turn and random states, the generated integrate, difference and their
+    Jacobians raise no divide-by-zero, invalid or overflow flag (C99 <fenv.h>), and return finite numbers."""
+    import ctypes
+
+    from uar_pin.sim.compile import load_library
+
+    model = uar_pin.load_robot(root="freeflyer").model
+    q0, q1, v = ca.SX.sym("q0", model.nq), ca.SX.sym("q1", model.nq), ca.SX.sym("v", model.nv)
+    qv, d = ig.integrate(model, q0, v), ig.difference(model, q0, q1)
+    functions = [ca.Function("fp_ff_integrate", [q0, v], [qv]),
+                 ca.Function("fp_ff_integrate_dv", [q0, v], [ca.densify(ca.jacobian(qv, v))]),
+                 ca.Function("fp_ff_difference", [q0, q1], [d]),
+                 ca.Function("fp_ff_difference_dq1", [q0, q1], [ca.densify(ca.jacobian(d, q1))])]
+    # -O0: every operation of both branches is executed as written (an optimiser may sink a branch's division
+    # under the branch, hiding its flag)
+    lib, _ = load_library(functions, "test_integrate_fp", extra_source=_FP_DRIVER, flags=("-O0", "-fPIC", "-shared"))
+    dptr = ctypes.POINTER(ctypes.c_double)
+
+    def run(name: str, a: np.ndarray, b: np.ndarray, size: int) -> np.ndarray:
+        fn = getattr(lib, name)
+        fn.argtypes, fn.restype = [dptr, dptr, dptr], ctypes.c_int
+        a, b, out = np.ascontiguousarray(a, float), np.ascontiguousarray(b, float), np.empty(size)
+        flags = fn(a.ctypes.data_as(dptr), b.ctypes.data_as(dptr), out.ctypes.data_as(dptr))
+        assert flags == 0, f"{name}({a}, {b}): raised IEEE flags {flags} (1 divide-by-zero, 2 invalid, 4 overflow)"
+        assert np.all(np.isfinite(out)), name
+        return out
+
+    half_turn = random_configuration(model, rng)
+    half_turn[3:7] = [0.0, 0.0, 0.0, 1.0]
+    flipped = half_turn.copy()
+    flipped[3:7] = [1.0, 0.0, 0.0, 0.0]   # pi about x from identity: quaternion w = 0
+    cases = [(random_configuration(model, rng), np.zeros(model.nv)), (half_turn, flipped)]
+    cases += [(random_configuration(model, rng), random_step(model, rng, a)) for a in rotation_steps(rng, 20)]
+    for a, b in cases:
+        if b.size == model.nv:      # (q, v): integrate, then difference back to it
+            q = run("fp_integrate", a, b, model.nq)
+            run("fp_integrate_dv", a, b, model.nq * model.nv)
+            a, b = a, q
+        run("fp_difference", a, b, model.nv)
+        run("fp_difference_dq1", a, b, model.nv * model.nq)
+        run("fp_difference", a, a, model.nv)
+        run("fp_difference_dq1", a, a, model.nv * model.nq)

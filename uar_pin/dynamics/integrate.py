@@ -148,8 +148,10 @@ def _log3(quat):
     small = s2 < _S2 * ca.sumsqr(quat)    # sin^2(t/2) < sin^2(SMALL_ANGLE/2), scale-free
     s = ca.sqrt(ca.if_else(small, 1, s2))  # never sqrt(0)
     theta_large = 2 * ca.atan2(s, c)
-    # t / |u| = 2 atan(|u|/c) / |u| = (2/c) atan(x)/x, x = |u|/c (c > 0 in the small branch)
-    ratio = ca.if_else(small, 2 / c * _series(_ATAN_OVER_U, s2 / (c * c)), theta_large / s)
+    # t / |u| = 2 atan(|u|/c) / |u| = (2/c) atan(x)/x, x = |u|/c; c ~ 1 in the small branch, guarded in the
+    # other (where c may be 0: a half turn)
+    c_small = ca.if_else(small, c, 1)
+    ratio = ca.if_else(small, 2 / c_small * _series(_ATAN_OVER_U, s2 / (c_small * c_small)), theta_large / s)
     t2 = ca.if_else(small, s2 * ratio * ratio, theta_large * theta_large)
     return ratio * u, small, c, s, t2
 
