@@ -141,7 +141,8 @@ def _every_joint_model() -> pin.Model:
     parent = m.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
     axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     for name, joint in (("ball", pin.JointModelSpherical()), ("wheel", pin.JointModelRUBZ()),
-                        ("hinge", pin.JointModelRevoluteUnaligned(axis)), ("slider", pin.JointModelPrismaticUnaligned(axis)),
+                        ("hinge", pin.JointModelRevoluteUnaligned(axis)),
+                        ("slider", pin.JointModelPrismaticUnaligned(axis)),
                         ("shift", pin.JointModelTranslation()), ("knee", pin.JointModelRX())):
         parent = m.addJoint(parent, joint, pin.SE3(np.eye(3), np.array([0.1, 0.0, 0.0])), name)
         m.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())

@@ -176,12 +176,12 @@ def _rotate(quat, x):
 
 
 def _joints(model: pin.Model):
-    """The model's joints, classified once (revolute, prismatic, unbounded revolute, free-flyer, spherical, translation)."""
+    """The model's joints, classified as the twin classifies them (``twin._classify``: one rule for both)."""
     return [_classify(model.joints[i], i, model.names[i]) for i in range(1, model.njoints)]
 
 
 def integrate(model: pin.Model, q, v):
-    """``q (+) v``: the configuration reached from ``q`` along the velocity ``v`` in unit time (``pinocchio.integrate``).
+    """``q (+) v``: the configuration reached from ``q`` along ``v`` in unit time (``pinocchio.integrate``).
 
     Parameters
     ----------
@@ -307,7 +307,7 @@ def zyx_from_quaternion(qx, qy, qz, qw):
 
 
 def quaternion_from_zyx(psi, theta, phi):
-    """Unit quaternion ``[qx, qy, qz, qw]`` (4x1) of ``R = Rz(psi) Ry(theta) Rx(phi)``: ``qz(psi) qy(theta) qx(phi)``."""
+    """Unit quaternion ``[qx, qy, qz, qw]`` (4x1) of ``R = Rz(psi) Ry(theta) Rx(phi)`` (rad): ``qz qy qx``."""
     cy, sy = ca.cos(psi / 2), ca.sin(psi / 2)
     cp, sp_ = ca.cos(theta / 2), ca.sin(theta / 2)
     cr, sr = ca.cos(phi / 2), ca.sin(phi / 2)
