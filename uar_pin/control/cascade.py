@@ -198,6 +198,13 @@ class Cascade:
         I_B = np.linalg.inv(W0).T @ M0[ATT][:, ATT] @ np.linalg.inv(W0)
         D = 1.0 / np.diag(M0[ATT][:, ATT])
         b0_nominal = 1.0 / np.diag(M0)        # for the PID's acceleration feed-forward
+        # the arm's joints decoupled the same way through the arm's nominal inertia, tau = M_arm (D_arm u), when
+        # its joints are coupled at hover (a chain of links usually is; the paper's two joints are not: M_arm is
+        # diagonal there and the torque is the channel's input itself)
+        M_arm = M0[np.ix_(ARM, ARM)] if ARM else np.zeros((0, 0))
+        off = M_arm - np.diag(np.diag(M_arm))
+        decouple_arm = bool(ARM) and float(np.abs(off).max()) > 1e-12 * float(np.abs(np.diag(M_arm)).max())
+        D_arm = 1.0 / np.diag(M_arm) if ARM else np.zeros(0)
 
         # ---- parameters and initial state ----------------------------------------------
         G = ca.SX.sym("gains", NC, N_GAIN)
@@ -213,8 +220,13 @@ class Cascade:
         gravity = gravity_torque(robot.model, ca.vertcat(0, 0, 0, y0[ATT[0]:]))
         hover_u = [0.0] * NC
         hover_u[channels.index("z")] = weight
-        for i in ARM:
+        for i in ATT + ARM:            # gravity's torques about the hub (zero for a CoM under the hub) and the joints
             hover_u[i] = gravity[i]
+        if decouple_arm:               # the channel inputs whose decoupled torques hold the arm against gravity
+            held = np.linalg.inv(M_arm) / D_arm[:, None]
+            g_arm = ca.vertcat(*[gravity[i] for i in ARM])
+            for k, i in enumerate(ARM):
+                hover_u[i] = ca.mtimes(ca.DM(held[k:k + 1, :]), g_arm)
         obs = []
         for i in range(NC):
             obs += kind.initial(y0[i], hover_u[i], gains[:, i])   # at rest, holding hover_u
@@ -294,10 +306,19 @@ class Cascade:
                 arm_tau, arm_sat = [], 0
                 for k, i in enumerate(ARM):
                     new_obs[i], new_cmd[i] = channel(i, r[i], u_app[i], r_dot[i], r_ddot[i])
-                    tau = clip(new_cmd[i], -effort[k], effort[k])
-                    new_app[i] = tau
+                wanted = [new_cmd[i] for i in ARM]
+                if decouple_arm:           # tau = M_arm D u, then limited; the applied input mapped back the same way
+                    wanted = ca.vertsplit(ca.mtimes(ca.DM(M_arm), ca.DM(D_arm) * ca.vertcat(*wanted)))
+                for k, i in enumerate(ARM):
+                    tau = clip(wanted[k], -effort[k], effort[k])
                     arm_tau.append(tau)
-                    arm_sat = ca.logic_or(arm_sat, ca.fabs(new_cmd[i]) > effort[k])
+                    arm_sat = ca.logic_or(arm_sat, ca.fabs(wanted[k]) > effort[k])
+                applied_arm = arm_tau
+                if decouple_arm:
+                    applied_arm = ca.vertsplit(ca.mtimes(ca.DM(np.linalg.inv(M_arm)), ca.vertcat(*arm_tau))
+                                               / ca.DM(D_arm))
+                for k, i in enumerate(ARM):
+                    new_app[i] = applied_arm[k]
                 hold = ca.vertcat(f_cmd, *arm_tau)
                 tilt_sat = ca.logic_or(ca.fabs(ref_att[0]) >= options.max_tilt - 1e-12,
                                        ca.fabs(ref_att[1]) >= options.max_tilt - 1e-12)

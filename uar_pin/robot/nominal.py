@@ -74,7 +74,8 @@ class NominalModel:
         Per-rotor thrust that holds the weight, N: the least-norm thrusts whose collective thrust is the
         weight and whose torques vanish (equal shares on a flat, symmetric layout).
     b0 : dict
-        Per channel, the input-to-acceleration gain of Eq. 24: ``1 / M_jj`` (1/kg or 1/(kg m^2)).
+        Per channel, the input-to-acceleration gain of Eq. 24 (1/kg or 1/(kg m^2)): ``1 / M_jj`` on the hub's
+        channels, the diagonal of the arm block's inverse on the joints (:func:`_b0`).
     """
 
     M: np.ndarray = field(repr=False)
@@ -96,8 +97,8 @@ def nominal_model(euler_model: pin.Model, channels, weight: float, rotors, sourc
     weight : float
         Weight without payload, N.
     rotors : RotorSet
-        Its mixer gives the hover thrusts: equal shares when they make ``[F, tau] = [weight, 0, 0, 0]`` (a
-        symmetric layout), else the least-norm thrusts that do.
+        Its mixer gives the hover thrusts: equal shares when they make ``[F, tau] = [weight, gravity's torque]``
+        (a symmetric layout), else the least-norm thrusts that do.
     source : str
         Named in errors.
 
@@ -128,13 +129,32 @@ def nominal_model(euler_model: pin.Model, channels, weight: float, rotors, sourc
         why = " (every rotor spins the same way, so nothing makes a yaw torque)" if same and lost == "tau_z" else ""
         raise ModelError(f"{source}: the rotor layout's mixer has rank {int(np.sum(sv > 1e-9 * sv[0]))}: expected 4, "
                          f"so that thrust and all three torques can be commanded; it cannot make {lost}{why}")
-    target = np.array([weight, 0.0, 0.0, 0.0])
+    # the collective thrust holds the weight, the torques hold gravity's about the hub's origin (zero when the
+    # CoM is below or above it): G on phi, theta, psi are the torques about body x, y, z at hover
+    i = {c: k for k, c in enumerate(channels)}
+    target = np.array([weight, G[i["roll"]], G[i["pitch"]], G[i["yaw"]]])
     equal = np.full(B.shape[1], weight / B[0].sum())          # equal shares: exact on a symmetric layout
     hover = equal if np.allclose(B @ equal, target, rtol=0, atol=1e-12 * weight) else np.linalg.pinv(B) @ target
+    if not np.allclose(B @ hover, target, rtol=0, atol=1e-9 * weight):
+        raise ModelError(f"{source}: the rotors cannot hold the robot at hover (the mixer makes "
+                         f"{np.round(B @ hover, 4).tolist()} of {np.round(target, 4).tolist()})")
     lo, hi = rotors.thrust_min, rotors.thrust_max
     if np.any(hover < lo) or np.any(hover > hi):
         k = int(np.argmax(np.maximum(hover - hi, lo - hover)))
         raise ModelError(f"{source}: rotor {rotors.names[k]} must make {hover[k]:.3f} N to hover (weight "
                          f"{weight:.2f} N): expected within its limits [{lo[k]:g}, {hi[k]:g}] N")
     return NominalModel(M=M, gravity_torque=G, weight=float(weight), hover_thrust=hover,
-                        b0={c: float(1.0 / M[i, i]) for i, c in enumerate(channels)})
+                        b0=_b0(M, channels))
+
+
+def _b0(M: np.ndarray, channels) -> dict:
+    """``b0`` per channel (Eq. 24): ``1/M_jj`` on the hub's six; on the arm's joints the diagonal of the inverse of
+    the arm's block of M -- a joint's acceleration per unit torque with the hub held (its loops hold it) and
+    the other joints free to react, which a chain of links coupled to each other needs (on the paper's arm,
+    whose joints are uncoupled at hover, the two are equal)."""
+    arm = list(range(6, len(channels)))
+    out = {c: float(1.0 / M[i, i]) for i, c in enumerate(channels[:6])}
+    if arm:
+        inv = np.linalg.inv(M[np.ix_(arm, arm)])
+        out.update({channels[i]: float(inv[k, k]) for k, i in enumerate(arm)})
+    return out

@@ -194,7 +194,7 @@ class ClosedLoop:
         """One closed-loop rollout from ``x0`` under inputs ``W`` (n, NW) with ``gains``."""
         W = np.asarray(W, dtype=float)
         X, bad = self.engine.run(x0, W, self.parameters(gains))
-        return make_result(X, bad, t0, self.dt, cls=ClosedLoopResult, W=W, loop=self)
+        return make_result(X, bad, t0, self.dt, cls=ClosedLoopResult, W=W, loop=self, layout=self.plant.layout)
 
     def run_batch(self, X0: np.ndarray, W: np.ndarray, P: np.ndarray, t0: float = 0.0,
                   workers: int | None = None) -> list[ClosedLoopResult]:
@@ -202,7 +202,7 @@ class ClosedLoop:
         ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM)."""
         W = np.asarray(W, dtype=float)
         X, bad = self.engine.run_batch(X0, W, P, workers=workers)
-        return [make_result(X[i], bad[i], t0, self.dt, cls=ClosedLoopResult, W=W[i], loop=self)
+        return [make_result(X[i], bad[i], t0, self.dt, cls=ClosedLoopResult, W=W[i], loop=self, layout=self.plant.layout)
                 for i in range(X.shape[0])]
 
     @property

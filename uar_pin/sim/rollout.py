@@ -35,7 +35,7 @@ import numpy as np
 
 from .compile import load_library
 from ..robot.model import Robot
-from .plant import INPUT_DEFAULTS, INPUT_INDEX, STATE_INDEX, Plant, PlantOptions
+from .plant import INPUT_DEFAULTS, PAPER_LAYOUT, Plant, PlantLayout, PlantOptions
 
 __all__ = ["CompiledRollout", "RolloutResult", "Simulator", "payload_schedule", "DivergenceError", "make_result",
            "input_array", "driver_source"]
@@ -71,28 +71,31 @@ class RolloutResult:
     diverged: bool = False
     divergence_time: float | None = None
     divergence_state: np.ndarray | None = field(default=None, repr=False)
+    layout: PlantLayout = field(default=PAPER_LAYOUT, repr=False)
 
     @property
     def q(self) -> np.ndarray:
-        """Generalized coordinates (n + 1, 8): x, y, z (m), psi, theta, phi, eps1, eps2 (rad)."""
-        return self.x[:, STATE_INDEX["q"]]
+        """Generalized coordinates (n + 1, nq): x, y, z (m), psi, theta, phi, the joints (rad)."""
+        return self.x[:, self.layout.state["q"]]
 
     @property
     def v(self) -> np.ndarray:
-        """Their rates (n + 1, 8), m/s and rad/s."""
-        return self.x[:, STATE_INDEX["v"]]
+        """Their rates (n + 1, nq), m/s and rad/s."""
+        return self.x[:, self.layout.state["v"]]
 
     @property
     def thrust(self) -> np.ndarray:
-        """Rotor thrusts (n + 1, 6), N."""
-        return self.x[:, STATE_INDEX["thrust"]]
+        """Rotor thrusts (n + 1, rotors), N."""
+        return self.x[:, self.layout.state["thrust"]]
 
     def message(self) -> str:
         if not self.diverged:
             return "no divergence"
         s = self.divergence_state
-        return (f"rollout diverged at t = {self.divergence_time:.4f} s: q = {np.array2string(s[:8], precision=4)}, "
-                f"v = {np.array2string(s[STATE_INDEX['v']], precision=4)} (kept {len(self.t) - 1} good steps)")
+        L = self.layout
+        return (f"rollout diverged at t = {self.divergence_time:.4f} s: q = "
+                f"{np.array2string(s[L.state['q']], precision=4)}, v = {np.array2string(s[L.state['v']], precision=4)} "
+                f"(kept {len(self.t) - 1} good steps)")
 
     def raise_if_diverged(self) -> "RolloutResult":
         if self.diverged:
@@ -339,13 +342,13 @@ class Simulator:
         return self.options.dt
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
-        """Input array (n_steps, 22) from named signals (:data:`uar_pin.sim.plant.INPUT_INDEX`).
+        """Input array (n_steps, nu) from named signals (``plant.layout.input``).
 
         Each signal is a constant (scalar or vector) or an array over time
         (n_steps, width); unnamed signals take :data:`uar_pin.sim.plant.INPUT_DEFAULTS`
         (1 for the vehicle scales) or zero.
         """
-        return input_array(n_steps, INPUT_INDEX, INPUT_DEFAULTS, signals)
+        return input_array(n_steps, self.plant.layout.input, INPUT_DEFAULTS, signals)
 
     def times(self, n_steps: int) -> np.ndarray:
         """Start time of each of ``n_steps`` steps, s."""
@@ -355,9 +358,9 @@ class Simulator:
     def rollout(self, x0: np.ndarray, U: np.ndarray, t0: float = 0.0) -> RolloutResult:
         """One rollout: initial state ``x0`` (22) at time ``t0`` (s), inputs ``U`` (n, 22) -> :class:`RolloutResult`."""
         X, bad = self.engine.run(x0, U)
-        return make_result(X, bad, t0, self.dt)
+        return make_result(X, bad, t0, self.dt, layout=self.plant.layout)
 
     def rollout_batch(self, X0: np.ndarray, U: np.ndarray, t0: float = 0.0) -> list[RolloutResult]:
         """Many rollouts on all cores: ``X0`` (b, 22), ``U`` (b, n, 20), all starting at ``t0`` (s) -> results."""
         X, bad = self.engine.run_batch(X0, U)
-        return [make_result(X[i], bad[i], t0, self.dt) for i in range(X.shape[0])]
+        return [make_result(X[i], bad[i], t0, self.dt, layout=self.plant.layout) for i in range(X.shape[0])]
