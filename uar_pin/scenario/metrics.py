@@ -1,6 +1,6 @@
 """Time series -> tracking metrics, per channel and overall.
 
-Per channel (x y z yaw pitch roll eps1 eps2), on the error ``e = r - y``
+Per channel (x y z yaw pitch roll and the arm's joints), on the error ``e = r - y``
 between the reference the channel tracked and the true coordinate:
 
 * ``rmse`` and ``max_error`` (m or rad);
@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.gains import CHANNELS
-from ..sim.plant import Q_INDEX
 
 __all__ = ["tracked_reference", "channel_metrics", "step_response", "step_metrics", "scenario_metrics",
            "BAND"]
@@ -39,7 +37,7 @@ BAND = 0.02  # settling band, fraction of the step size
 def tracked_reference(result) -> np.ndarray:
     """(n + 1, 8) reference each channel tracked: pitch/roll include the position loop's commands."""
     ref = result.reference.copy()
-    ref[:, Q_INDEX["tilt"]] += result.attitude_reference
+    ref[:, result.loop.plant.layout.q["tilt"]] += result.attitude_reference
     return ref
 
 
@@ -118,7 +116,7 @@ def scenario_metrics(result, steps=()) -> dict:
     ref = tracked_reference(result)
     out = {"channels": {}, "diverged": bool(result.diverged), "diverged_at": result.divergence_time,
            "saturation_fraction": result.saturation_fraction, "duration": float(t[-1] - t[0])}
-    for i, c in enumerate(CHANNELS):
+    for i, c in enumerate(result.loop.channels):
         m = channel_metrics(t, q[:, i], ref[:, i])
         own = sorted((s for s in steps if s.channel == c), key=lambda s: s.time)
         m["steps"] = []

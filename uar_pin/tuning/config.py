@@ -21,7 +21,7 @@ from ..control.kinds import KIND_NAMES, controller_kind
 from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
 from ..scenario.spec import Step
-from ..sim.plant import hover_pose
+from ..sim.plant import PlantLayout
 
 __all__ = ["TuningError", "DEFAULT_CONFIG", "BOX_KEYS", "TuningConfig", "LoopConfig", "TuneStep", "parse_config",
            "load_config", "print_config"]
@@ -203,7 +203,17 @@ _LOOP_KEYS = ("channels", "duration", "position_hold", "c1", "c2", "c3", "c4", "
               "input_variance", "noise_seed", *KIND_NAMES, "steps")
 
 
-def parse_config(text: str | None = None, source: str = "<tuning config>") -> TuningConfig:
+def _arm_defaults(robot) -> dict:
+    """The arm loop's default channels and steps for a robot whose joints are not the paper's: every joint in
+    turn steps 0.2 rad away from zero (towards the roomier side of its limits), one second apart."""
+    steps = []
+    for k, c in enumerate(robot.loops["arm"]):
+        room_up, room_down = robot.joints.upper[k], -robot.joints.lower[k]
+        steps.append({"channel": c, "time": 0.25 + 1.25 * k, "value": 0.2 if room_up >= room_down else -0.2})
+    return {"channels": list(robot.loops["arm"]), "steps": steps, "duration": 0.25 + 1.25 * len(steps) + 1.0}
+
+
+def parse_config(text: str | None = None, source: str = "<tuning config>", robot=None) -> TuningConfig:
     """Validate tuning-config TOML ``text`` over the defaults (``None``: the defaults); errors name ``source``.
 
     Parameters
@@ -225,13 +235,18 @@ def parse_config(text: str | None = None, source: str = "<tuning config>") -> Tu
     text = DEFAULT_CONFIG if text is None else text
     chk = Checker(TuningError, source)
     user = parse_toml(text, source, TuningError)
+    loops_of = robot.loops if robot is not None else LOOPS
+    channels_of = robot.channels if robot is not None else CHANNELS
     sections = ("cost", "abc", "cmaes", *LOOPS)
     chk.keys(user, sections, section="section (an unknown loop)")
     merged = {}
     for sec in sections:
         given = chk.table(sec, user.get(sec, {}))
         chk.keys(given, _LOOP_KEYS if sec in LOOPS else tuple(_DEFAULT_TABLE[sec]), sec)
-        merged[sec] = {**_DEFAULT_TABLE[sec], **given}
+        defaults = dict(_DEFAULT_TABLE[sec])
+        if sec == "arm" and tuple(loops_of["arm"]) != tuple(LOOPS["arm"]):
+            defaults.update(_arm_defaults(robot))          # another robot's joints: steps on each of them
+        merged[sec] = {**defaults, **given}
 
     cost, abc, cma = merged["cost"], merged["abc"], merged["cmaes"]
     band = chk.number("cost.band", cost["band"], lo=0.0, lo_open=True, hi=1.0, hi_open=True,
@@ -251,7 +266,7 @@ def parse_config(text: str | None = None, source: str = "<tuning config>") -> Tu
                        expected="a fraction of the box in (0, 1]")
 
     loops = {}
-    for name, chans in LOOPS.items():
+    for name, chans in loops_of.items():
         sec = merged[name]
         k = name
         given = sec["channels"]
@@ -288,9 +303,9 @@ def parse_config(text: str | None = None, source: str = "<tuning config>") -> Tu
         times = [s.time for s in steps]
         if sorted(times) != times or len(set(times)) != len(times):
             chk.fail(f"{k}.steps", times, "strictly increasing times (one step at a time, in order)")
-        ref = hover_pose()              # every channel holds the hover start until its first step
+        ref = PlantLayout.sized(0, len(channels_of) - 6).hover_pose()   # the hover start until a step
         for i, s in enumerate(steps):
-            j = CHANNELS.index(s.channel)
+            j = channels_of.index(s.channel)
             if abs(s.value - ref[j]) < 1e-9:
                 chk.fail(f"{k}.steps[{i}].value", s.value, f"a change of {s.channel}'s reference (it is already "
                                                            f"{ref[j]:g} before the step)")
@@ -303,8 +318,8 @@ def parse_config(text: str | None = None, source: str = "<tuning config>") -> Tu
                         cmaes_population=pop, cmaes_sigma=sigma, loops=loops)
 
 
-def load_config(path: str | Path | None) -> TuningConfig:
-    """Read and validate a tuning config file (``None``: the defaults)."""
+def load_config(path: str | Path | None, robot=None) -> TuningConfig:
+    """Read and validate a tuning config file (``None``: the defaults) for ``robot`` (default: the paper's)."""
     if path is None:
-        return parse_config(None, "<default tuning config>")
-    return parse_config(read_text(path, "tuning config", TuningError), str(path))
+        return parse_config(None, "<default tuning config>", robot)
+    return parse_config(read_text(path, "tuning config", TuningError), str(path), robot)

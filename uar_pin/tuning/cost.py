@@ -45,16 +45,13 @@ from pathlib import Path
 import numpy as np
 
 from ..control.gains import (
-    CHANNELS,
     DEFAULT_WO_RATIO,
     LOOPS,
     CascadeGains,
     default_gains,
 )
-from ..sim.plant import STATE_INDEX, hover_pose
 from .config import TuningConfig, TuningError, load_config
 from ..control.kinds import controller_kind, kind_names
-from ..sim.closedloop import NOISE_INDEX, W_INDEX
 
 __all__ = ["SearchSpace", "TuningProblem", "tuning_problem"]
 
@@ -168,13 +165,14 @@ class TuningProblem:
         self.dt = loop.dt
         self.n = int(round(self.lc.duration / self.dt))
         self.t = np.arange(self.n + 1) * self.dt
+        self.channels = robot.channels
         self.W = self._inputs()
-        ref = W_INDEX["reference"]
+        ref = loop.w_index["reference"]
         self.reference = np.vstack([self.W[:, ref], self.W[-1:, ref]])      # at each state's time (n + 1, channels)
         self._xp0 = loop.plant.hover_state()          # the hover start
-        self.cols = [CHANNELS.index(c) for c in LOOPS[loop_name]]       # every channel of the loop is scored
+        self.cols = [self.channels.index(c) for c in robot.loops[loop_name]]   # every channel of the loop is scored
         idx = loop.cascade.index
-        from ..sim.plant import NX
+        NX = loop.plant.layout.nx                                             # noqa: N806
         self._u_col = [NX + idx["u_app"].start + j for j in self.cols]
         self._ref_att_col = NX + idx["ref_att"].start                      # pitch, roll commands of the position loop
         self._windows = self._step_windows()
@@ -187,25 +185,26 @@ class TuningProblem:
     def _inputs(self) -> np.ndarray:
         lc, n = self.lc, self.n
         t = np.arange(n) * self.dt
-        ref = np.tile(hover_pose(), (n, 1))
+        ref = np.tile(self.loop.plant.layout.hover_pose(), (n, 1))
         for s in lc.steps:
-            ref[t >= s.time - 1e-12, CHANNELS.index(s.channel)] = s.value
+            ref[t >= s.time - 1e-12, self.channels.index(s.channel)] = s.value
         rng = np.random.default_rng(lc.noise_seed)
-        noise_in = np.zeros((n, 6))
-        wrench = NOISE_INDEX["wrench"]
+        block = self.loop.w_index["input_noise"]
+        noise_in = np.zeros((n, block.stop - block.start))
+        wrench = self.loop.noise_index["wrench"]
         noise_in[:, wrench] = rng.normal(0.0, math.sqrt(lc.input_variance), (n, wrench.stop - wrench.start))
-        noise_meas = rng.normal(0.0, lc.measurement_std, (n, 8))
+        noise_meas = rng.normal(0.0, lc.measurement_std, (n, len(self.channels)))
         return self.loop.inputs(n, reference=ref, input_noise=noise_in, measurement_noise=noise_meas,
                                 horizontal=1.0 if lc.position_hold == "xyz" else 0.0)
 
     def _step_windows(self):
         out = []
-        ref = hover_pose()
+        ref = self.loop.plant.layout.hover_pose()
         ends = [s.time for s in self.lc.steps[1:]] + [self.lc.duration]
         for s, end in zip(self.lc.steps, ends):
             i0 = int(np.searchsorted(self.t, s.time - 1e-12))
             i1 = int(np.searchsorted(self.t, end - 1e-12)) if end < self.lc.duration else self.n + 1
-            j = CHANNELS.index(s.channel)
+            j = self.channels.index(s.channel)
             out.append({"channel": s.channel, "col": self.cols.index(j), "i0": i0, "i1": i1, "time": s.time,
                         "target": s.value, "size": s.value - ref[j]})
             ref[j] = s.value
@@ -219,7 +218,7 @@ class TuningProblem:
 
     # -- evaluation ------------------------------------------------------------------------------------------------
     def initial_state(self, gains: CascadeGains) -> np.ndarray:
-        return self.loop.initial_state(gains, self._xp0[STATE_INDEX["q"]])
+        return self.loop.initial_state(gains, self._xp0[self.loop.plant.layout.state["q"]])
 
     def _batch_inputs(self, m: int) -> np.ndarray:
         if self._W_tiled is None:
@@ -340,13 +339,13 @@ def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConf
         raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
     if controller not in kind_names():
         raise TuningError(f"controller = {controller!r}: expected " + " or ".join(repr(k) for k in kind_names()))
-    if not isinstance(config, TuningConfig):
-        config = load_config(config)
     from ..robot.model import load_robot
     from ..scenario.run import closed_loop
     from ..sim.plant import PlantOptions
 
     robot = robot or load_robot()
+    if not isinstance(config, TuningConfig):
+        config = load_config(config, robot)
     return TuningProblem(closed_loop(robot, controller, PlantOptions().dt), config, loop_name, robot)
 
 

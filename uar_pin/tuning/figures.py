@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..control.gains import LOOPS
 from ..control.kinds import controller_kind
 from ..scenario.figures import new_figure
 from ..scenario.metrics import tracked_reference
@@ -68,7 +67,7 @@ def tuning_figures(result: TuningResult, out) -> list[Path]:
 
 def step_response_figure(problem: TuningProblem, gain_sets: dict, path, title: str = "", fig=None):
     """The loop's step responses (Fig. 4) for each of ``gain_sets`` (``{label: CascadeGains}``)."""
-    chans = LOOPS[problem.loop_name]
+    chans = problem.robot.loops[problem.loop_name]
     deg = problem.loop_name != "position"
     scale = 180.0 / math.pi if deg else 1.0
     own = fig is None
@@ -78,7 +77,7 @@ def step_response_figure(problem: TuningProblem, gain_sets: dict, path, title: s
         res = problem.simulate(g)
         ref = tracked_reference(res)
         for a, c in zip(axes, chans):
-            i = ("x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2").index(c)
+            i = problem.channels.index(c)
             if k == 0:
                 a.plot(res.t, ref[:, i] * scale, "k--", lw=1, label="reference")
             a.plot(res.t, res.q[:, i] * scale, lw=1.3, label=label)
