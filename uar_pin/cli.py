@@ -101,13 +101,17 @@ def _simulate(args) -> int:
     scn = load_scenario(args.config)
     result, metrics = run_scenario(scn)
     paths = write_outputs(result, metrics, args.out, title=f"{Path(args.config).stem} ({scn.kind})")
-    if result.diverged:
-        print(f"warning: {result.message()}", file=sys.stderr)
     worst = max(metrics["channels"].items(), key=lambda kv: kv[1]["max_error"])
     print(f"simulated {metrics['duration']:.2f} s with {scn.kind}: largest error {worst[1]['max_error']:.4g} on "
           f"{worst[0]}, saturated {100 * metrics['saturation_fraction']:.1f} %")
     print(f"wrote {len(paths)} files to {args.out}")
-    return 0
+    failure = metrics["failure"]
+    if failure is None:
+        return 0
+    # lost control (uar_pin.scenario.health): one line, and the status `uar mission` gives a failed criterion
+    print(f"uar simulate: {args.config}: failed at t = {failure['time']:.3f} s on {failure['channel']}: "
+          f"{failure['reason']} ({failure['detail']})", file=sys.stderr)
+    return 3
 
 
 def _mission(args) -> int:

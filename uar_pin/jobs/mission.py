@@ -30,7 +30,11 @@ Success criteria (all must hold; ``metrics.json`` says which failed):
 3. ``landed``: at the end the hub is within ``landing_tolerance`` (5 cm) of
    the ground height and slower than ``landing_speed`` (0.1 m/s);
 4. ``attitude``: |roll| and |pitch| stay below ``max_tilt_deg`` (30 deg);
-5. ``no_divergence``.
+5. ``in_control``: the run never lost control -- it did not diverge, no
+   channel's tracking error grew beyond its bound and the actuators did not
+   saturate for most of a window (:mod:`uar_pin.scenario.health`, with the
+   mission file's ``[failure]`` numbers); the criterion holds the first
+   ``failure`` (time, channel, reason) or null.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..scenario.health import assess
 from ..scenario.metrics import channel_metrics, tracked_reference
 from ..robot.model import load_robot
 from ..scenario.spec import Scenario, load_scenario, parse_scenario
@@ -53,7 +58,7 @@ from ..sim.plant import Q_INDEX
 __all__ = ["MISSION_CONFIG", "mission_scenario", "end_effector_positions", "evaluate_mission", "run_mission",
            "CRITERIA"]
 
-CRITERIA = ("grasp", "release", "landed", "attitude", "no_divergence")
+CRITERIA = ("grasp", "release", "landed", "attitude", "in_control")
 
 MISSION_CONFIG = '''\
 # uar-pin pick-and-place mission (the paper's Section 5), a scenario file: uar simulate THIS.toml --out DIR.
@@ -197,12 +202,13 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
     tilt = float(np.degrees(np.abs(q[:, Q_INDEX["tilt"]]).max()))
     out["criteria"]["attitude"] = {"ok": tilt < m["max_tilt_deg"], "max_tilt_deg": tilt,
                                    "limit_deg": m["max_tilt_deg"]}
-    out["criteria"]["no_divergence"] = {"ok": not result.diverged, "diverged_at": result.divergence_time}
+    ref = tracked_reference(result)
+    failure = assess(result, scn.failure_rule, reference=ref)
+    out["criteria"]["in_control"] = {"ok": failure is None, "failure": failure,
+                                     "diverged_at": result.divergence_time}
     out["failed"] = [c for c in CRITERIA if not out["criteria"][c]["ok"]]
     out["success"] = not out["failed"]
-    ref = tracked_reference(result)
-    out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(
-        ("x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2"))}
+    out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(result.loop.channels)}
     dt = np.diff(t, prepend=t[0])
     u_app = result.xc[:, result.loop.cascade.index["u_app"]]
     out["control_effort"] = {

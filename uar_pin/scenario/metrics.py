@@ -1,6 +1,6 @@
 """Time series -> tracking metrics, per channel and overall.
 
-Per channel (x y z yaw pitch roll eps1 eps2), on the error ``e = r - y``
+Per channel (``result.loop.channels``: x y z yaw pitch roll, then the arm's joints), on the error ``e = r - y``
 between the reference the channel tracked and the true coordinate:
 
 * ``rmse`` and ``max_error`` (m or rad);
@@ -20,15 +20,20 @@ tuning cost (Eq. 41, :mod:`uar_pin.tuning.cost`) both call it.
 For pitch and roll the tracked reference is what the attitude loop was given
 (the position loop's command plus any offset). Overall: ``diverged``,
 ``diverged_at`` (s) and ``saturation_fraction`` (attitude updates at which
-the allocation, a torque limit or the tilt limit acted).
+the allocation, a torque limit or the tilt limit acted); ``failed`` and
+``failure`` -- whether the run lost control, and where first: ``{"time": s,
+"channel": ..., "reason": "diverged" | "tracking" | "saturation", "detail":
+...}`` or ``null`` -- by the rule of :mod:`uar_pin.scenario.health` (a
+diverged run has failed; so has one whose tracking error grew beyond its
+bound, or whose actuators saturated for most of a window).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..control.gains import CHANNELS
 from ..sim.plant import Q_INDEX
+from .health import assess
 
 __all__ = ["tracked_reference", "channel_metrics", "step_response", "step_metrics", "scenario_metrics",
            "BAND"]
@@ -37,7 +42,7 @@ BAND = 0.02  # settling band, fraction of the step size
 
 
 def tracked_reference(result) -> np.ndarray:
-    """(n + 1, 8) reference each channel tracked: pitch/roll include the position loop's commands."""
+    """(n + 1, channels) reference each channel tracked: pitch/roll include the position loop's commands."""
     ref = result.reference.copy()
     ref[:, Q_INDEX["tilt"]] += result.attitude_reference
     return ref
@@ -112,13 +117,26 @@ def channel_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray) -> dict:
             "itae": float(np.sum((t - t[0]) * e * dt))}
 
 
-def scenario_metrics(result, steps=()) -> dict:
-    """Metrics (module docstring) of a :class:`~uar_pin.sim.closedloop.ClosedLoopResult` and its reference steps."""
+def scenario_metrics(result, steps=(), failure_rule=None) -> dict:
+    """Metrics (module docstring) of a closed-loop run and its reference steps.
+
+    Parameters
+    ----------
+    result : ClosedLoopResult
+        A rollout of :class:`~uar_pin.sim.closedloop.ClosedLoop`.
+    steps : sequence of Step
+        The reference steps of the scenario (:class:`uar_pin.scenario.spec.Step`), for settling and overshoot.
+    failure_rule : FailureRule, optional
+        When the run has lost control (:mod:`uar_pin.scenario.health`; a scenario's ``failure_rule``);
+        default :data:`~uar_pin.scenario.health.DEFAULT_FAILURE_RULE`.
+    """
     t, q = result.t, result.q
     ref = tracked_reference(result)
+    failure = assess(result, failure_rule, reference=ref)
     out = {"channels": {}, "diverged": bool(result.diverged), "diverged_at": result.divergence_time,
-           "saturation_fraction": result.saturation_fraction, "duration": float(t[-1] - t[0])}
-    for i, c in enumerate(CHANNELS):
+           "saturation_fraction": result.saturation_fraction, "duration": float(t[-1] - t[0]),
+           "failed": failure is not None, "failure": failure}
+    for i, c in enumerate(result.loop.channels):
         m = channel_metrics(t, q[:, i], ref[:, i])
         own = sorted((s for s in steps if s.channel == c), key=lambda s: s.time)
         m["steps"] = []

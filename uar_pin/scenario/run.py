@@ -36,7 +36,7 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     x0 = loop.initial_state(gains, scn.q0(), payload_mass=scn.payload_mass if scn.grasp_time <= 0 else 0.0,
                             mass_scale=scn.mass_scale)
     result = loop.run(x0, W, gains)
-    metrics = scenario_metrics(result, scn.steps)
+    metrics = scenario_metrics(result, scn.steps, scn.failure_rule)
     metrics["controller"] = scn.kind
     metrics["scenario"] = scn.source
     return result, metrics

@@ -28,6 +28,7 @@ from ..core.errors import UarError
 from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, load_gains
 from ..control.kinds import kind_names
 from ..sim.plant import hover_pose
+from .health import DEFAULT_FAILURE_RULE, FAILURE_CONFIG, FailureRule, parse_failure_rule
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
            "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS"]
@@ -95,7 +96,8 @@ force = [0.0, 0.0, 0.0]  # N, constant force on the hub, world axes
 # time = 3.0             # s
 # duration = 1.0         # s
 # force = [2.0, 0.0, 0.0] # N, world axes
-'''
+
+''' + FAILURE_CONFIG   # [failure]: when a run has lost control (uar_pin.scenario.health)
 
 
 @dataclass(frozen=True)
@@ -163,6 +165,7 @@ class Scenario:
     joints: tuple = field(default_factory=tuple)
     gusts: tuple = field(default_factory=tuple)
     mission: dict | None = None
+    failure_rule: FailureRule = DEFAULT_FAILURE_RULE   # [failure] (uar_pin.scenario.health)
 
     @property
     def n_steps(self) -> int:
@@ -250,7 +253,7 @@ def _entries(table, name: str, keys: tuple, chk: Checker) -> list:
 def parse_scenario(text: str, source: str = "<config>") -> Scenario:
     """Validate scenario TOML ``text`` (errors name ``source``)."""
     chk = Checker(ScenarioError, source)
-    table = chk.keys(parse_toml(text, source, ScenarioError), [*_SCHEMA, *_LISTS, "mission"])
+    table = chk.keys(parse_toml(text, source, ScenarioError), [*_SCHEMA, *_LISTS, "mission", "failure"])
     for name, items in _LISTS.items():
         section = chk.table(name, table.get(name, {}), expected=" or ".join(f"[[{name}.{i}]]" for i in items)
                             + " tables")
@@ -280,6 +283,7 @@ def parse_scenario(text: str, source: str = "<config>") -> Scenario:
     if "mission" in table:
         given = chk.keys(chk.table("mission", table["mission"]), MISSION_KEYS, "[mission]", required=MISSION_KEYS)
         mission = {k: _value(chk, given[k], kind, f"mission.{k}") for k, kind in MISSION_KEYS.items()}
+    failure_rule = parse_failure_rule(chk, chk.table("failure", table.get("failure", {})))
     return Scenario(
         source=source, duration=values["sim.duration"], dt=values["sim.dt"], seed=values["sim.seed"],
         kind=values["controller.kind"], gains_path=values["controller.gains"],
@@ -289,7 +293,7 @@ def parse_scenario(text: str, source: str = "<config>") -> Scenario:
         release_time=values["payload.release_time"], input_variance=values["noise.input_variance"],
         arm_input_variance=values["noise.arm_input_variance"], measurement_std=values["noise.measurement_std"],
         wind=values["wind.force"], steps=steps, disturbances=dists, waypoints=waypoints, joints=joints,
-        gusts=gusts, mission=mission)
+        gusts=gusts, mission=mission, failure_rule=failure_rule)
 
 
 def _waypoints(table, chk: Checker) -> tuple:

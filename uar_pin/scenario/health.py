@@ -1,0 +1,364 @@
+"""Lost control: when a closed-loop run has failed, although its states stayed finite and in bounds.
+
+A run **fails** at the first time one of these holds (the reason in quotes):
+
+* ``"diverged"`` -- a state was non-finite or outside the plant's physical
+  bounds (:meth:`uar_pin.sim.plant.Plant.in_bounds`: 1 km, 100 m/s, ...); the
+  rollout stopped there;
+* ``"tracking"`` -- on some channel, at some time ``t``,
+  ``|e(t)| > floor + tracking_factor * range(t)``: ``e = r - y`` is the
+  tracking error against the reference the channel tracked
+  (:func:`~uar_pin.scenario.metrics.tracked_reference`; for pitch and roll the
+  position loop's commands included) and ``range(t)`` is the peak-to-peak
+  range of that reference over ``[0, t]`` (m or rad); ``floor`` is
+  ``position_floor`` (m) on the position loop's channels (x, y, z),
+  ``attitude_floor`` (rad) on the attitude loop's (yaw, pitch, roll) and
+  ``joint_floor`` (rad; m for a prismatic joint) on the arm's;
+* ``"saturation"`` -- more than ``saturation_limit`` of the attitude updates
+  in a window of ``saturation_window`` s (sliding by one update; only whole
+  windows count) hit a limit: the allocation, the total thrust, the tilt limit
+  or a joint's effort (the cascade's ``saturated`` flag,
+  :mod:`uar_pin.control.cascade`). The time is the end of the first such
+  window, the channel the one whose limit acted at the most updates in it.
+
+When several hold, the earliest is reported (at one time: diverged, then
+tracking, then saturation).
+
+**Why these numbers** (the defaults, :data:`FAILURE_CONFIG`; every one can be
+set in a scenario or mission file's ``[failure]`` section):
+
+* ``range(t)`` makes the bound follow the reference: right after a step the
+  error *is* the step, and a response that stays between the references it
+  was given never exceeds ``range``. ``tracking_factor = 1.5`` leaves half
+  the range again for overshoot and lag beyond that span; the floors cover
+  what a hover with no reference motion may be pushed by disturbances. They
+  are far above what the paper's robot does when it flies (measured: the
+  mission's largest errors are below 0.1 m and 0.1 rad, a 1 m step on x
+  stays within 1.04 m, a 0.5 N m roll disturbance moves roll by 0.02 rad) and
+  far below what it does when it has lost control (a robot that cannot hold
+  its weight is 0.5 m low within a second).
+* A well-tuned cascade saturates briefly during a fast step or a gust
+  (measured: at most about 0.1 s in a row on the paper's robot); 90 % of one
+  second is a controller that has been pinned against a limit for most of a
+  second, not one that touched it.
+
+:func:`assess` applies the rule to a :class:`~uar_pin.sim.closedloop.ClosedLoopResult`;
+:func:`uar_pin.scenario.metrics.scenario_metrics` reports its answer in
+``metrics.json`` (``failed``, ``failure``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..core.config import Checker, parse_toml
+from ..control.schedule import LoopSchedule
+from ..sim.plant import Q_INDEX, STATE_INDEX
+
+__all__ = ["FailureRule", "FAILURE_CONFIG", "FAILURE_KEYS", "DEFAULT_FAILURE_RULE", "parse_failure_rule",
+           "assess", "saturation_windows", "tracking_bounds", "update_rows", "limited_inputs", "saturation_causes", "REASONS"]
+
+REASONS = ("diverged", "tracking", "saturation")   # in the order used when two happen at one time
+
+# the [failure] section of scenario and mission files, with its defaults (printed by `uar simulate --print-config`)
+FAILURE_CONFIG = '''\
+[failure]                # when a run has lost control, besides diverging (uar_pin/scenario/health.py)
+tracking_factor = 1.5    # a channel fails when |error| > floor + this x its reference's peak-to-peak range so far
+position_floor = 1.0     # m, the floor on x, y, z
+attitude_floor = 0.35    # rad, the floor on yaw, pitch, roll
+joint_floor = 0.35       # rad, the floor on the arm's joints
+saturation_window = 1.0  # s, a window of attitude updates ...
+saturation_limit = 0.9   # ... fails when more than this fraction of them hit a limit
+'''
+
+# key -> (Checker.number keyword arguments): the values each key accepts
+FAILURE_KEYS = {
+    "tracking_factor": {"lo": 0.0},
+    "position_floor": {"lo": 0.0, "lo_open": True},
+    "attitude_floor": {"lo": 0.0, "lo_open": True},
+    "joint_floor": {"lo": 0.0, "lo_open": True},
+    "saturation_window": {"lo": 0.0, "lo_open": True},
+    "saturation_limit": {"lo": 0.0, "hi": 1.0, "hi_open": True},
+}
+
+
+@dataclass(frozen=True)
+class FailureRule:
+    """The numbers of the lost-control rule (module docstring).
+
+    Attributes
+    ----------
+    tracking_factor : float
+        Bound on ``|e|`` per unit of the reference's peak-to-peak range so far (>= 0, 1).
+    position_floor : float
+        Bound on ``|e|`` at zero range on the position loop's channels (> 0, m).
+    attitude_floor : float
+        The same on the attitude loop's channels (> 0, rad).
+    joint_floor : float
+        The same on the arm's channels (> 0, rad; m for a prismatic joint).
+    saturation_window : float
+        Length of a window of attitude updates (> 0, s).
+    saturation_limit : float
+        A window fails when more than this fraction of its updates saturated (in [0, 1)).
+    """
+
+    tracking_factor: float
+    position_floor: float
+    attitude_floor: float
+    joint_floor: float
+    saturation_window: float
+    saturation_limit: float
+
+    def __post_init__(self):
+        chk = Checker(ValueError, "")
+        for key, bounds in FAILURE_KEYS.items():
+            chk.number(f"failure.{key}", getattr(self, key), **bounds)
+
+    def floors(self, loops: dict) -> dict[str, float]:
+        """Floor per channel (m or rad) from the robot's loops (``{"position": (...), "attitude": ..., "arm": ...}``)."""
+        of_loop = {"position": self.position_floor, "attitude": self.attitude_floor, "arm": self.joint_floor}
+        return {c: of_loop[loop] for loop, channels in loops.items() for c in channels}
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def parse_failure_rule(chk: Checker, given: dict, where: str = "[failure]") -> FailureRule:
+    """The rule of a file's ``[failure]`` table ``given`` (already checked to be a table), defaults for what it
+    leaves out; errors through ``chk`` (``FILE: failure.key = value: expected ...``)."""
+    chk.keys(given, FAILURE_KEYS, where)
+    values = {key: chk.number(f"failure.{key}", given.get(key, _DEFAULTS[key]), **bounds)
+              for key, bounds in FAILURE_KEYS.items()}
+    return FailureRule(**values)
+
+
+_DEFAULTS = parse_toml(FAILURE_CONFIG, "<default [failure]>")["failure"]
+DEFAULT_FAILURE_RULE = parse_failure_rule(Checker(ValueError, "<default [failure]>"), _DEFAULTS)
+
+
+def tracking_bounds(reference: np.ndarray, floors: np.ndarray, factor: float) -> np.ndarray:
+    """Bound on ``|e|`` at each sample: ``floor + factor * (running max - running min of the reference)``.
+
+    Parameters
+    ----------
+    reference : ndarray (n, c)
+        The tracked reference of ``c`` channels (m or rad).
+    floors : ndarray (c,)
+        Each channel's floor (m or rad).
+    factor : float
+        ``tracking_factor``.
+
+    Returns
+    -------
+    ndarray (n, c)
+    """
+    span = np.maximum.accumulate(reference, axis=0) - np.minimum.accumulate(reference, axis=0)
+    return np.asarray(floors)[None, :] + factor * span
+
+
+def update_rows(result) -> np.ndarray:
+    """Plant steps ``k`` (rows of ``result.t``) at which the attitude loop ran; what it computed is in row k + 1.
+
+    From the cascade's step counter, kept in every row of the controller state, and the loop schedule
+    (:class:`~uar_pin.control.schedule.LoopSchedule`).
+    """
+    cascade = result.loop.cascade
+    counter = result.xc[:-1, cascade.index["counter"]].ravel()
+    return np.flatnonzero(LoopSchedule.of(cascade.options).case_index_numpy(counter) < 2)
+
+
+def limited_inputs(result, rows: np.ndarray, tilt: bool = False) -> dict[str, np.ndarray]:
+    """Which channel's input a limit cut, at the rows just after attitude updates (bool (len(rows),) per channel).
+
+    The commanded input (``u_cmd``) against the one the actuators will make (``u_app``, what the allocation and
+    the joint efforts let through), both kept in the controller state: the total thrust on z, the torques on
+    yaw, pitch and roll, the joint torques (a relative difference above 1e-6). x and y have no actuator of
+    their own. With ``tilt``, pitch and roll also count the updates at which their reference from the position
+    loop sat at ``max_tilt``; the union over channels is then the cascade's ``saturated`` flag, update for
+    update (``tests/scenario/test_health.py``).
+    """
+    cascade = result.loop.cascade
+    channels = result.loop.channels
+    horizontal = [c for c in cascade.robot.loops["position"] if c != "z"]
+    xc = result.xc[rows]
+    cmd, app = xc[:, cascade.index["u_cmd"]], xc[:, cascade.index["u_app"]]
+    cut = np.abs(cmd - app) > 1e-6 * np.maximum(np.abs(cmd), np.abs(app)) + 1e-9
+    out = {c: cut[:, i] for i, c in enumerate(channels) if c not in horizontal}
+    if tilt:
+        at_limit = np.abs(xc[:, cascade.index["ref_att"]]) >= cascade.options.max_tilt - 1e-12
+        for j, c in enumerate(("pitch", "roll")):
+            out[c] = out[c] | at_limit[:, j]
+    return out
+
+
+def saturation_windows(result, window: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """Fraction of the attitude updates at which an actuator limit acted (:func:`limited_inputs`, tilt not
+    counted), over every whole sliding window of ``window`` seconds.
+
+    Parameters
+    ----------
+    result : ClosedLoopResult
+    window : float
+        Window length, s; it holds ``n_w = max(1, round(window / h_attitude))`` updates.
+
+    Returns
+    -------
+    fraction : ndarray (m,)
+        For every update from the ``n_w``-th on, the fraction of the last ``n_w`` updates that saturated
+        (empty when the run holds fewer than ``n_w`` updates).
+    rows : ndarray (m,) of int
+        The row of ``result.t`` just after the last update of each window.
+    n_w : int
+    """
+    n_w = max(1, int(round(window / result.loop.cascade.options.h_attitude)))
+    k = update_rows(result)
+    if len(k) < n_w:
+        return np.zeros(0), np.zeros(0, dtype=int), n_w
+    flags = np.logical_or.reduce(list(limited_inputs(result, k + 1).values()))
+    csum = np.concatenate([[0.0], np.cumsum(flags)])
+    return (csum[n_w:] - csum[:-n_w]) / n_w, k[n_w - 1:] + 1, n_w
+
+
+def _held(result) -> np.ndarray:
+    """(n + 1, channels) bool: whether the controller held each channel at each row -- all of them, except x
+    and y while the ``horizontal`` input is 0 (altitude hold only: they drift, they are not tracked)."""
+    from ..sim.closedloop import W_INDEX
+
+    channels = result.loop.channels
+    n = len(result.t)
+    W = result.W[:n]
+    h = W[:, W_INDEX["horizontal"]].ravel()
+    horizontal = np.concatenate([h, h[-1:]])[:n] > 0.5
+    held = np.ones((n, len(channels)), dtype=bool)
+    for c in result.loop.cascade.robot.loops["position"]:
+        if c != "z":
+            held[:, channels.index(c)] = horizontal
+    return held
+
+
+def _first_tracking(result, rule: FailureRule, reference: np.ndarray):
+    """Earliest tracking failure: (row, channel, detail) or None."""
+    channels = result.loop.channels
+    loops = result.loop.cascade.robot.loops
+    floors = rule.floors(loops)
+    err = np.abs(reference - result.q)
+    bound = tracking_bounds(reference, np.array([floors[c] for c in channels]), rule.tracking_factor)
+    over = (err > bound) & _held(result)
+    if not over.any():
+        return None
+    first = np.where(over.any(axis=0), np.argmax(over, axis=0), len(result.t))
+    i = int(np.argmin(first))
+    k = int(first[i])
+    c = channels[i]
+    unit = "m" if c in loops["position"] else "rad"
+    span = (bound[k, i] - floors[c]) / rule.tracking_factor if rule.tracking_factor else 0.0
+    return k, c, (f"|error| = {err[k, i]:.3g} {unit} > bound {bound[k, i]:.3g} {unit} (floor {floors[c]:g} {unit} + "
+                  f"{rule.tracking_factor:g} x reference range {span:.3g} {unit})")
+
+
+# the allocation's priority (uar_pin.control.allocation): roll and pitch are cut only when they alone do not fit,
+# the thrust is shifted to make room for them, yaw is sacrificed first -- so at an update where several of the
+# vehicle's inputs were cut, the first of these names the cause; each arm joint has its own actuator
+_VEHICLE_PRIORITY = (("roll", "pitch"), ("z",), ("yaw",))
+
+
+def saturation_causes(limited: dict[str, np.ndarray]) -> dict[str, int]:
+    """Updates at which each channel caused the saturation, from :func:`limited_inputs` (tilt not counted).
+
+    At each update, the vehicle's cause is the first group of :data:`_VEHICLE_PRIORITY` with a cut input (of
+    roll and pitch, each one cut); every cut arm joint is its own cause.
+    """
+    n = len(next(iter(limited.values()))) if limited else 0
+    free = np.ones(n, dtype=bool)                      # no vehicle cause found yet at this update
+    out = {}
+    for group in _VEHICLE_PRIORITY:
+        hit = np.zeros(n, dtype=bool)
+        for c in group:
+            mine = limited[c] & free
+            out[c] = int(mine.sum())
+            hit |= mine
+        free &= ~hit
+    vehicle = {c for group in _VEHICLE_PRIORITY for c in group}
+    out.update({c: int(v.sum()) for c, v in limited.items() if c not in vehicle})
+    return out
+
+
+def _first_saturation(result, rule: FailureRule):
+    """Earliest saturation failure: (row, channel, detail) or None."""
+    fraction, rows, n_w = saturation_windows(result, rule.saturation_window)
+    bad = np.flatnonzero(fraction > rule.saturation_limit)
+    if not bad.size:
+        return None
+    j = int(bad[0])
+    end = int(rows[j])
+    window = update_rows(result)[j:j + n_w] + 1                # rows just after each update of the window
+    limited = limited_inputs(result, window)
+    causes = saturation_causes(limited)
+    channel = max(causes, key=causes.get)
+    t = result.t
+    cut = ", ".join(f"{c} {100 * np.mean(v):.0f} %" for c, v in sorted(limited.items(), key=lambda kv: -kv[1].sum())
+                    if v.any())
+    return end, channel, (f"{100 * fraction[j]:.1f} % of the {n_w} attitude updates in {t[window[0] - 1]:.3f}-"
+                          f"{t[end]:.3f} s hit an actuator limit (> {100 * rule.saturation_limit:g} %); inputs cut: "
+                          f"{cut}")
+
+
+def assess(result, rule: FailureRule | None = None, reference: np.ndarray | None = None) -> dict | None:
+    """The first failure of a closed-loop run under ``rule`` (default :data:`DEFAULT_FAILURE_RULE`), or None.
+
+    Parameters
+    ----------
+    result : ClosedLoopResult
+        A rollout of :class:`uar_pin.sim.closedloop.ClosedLoop` (cut short if it diverged).
+    rule : FailureRule, optional
+    reference : ndarray (n + 1, channels), optional
+        The tracked reference (:func:`~uar_pin.scenario.metrics.tracked_reference`), if already computed.
+
+    Returns
+    -------
+    dict or None
+        ``{"time": s, "channel": str, "reason": one of REASONS, "detail": str}`` of the earliest failure; the
+        channel of a divergence is the coordinate farthest outside its bound (or the first non-finite one).
+    """
+    from .metrics import tracked_reference
+
+    rule = rule or DEFAULT_FAILURE_RULE
+    ref = tracked_reference(result) if reference is None else reference
+    events = []
+    if result.diverged:
+        channel, detail = _divergence(result)
+        events.append((result.divergence_time, 0, channel, "diverged", detail))
+    for order, found in ((1, _first_tracking(result, rule, ref)), (2, _first_saturation(result, rule))):
+        if found is not None:
+            k, channel, detail = found
+            events.append((float(result.t[k]), order, channel, REASONS[order], detail))
+    if not events:
+        return None
+    time, _, channel, reason, detail = min(events, key=lambda e: (e[0], e[1]))
+    return {"time": float(time), "channel": channel, "reason": reason, "detail": detail}
+
+
+def _divergence(result) -> tuple[str, str]:
+    """The channel whose coordinate or rate was farthest outside the plant's bounds
+    (:class:`~uar_pin.sim.plant.PlantOptions`) at divergence, a non-finite one first; and a one-line detail."""
+    channels = result.loop.channels
+    o = result.loop.plant.options
+    s = result.divergence_state
+    q, v = s[STATE_INDEX["q"]], s[STATE_INDEX["v"]]
+    pos, th = Q_INDEX["position"], Q_INDEX["theta"]
+    q_bound = np.full(len(channels), 1e3)                    # the plant's bound on the free angles and the joints
+    q_bound[pos] = o.max_position
+    q_bound[th] = math.radians(o.max_pitch_deg)
+    v_bound = np.full(len(channels), o.max_rate)
+    v_bound[pos] = o.max_speed
+    with np.errstate(invalid="ignore"):
+        ratio = np.fmax(np.abs(q) / q_bound, np.abs(v) / v_bound)
+    ratio = np.where(np.isfinite(q) & np.isfinite(v), ratio, np.inf)
+    i = int(np.argmax(ratio))
+    unit = "m" if channels[i] in result.loop.cascade.robot.loops["position"] else "rad"
+    return channels[i], (f"the state left the plant's bounds: {channels[i]} = {q[i]:.4g} {unit} "
+                         f"(bound {q_bound[i]:.4g}), its rate {v[i]:.4g} {unit}/s (bound {v_bound[i]:.4g}); "
+                         f"kept {len(result.t) - 1} steps")
