@@ -73,6 +73,11 @@ def test_bad_failure_section_is_one_line(text, message):
     assert "\n" not in str(info.value)
 
 
+def test_a_rule_built_in_python_is_checked_too():
+    with pytest.raises(uar_pin.UarError, match=r"^FailureRule: failure.saturation_window = 0.0: expected a number > 0$"):
+        dataclasses.replace(DEFAULT_FAILURE_RULE, saturation_window=0.0)
+
+
 def test_the_rules_numbers_come_from_the_file(tmp_path, robot):
     """A 1 m step on x: within the default bound; with the file's floor 0.1 m and factor 0.5 the bound is
     0.1 + 0.5 x 1 = 0.6 m < 1 m, so it fails at the step itself; the file's saturation limit likewise."""

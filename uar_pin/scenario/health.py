@@ -16,31 +16,45 @@ A run **fails** at the first time one of these holds (the reason in quotes):
   ``joint_floor`` (rad; m for a prismatic joint) on the arm's;
 * ``"saturation"`` -- more than ``saturation_limit`` of the attitude updates
   in a window of ``saturation_window`` s (sliding by one update; only whole
-  windows count) hit a limit: the allocation, the total thrust, the tilt limit
-  or a joint's effort (the cascade's ``saturated`` flag,
-  :mod:`uar_pin.control.cascade`). The time is the end of the first such
-  window, the channel the one whose limit acted at the most updates in it.
+  windows count) had an input cut by an actuator limit: the allocation (rotor
+  thrust limits), the total thrust or a joint's effort
+  (:func:`limited_inputs`). The time is the end of the first such window; the
+  channel is the input that caused most of its cuts (:func:`saturation_causes`:
+  the allocation's priority decides between roll/pitch, the thrust and yaw).
 
 When several hold, the earliest is reported (at one time: diverged, then
-tracking, then saturation).
+tracking, then saturation). The cascade's own ``saturated`` flag (and
+``saturation_fraction``) also counts the updates at which the position loop's
+tilt reference sat at ``max_tilt``; the rule does not: that limit shapes a long
+move, it is not an actuator giving out (LADRC flies a 6 m step on x at the tilt
+limit for 2.1 s, and well). :func:`limited_inputs` with ``tilt=True``
+reproduces the flag update for update (tested), from the commanded and applied
+inputs the controller state keeps at every step, so nothing was added to the
+rollout.
 
 **Why these numbers** (the defaults, :data:`FAILURE_CONFIG`; every one can be
-set in a scenario or mission file's ``[failure]`` section):
+set in a scenario or mission file's ``[failure]`` section). Measured on the
+paper's robot with its default gains:
 
 * ``range(t)`` makes the bound follow the reference: right after a step the
   error *is* the step, and a response that stays between the references it
-  was given never exceeds ``range``. ``tracking_factor = 1.5`` leaves half
-  the range again for overshoot and lag beyond that span; the floors cover
-  what a hover with no reference motion may be pushed by disturbances. They
-  are far above what the paper's robot does when it flies (measured: the
-  mission's largest errors are below 0.1 m and 0.1 rad, a 1 m step on x
-  stays within 1.04 m, a 0.5 N m roll disturbance moves roll by 0.02 rad) and
-  far below what it does when it has lost control (a robot that cannot hold
-  its weight is 0.5 m low within a second).
-* A well-tuned cascade saturates briefly during a fast step or a gust
-  (measured: at most about 0.1 s in a row on the paper's robot); 90 % of one
-  second is a controller that has been pinned against a limit for most of a
-  second, not one that touched it.
+  was given never exceeds ``range``; ``tracking_factor = 1.5`` leaves half the
+  range again for overshoot and lag beyond that span. Hover, a step on every
+  channel (1 m on x, y, z; 0.5 rad on yaw and the joints; 0.2 rad on pitch and
+  roll) and the mission stay below 0.46 (LADRC) and 0.63 (PID) of their bound
+  on every channel; the mission's largest errors are 0.03 m and 0.13 rad.
+* The floors are what no reference motion may push a channel to. 1 m on
+  position: a 0.35 rad pitch offset under position hold pushes x 0.56 m off
+  before the position loop wins (a 0.5 rad offset, at the tilt limit, loses:
+  x runs away, and fails at 1.6 s). 0.35 rad (20 deg) on the angles and the
+  joints: a 0.5 N m roll disturbance moves roll 0.02 rad; the PID's yaw, which
+  the allocation gives up first, drifts 0.22 rad during a saturating y step.
+  A vehicle that cannot hold its weight (masses x 2.5) is 1 m low at 0.84 s.
+* Saturation: the PID saturates for at most 0.29 s in a row, 67 % of its
+  worst 1 s window, during the steps above (LADRC: never); a pinned controller
+  is saturated at 93-100 % of the updates (b0 x 0.05 on z or roll, weight
+  above the rotors' thrust). ``saturation_limit = 0.9`` of one second
+  separates the two.
 
 :func:`assess` applies the rule to a :class:`~uar_pin.sim.closedloop.ClosedLoopResult`;
 :func:`uar_pin.scenario.metrics.scenario_metrics` reports its answer in
@@ -50,16 +64,17 @@ set in a scenario or mission file's ``[failure]`` section):
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..core.config import Checker, parse_toml
+from ..core.errors import UarError
 from ..control.schedule import LoopSchedule
 from ..sim.plant import Q_INDEX, STATE_INDEX
 
-__all__ = ["FailureRule", "FAILURE_CONFIG", "FAILURE_KEYS", "DEFAULT_FAILURE_RULE", "parse_failure_rule",
-           "assess", "saturation_windows", "tracking_bounds", "update_rows", "limited_inputs", "saturation_causes", "REASONS"]
+__all__ = ["FailureRule", "FAILURE_CONFIG", "FAILURE_KEYS", "DEFAULT_FAILURE_RULE", "REASONS", "parse_failure_rule",
+           "assess", "tracking_bounds", "update_rows", "limited_inputs", "saturation_windows", "saturation_causes"]
 
 REASONS = ("diverged", "tracking", "saturation")   # in the order used when two happen at one time
 
@@ -92,7 +107,7 @@ class FailureRule:
     Attributes
     ----------
     tracking_factor : float
-        Bound on ``|e|`` per unit of the reference's peak-to-peak range so far (>= 0, 1).
+        Bound on ``|e|`` per unit of the reference's peak-to-peak range so far (>= 0; 1 = 1 m/m or rad/rad).
     position_floor : float
         Bound on ``|e|`` at zero range on the position loop's channels (> 0, m).
     attitude_floor : float
@@ -113,17 +128,15 @@ class FailureRule:
     saturation_limit: float
 
     def __post_init__(self):
-        chk = Checker(ValueError, "")
+        chk = Checker(UarError, "FailureRule")
         for key, bounds in FAILURE_KEYS.items():
             chk.number(f"failure.{key}", getattr(self, key), **bounds)
 
     def floors(self, loops: dict) -> dict[str, float]:
-        """Floor per channel (m or rad) from the robot's loops (``{"position": (...), "attitude": ..., "arm": ...}``)."""
+        """Floor per channel (m or rad) from the robot's loops: ``{"position": (...), "attitude": ..., "arm": ...}``
+        (:attr:`uar_pin.robot.model.Robot.loops`)."""
         of_loop = {"position": self.position_floor, "attitude": self.attitude_floor, "arm": self.joint_floor}
         return {c: of_loop[loop] for loop, channels in loops.items() for c in channels}
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 def parse_failure_rule(chk: Checker, given: dict, where: str = "[failure]") -> FailureRule:
@@ -136,7 +149,7 @@ def parse_failure_rule(chk: Checker, given: dict, where: str = "[failure]") -> F
 
 
 _DEFAULTS = parse_toml(FAILURE_CONFIG, "<default [failure]>")["failure"]
-DEFAULT_FAILURE_RULE = parse_failure_rule(Checker(ValueError, "<default [failure]>"), _DEFAULTS)
+DEFAULT_FAILURE_RULE = parse_failure_rule(Checker(UarError, "<default [failure]>"), _DEFAULTS)
 
 
 def tracking_bounds(reference: np.ndarray, floors: np.ndarray, factor: float) -> np.ndarray:
@@ -349,7 +362,8 @@ def _divergence(result) -> tuple[str, str]:
     s = result.divergence_state
     q, v = s[STATE_INDEX["q"]], s[STATE_INDEX["v"]]
     pos, th = Q_INDEX["position"], Q_INDEX["theta"]
-    q_bound = np.full(len(channels), 1e3)                    # the plant's bound on the free angles and the joints
+    # the bounds of uar_pin.sim.plant.Plant.build's in_bounds guard (1e3 on the free angles and the joints)
+    q_bound = np.full(len(channels), 1e3)
     q_bound[pos] = o.max_position
     q_bound[th] = math.radians(o.max_pitch_deg)
     v_bound = np.full(len(channels), o.max_rate)
