@@ -33,6 +33,7 @@ from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, l
 from ..control.kinds import kind_names
 from ..robot.model import load_robot
 from ..sim.plant import PlantLayout
+from .health import DEFAULT_FAILURE_RULE, FAILURE_CONFIG, FailureRule, parse_failure_rule
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
            "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS"]
@@ -103,7 +104,8 @@ force = [0.0, 0.0, 0.0]  # N, constant force on the hub, world axes
 # time = 3.0             # s
 # duration = 1.0         # s
 # force = [2.0, 0.0, 0.0] # N, world axes
-'''
+
+''' + FAILURE_CONFIG   # [failure]: when a run has lost control (uar_pin.scenario.health)
 
 
 @dataclass(frozen=True)
@@ -176,6 +178,7 @@ class Scenario:
     def robot(self):
         """The scenario's robot (the robot file's, or the paper's), loaded once per process."""
         return scenario_robot(self.robot_file)
+    failure_rule: FailureRule = DEFAULT_FAILURE_RULE   # [failure] (uar_pin.scenario.health)
 
     @property
     def n_steps(self) -> int:
@@ -282,7 +285,7 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
     (default: the paper's).
     """
     chk = Checker(ScenarioError, source)
-    table = chk.keys(parse_toml(text, source, ScenarioError), [*_SCHEMA, *_LISTS, "mission"])
+    table = chk.keys(parse_toml(text, source, ScenarioError), [*_SCHEMA, *_LISTS, "mission", "failure"])
     for name, items in _LISTS.items():
         section = chk.table(name, table.get(name, {}), expected=" or ".join(f"[[{name}.{i}]]" for i in items)
                             + " tables")
@@ -326,6 +329,7 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
     if "mission" in table:
         given = chk.keys(chk.table("mission", table["mission"]), MISSION_KEYS, "[mission]", required=MISSION_KEYS)
         mission = {k: _value(chk, given[k], kind, f"mission.{k}") for k, kind in MISSION_KEYS.items()}
+    failure_rule = parse_failure_rule(chk, chk.table("failure", table.get("failure", {})))
     return Scenario(
         source=source, duration=values["sim.duration"], dt=values["sim.dt"], seed=values["sim.seed"],
         kind=values["controller.kind"], gains_path=values["controller.gains"],
@@ -335,7 +339,7 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
         release_time=values["payload.release_time"], input_variance=values["noise.input_variance"],
         arm_input_variance=values["noise.arm_input_variance"], measurement_std=values["noise.measurement_std"],
         wind=values["wind.force"], steps=steps, disturbances=dists, waypoints=waypoints, joints=joints,
-        gusts=gusts, mission=mission, robot_file=robot_file, channels=tuple(channels))
+        gusts=gusts, mission=mission, robot_file=robot_file, channels=tuple(channels), failure_rule=failure_rule)
 
 
 def _waypoints(table, chk: Checker) -> tuple:
