@@ -9,15 +9,15 @@ Inputs per plant step (:data:`W_INDEX`, defaults in :data:`W_DEFAULTS`):
 * ``reference`` (one per channel, ``loop.channels``): x, y, z (m), yaw, pitch, roll, the joints (rad); with
   ``horizontal = 1`` the pitch and roll entries are *added* to the position
   loop's references, with ``horizontal = 0`` they are the references;
-* ``reference_rate``, ``reference_accel`` (8 each): their time derivatives,
+* ``reference_rate``, ``reference_accel`` (one per channel each): their time derivatives,
   for the controllers' feed-forward (zero for steps and holds);
-* ``tau_D`` (8), ``wind`` (3), ``payload_mass``, ``mass_scale``,
+* ``tau_D`` (one per coordinate), ``wind`` (3), ``payload_mass``, ``mass_scale``,
   ``inertia_scale``: as for the plant (:mod:`uar_pin.sim.plant`);
 * ``input_noise`` (4 + joints; :data:`NOISE_INDEX`): added to the actuator commands ``[F (N), tau_x,
   tau_y, tau_z (N m, body), the joint torques (N m)]`` after the controller
   (mapped to the rotors through the mixer's inverse) -- an unknown input
   disturbance, as the paper's "noise in the input ports";
-* ``measurement_noise`` (8): added to the measured q;
+* ``measurement_noise`` (one per coordinate): added to the measured q;
 * ``horizontal`` (1 or 0): position hold in x and y on or off.
 
 The controller sees only the measured q (plus noise): its observers estimate
