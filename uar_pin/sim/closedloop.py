@@ -22,6 +22,16 @@ Inputs per plant step (:data:`W_INDEX`, defaults in :data:`W_DEFAULTS`):
 
 The controller sees only the measured q (plus noise): its observers estimate
 the rates.
+
+On the free-flyer root (``robot.root == "freeflyer"``) the plant integrates the
+quaternion state (:mod:`uar_pin.sim.plant`) and the controller measures its
+Euler view (:attr:`uar_pin.sim.plant.Plant.euler`): ``y`` holds the Euler-root
+coordinates ``[x, y, z, psi, theta, phi, joints]`` (``len(robot.channels)``
+entries), so the cascade is the same on both roots; ``tau_D`` is in the
+plant's nv coordinates (the body wrench at the hub on this root). Initial
+poses are Euler-root poses, and :attr:`ClosedLoopResult.q` is the Euler view
+(``q_native``: the quaternion state). The view's yaw and roll wrap at +-pi, so
+the references should stay within (-pi, pi].
 """
 
 from __future__ import annotations
@@ -119,7 +129,8 @@ class ClosedLoop:
     Parameters
     ----------
     robot : Robot
-        Euler root; the controller's nominal model and (scaled by the inputs) the plant.
+        Either root; the controller's nominal model (always taken on the Euler root) and (scaled by the
+        inputs) the plant. On the free-flyer the controller measures the Euler view of the state.
     kind : str
         A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`).
     plant_options : PlantOptions, optional
@@ -142,7 +153,7 @@ class ClosedLoop:
         nc = self.cascade.n_state
         L = self.plant.layout
         NX = L.nx                                                                   # noqa: N806
-        self.w_index, self.nw, self.noise_index = input_layout(L.nq, L.n_joints)
+        self.w_index, self.nw, self.noise_index = input_layout(len(robot.channels), L.n_joints)
         W_INDEX, NW, NOISE_INDEX = self.w_index, self.nw, self.noise_index         # noqa: N806
         N_PARAM = self.cascade.n_param                                              # noqa: N806
         self.nx = NX + nc + 1
@@ -153,7 +164,8 @@ class ClosedLoop:
         for k, case in enumerate(self.cascade.cases):
             x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
             xp, xc, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc]
-            y = xp[L.state["q"]] + w[W_INDEX["measurement_noise"]]
+            q_measured = xp[L.state["q"]] if L.root == "euler" else self.plant.euler(xp)[0]   # Euler view
+            y = q_measured + w[W_INDEX["measurement_noise"]]
             refs = ca.vertcat(w[W_INDEX["reference"]], w[W_INDEX["reference_rate"]], w[W_INDEX["reference_accel"]])
             xc_next, f_cmd, tau_arm, sat = case(xc, y, refs, w[W_INDEX["horizontal"]], p)
             noise = w[W_INDEX["input_noise"]]
@@ -170,7 +182,8 @@ class ClosedLoop:
         self.step = ca.Function(f"closed_loop_{kind}_step", [xm, wm, pm], [switch(which, xm, wm, pm)],
                                 ["x", "w", "p"], ["x_next"])
         in_bounds = ca.Function("closed_loop_in_bounds", [xm], [self.plant.in_bounds(xm[:NX])])
-        self.engine = CompiledRollout(self.step, in_bounds, f"uar_closed_loop_{kind}")
+        name = f"uar_closed_loop_{kind}" if L.root == "euler" else f"uar_closed_loop_{kind}_freeflyer"
+        self.engine = CompiledRollout(self.step, in_bounds, name)
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
         """Input array (n_steps, nw) from named signals (``self.w_index``); others take :data:`W_DEFAULTS` or 0."""
@@ -179,11 +192,22 @@ class ClosedLoop:
     def initial_state(self, gains: CascadeGains, q0=None, payload_mass: float = 0.0,
                       mass_scale: float = 1.0) -> np.ndarray:
         """At rest at ``q0`` (default: the hover start, :func:`uar_pin.sim.plant.hover_pose`), rotors at hover
-        thrust, controller initialised."""
+        thrust, controller initialised.
+
+        ``q0`` is an Euler-root pose ``[x, y, z (m), psi, theta, phi, joints (rad)]`` on either root (the
+        free-flyer state is made from it, :meth:`uar_pin.sim.plant.Plant.state`).
+        """
+        L = self.plant.layout
         xp = self.plant.hover_state(payload_mass=payload_mass, mass_scale=mass_scale)
-        if q0 is not None:
-            xp[self.plant.layout.state["q"]] = q0
-        xc = self.cascade.initial_state(xp[self.plant.layout.state["q"]], gains)
+        if L.root == "euler":
+            if q0 is not None:
+                xp[L.state["q"]] = q0
+            y0 = xp[L.state["q"]]
+        else:
+            if q0 is not None:
+                xp = self.plant.state(q0, thrust=xp[L.state["thrust"]])
+            y0 = self.plant.euler_states(xp)[0][0]
+        xc = self.cascade.initial_state(y0, gains)
         return np.concatenate([xp, xc, [0.0]])
 
     def parameters(self, gains: CascadeGains) -> np.ndarray:
@@ -194,7 +218,8 @@ class ClosedLoop:
         """One closed-loop rollout from ``x0`` under inputs ``W`` (n, NW) with ``gains``."""
         W = np.asarray(W, dtype=float)
         X, bad = self.engine.run(x0, W, self.parameters(gains))
-        return make_result(X, bad, t0, self.dt, cls=ClosedLoopResult, W=W, loop=self, layout=self.plant.layout)
+        return make_result(X, bad, t0, self.dt, cls=ClosedLoopResult, W=W, loop=self, layout=self.plant.layout,
+                           euler_view=self.plant.euler_states)
 
     def run_batch(self, X0: np.ndarray, W: np.ndarray, P: np.ndarray, t0: float = 0.0,
                   workers: int | None = None) -> list[ClosedLoopResult]:
@@ -202,8 +227,8 @@ class ClosedLoop:
         ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM)."""
         W = np.asarray(W, dtype=float)
         X, bad = self.engine.run_batch(X0, W, P, workers=workers)
-        return [make_result(X[i], bad[i], t0, self.dt, cls=ClosedLoopResult, W=W[i], loop=self, layout=self.plant.layout)
-                for i in range(X.shape[0])]
+        return [make_result(X[i], bad[i], t0, self.dt, cls=ClosedLoopResult, W=W[i], loop=self, layout=self.plant.layout,
+                            euler_view=self.plant.euler_states) for i in range(X.shape[0])]
 
     @property
     def channels(self) -> tuple[str, ...]:

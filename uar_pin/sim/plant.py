@@ -2,16 +2,28 @@
 
 Everything is sized from the robot (:class:`PlantLayout`, ``plant.layout``;
 the paper's robot: nq = 8, six rotors, two joints, nx = nu = 22). State ``x``
-(``layout.state``): ``q`` (nq = 6 + joints, Eq. 1), ``v = dq/dt`` (nq), and the
-rotor thrusts ``f`` (N) that the first-order motor lag integrates.
+(``layout.state``): ``q`` (nq), ``v`` (nv), and the rotor thrusts ``f`` (N)
+that the first-order motor lag integrates. Two roots (``robot.root``):
+
+* ``"euler"`` (the paper's, Eq. 1): ``q = [x, y, z, psi, theta, phi, joints]``
+  (nq = 6 + joints, ZYX, ``R_B = Rz(psi) Ry(theta) Rx(phi)``) and ``v = dq/dt``
+  (nv = nq);
+* ``"freeflyer"``: ``q = [x, y, z, qx, qy, qz, qw, joints]`` (nq = 7 + joints,
+  quaternion w last) and ``v = [v_B, omega_B, joint rates]`` (nv = 6 + joints;
+  the hub's linear and angular velocity in **body** axes, Pinocchio's
+  convention). No attitude is singular; :attr:`Plant.euler` gives the
+  Euler-root view of a state (:func:`uar_pin.dynamics.integrate.euler_view`)
+  for the controller, the metrics and the figures.
 
 Input ``u`` per step (``layout.input``), held over the step:
 
 * ``thrust_cmd`` (rotors, N): rotor thrust commands, clipped to each rotor's
   ``[thrust_min, thrust_max]`` (the rotors cannot do more);
 * ``arm_torque`` (joints, N m): joint torques;
-* ``tau_D`` (nq): the external generalized disturbance of Eq. 10, in the
-  units of each coordinate (N on x, y, z; N m on psi, theta, phi and the joints);
+* ``tau_D`` (nv): the external generalized disturbance of Eq. 10, in the
+  units of each velocity coordinate (Euler root: N on x, y, z, N m on psi,
+  theta, phi; free-flyer: the body wrench ``[F_B (N), tau_B (N m)]`` at the
+  hub's joint; N m on the joints);
 * ``wind`` (3, N): a force on the hub's centre of mass, world axes;
 * ``payload_mass`` (kg): the point mass held at ``ee`` (0 before a grasp);
 * ``mass_scale``, ``inertia_scale`` (1): the true vehicle against the
@@ -31,9 +43,15 @@ effective inertia of ~1e-3 kg m^2 a contact mode of ~144 rad/s, i.e.
 omega h = 0.14 at the 1 ms step, well inside RK4's accurate range).
 
 Integration is fixed-step RK4 (default) or semi-implicit Euler, both
-generated from the CasADi twin. The plant uses the Euler root (the paper's
-coordinates); ZYX angles are singular at pitch +-90 deg, which a rollout
-treats as divergence (``max_pitch_deg``).
+generated from the CasADi twin. On the Euler root ZYX angles are singular at
+pitch +-90 deg, which a rollout treats as divergence (``max_pitch_deg``). On
+the free-flyer root both schemes step on the manifold (:func:`manifold_step`):
+``q_next = q (+) dq`` with :func:`uar_pin.dynamics.integrate.integrate` (the
+twin of ``pinocchio.integrate``, quaternion renormalised), and RK4 is
+Munthe-Kaas's RKMK4 -- the stages in the tangent space at ``q_k`` with the two
+commutators of the body twists that keep it 4th order when omega turns
+(without them it is 2nd order; ``tests/sim/test_freeflyer.py`` measures both).
+The free-flyer guard has no pitch limit.
 """
 
 from __future__ import annotations
@@ -47,6 +65,8 @@ import numpy as np
 from ..core.errors import UarError
 from ..dynamics import twin
 from ..core.ops import clip
+from ..dynamics import spatial
+from ..dynamics.integrate import euler_view, freeflyer_state, integrate
 from ..dynamics.kinematics import euler_rate_matrix, rotation_zyx
 from ..robot.model import EULER_COORDINATES, Robot, payload_inertia
 from ..robot.urdf import ARM_JOINT_NAMES, ROTOR_NAMES
@@ -67,6 +87,8 @@ __all__ = [
     "HOVER_HEIGHT",
     "hover_pose",
     "paper_generalized_force",
+    "ROOTS",
+    "manifold_step",
 ]
 
 
@@ -80,26 +102,42 @@ def layout(sizes) -> tuple[dict, int]:
     return index, k
 
 
+class PlantError(UarError):
+    """Invalid plant options or a robot the plant cannot simulate."""
+
+
 HOVER_HEIGHT = 1.0   # m: the hover start -- level, arm at zero, at this height -- where every run begins unless told
+
+
+ROOTS = ("euler", "freeflyer")   # the plant's roots (robot.root)
 
 
 @dataclass(frozen=True)
 class PlantLayout:
-    """Where everything sits in the plant's state and input vectors, sized from a robot's counts.
+    """Where everything sits in the plant's state and input vectors, sized from a robot's counts and root.
 
     Attributes
     ----------
     nq : int
-        Coordinates of the Euler root: 6 + joints (``v = dq/dt`` has as many).
+        Coordinates: 6 + joints on the Euler root, 7 + joints on the free-flyer (quaternion).
     n_rotors, n_joints : int
     state : dict of slice
-        ``q``, ``v``, ``thrust`` in the state ``x`` (``nx`` entries).
+        ``q`` (nq), ``v`` (nv), ``thrust`` (rotors) in the state ``x`` (``nx`` entries).
     input : dict of slice
-        ``thrust_cmd`` (rotors), ``arm_torque`` (joints), ``tau_D`` (nq), ``wind`` (3), ``payload_mass``,
+        ``thrust_cmd`` (rotors), ``arm_torque`` (joints), ``tau_D`` (nv), ``wind`` (3), ``payload_mass``,
         ``mass_scale``, ``inertia_scale`` in the input ``u`` (``nu`` entries).
     q : dict
-        Blocks of q (and v): ``position`` (x, y, z), ``attitude`` (psi, theta, phi), ``tilt`` (theta, phi),
-        ``joints``; and the indices ``psi``, ``theta``, ``phi``.
+        Blocks of q. Euler root: ``position`` (x, y, z), ``attitude`` (psi, theta, phi), ``tilt`` (theta, phi),
+        ``joints``, and the indices ``psi``, ``theta``, ``phi``. Free-flyer: ``position``, ``quaternion``
+        (qx, qy, qz, qw), ``joints``.
+    root : {"euler", "freeflyer"}
+    nv : int
+        Velocity coordinates, 6 + joints on both roots (= nq on the Euler root).
+    v : dict
+        Blocks of v: ``linear`` (3: dx/dt world on the Euler root, v_B body on the free-flyer), ``angular``
+        (3: Euler rates, or omega_B body), ``joints``; on the Euler root also every key of ``q`` (v = dq/dt).
+    ndx : int
+        Entries of the tangent ``dx`` the ODE returns: ``2 nv + rotors`` (= nx on the Euler root).
     """
 
     nq: int
@@ -110,26 +148,47 @@ class PlantLayout:
     input: dict = field(repr=False)
     nu: int = field(repr=False)
     q: dict = field(repr=False)
+    root: str = "euler"
+    nv: int = field(repr=False, default=0)
+    v: dict = field(repr=False, default_factory=dict)
+    ndx: int = field(repr=False, default=0)
 
     @staticmethod
-    def sized(n_rotors: int, n_joints: int) -> "PlantLayout":
-        nq = 6 + n_joints
-        state, nx = layout([("q", nq), ("v", nq), ("thrust", n_rotors)])
-        inp, nu = layout([("thrust_cmd", n_rotors), ("arm_torque", n_joints), ("tau_D", nq), ("wind", 3),
+    def sized(n_rotors: int, n_joints: int, root: str = "euler") -> "PlantLayout":
+        """The layout of a robot with ``n_rotors`` rotors and ``n_joints`` arm joints on ``root``."""
+        if root not in ROOTS:
+            raise PlantError(f"root={root!r}: expected one of {ROOTS}")
+        nv = 6 + n_joints
+        nq = nv if root == "euler" else nv + 1
+        state, nx = layout([("q", nq), ("v", nv), ("thrust", n_rotors)])
+        inp, nu = layout([("thrust_cmd", n_rotors), ("arm_torque", n_joints), ("tau_D", nv), ("wind", 3),
                           ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1)])
-        q = {"position": slice(0, 3), "attitude": slice(3, 6), "joints": slice(6, nq), "tilt": slice(4, 6),
-             "psi": 3, "theta": 4, "phi": 5}
-        return PlantLayout(nq=nq, n_rotors=n_rotors, n_joints=n_joints, state=state, nx=nx, input=inp, nu=nu, q=q)
+        if root == "euler":
+            q = {"position": slice(0, 3), "attitude": slice(3, 6), "joints": slice(6, nq), "tilt": slice(4, 6),
+                 "psi": 3, "theta": 4, "phi": 5}
+            v = {"linear": slice(0, 3), "angular": slice(3, 6), **q}
+        else:
+            q = {"position": slice(0, 3), "quaternion": slice(3, 7), "joints": slice(7, nq)}
+            v = {"linear": slice(0, 3), "angular": slice(3, 6), "joints": slice(6, nv)}
+        return PlantLayout(nq=nq, n_rotors=n_rotors, n_joints=n_joints, state=state, nx=nx, input=inp, nu=nu, q=q,
+                           root=root, nv=nv, v=v, ndx=2 * nv + n_rotors)
 
     @staticmethod
     def of(robot: Robot) -> "PlantLayout":
-        """The layout of ``robot``'s plant (Euler root)."""
-        return PlantLayout.sized(robot.rotors.count, robot.joints.count)
+        """The layout of ``robot``'s plant (on ``robot.root``)."""
+        return PlantLayout.sized(robot.rotors.count, robot.joints.count, robot.root)
+
+    @property
+    def euler(self) -> "PlantLayout":
+        """The Euler-root layout of the same robot: where the Euler view (:attr:`Plant.euler`) puts things."""
+        return self if self.root == "euler" else PlantLayout.sized(self.n_rotors, self.n_joints)
 
     def hover_pose(self) -> np.ndarray:
         """q (nq) of the hover start: level, arm at zero, at :data:`HOVER_HEIGHT` above the origin."""
         q = np.zeros(self.nq)
         q[self.q["position"].start + 2] = HOVER_HEIGHT
+        if self.root == "freeflyer":
+            q[self.q["quaternion"].stop - 1] = 1.0   # qw: level
         return q
 
 
@@ -147,10 +206,6 @@ def hover_pose(layout: PlantLayout | None = None) -> np.ndarray:
 
 INPUT_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0}  # every other input defaults to 0
 INTEGRATORS = ("rk4", "semi_implicit_euler")
-
-
-class PlantError(UarError):
-    """Invalid plant options or a robot the plant cannot simulate."""
 
 
 @dataclass(frozen=True)
@@ -175,10 +230,11 @@ class PlantOptions:
     max_speed : float
         m/s, on each of dx, dy, dz.
     max_rate : float
-        rad/s, on each Euler-angle and joint rate.
+        rad/s, on each Euler-angle rate (free-flyer: each component of omega_B) and joint rate.
     max_pitch_deg : float
-        deg, on |pitch| (theta): ZYX Euler angles are singular at 90 deg.
-        Roll and yaw are free (a flip is a mission failure, not a numerical one).
+        deg, on |pitch| (theta) on the Euler root: ZYX Euler angles are singular at 90 deg.
+        Roll and yaw are free (a flip is a mission failure, not a numerical one). The
+        free-flyer root has no such limit.
     """
 
     dt: float = 0.001
@@ -219,6 +275,74 @@ def paper_generalized_force(q, wrench, arm_torque):
     return ca.vertcat(N * wrench[0], ca.mtimes([T.T, R, tau_B]), arm)
 
 
+def manifold_step(ode: ca.Function, x, u, h: float, layout: PlantLayout, model, integrator: str = "rk4",
+                  commutators: bool = True):
+    """One step of a free-flyer plant on its manifold: ``x_next`` (nx) as a CasADi expression.
+
+    Parameters
+    ----------
+    ode : casadi.Function
+        ``ode(x, u) -> dx``: the tangent ``[v (nv), dv/dt (nv), df/dt (rotors)]`` at ``x`` (:attr:`Plant.ode`).
+    x, u : casadi (nx,), (nu,)
+        State ``[q (nq), v (nv), f]`` and the input held over the step.
+    h : float
+        Step, s.
+    layout : PlantLayout
+        A free-flyer layout.
+    model : pinocchio.Model
+        The free-flyer model (its joints tell :func:`uar_pin.dynamics.integrate.integrate` how to step q).
+    integrator : {"rk4", "semi_implicit_euler"}
+    commutators : bool
+        RK4 only: RKMK4's two commutators (default). Off, every stage is taken in the tangent space at q_k
+        as plain RK4 would be -- only 2nd order when omega_B turns; kept for the test that measures it.
+
+    Returns
+    -------
+    casadi (nx, 1)
+        ``q (+) dq`` (quaternion renormalised), ``v + dv``, ``f + df``.
+
+    Notes
+    -----
+    ``q(t) = q_k (+) Theta(t)`` with ``dTheta/dt = dexp^-1_{-Theta}(v) = v + [Theta, v] / 2 + ...`` (body
+    twists, ``[a, b] = a x b``, Pinocchio's ``Motion.cross``); RKMK4 (Munthe-Kaas 1999) with the cheap
+    commutators, in this (body) convention::
+
+        k1 = h F(x_k)
+        k2 = h F(x_k (+) k1 / 2)
+        k3 = h F(x_k (+) (k2 / 2 + [k1, k2] / 8))
+        k4 = h F(x_k (+) k3)
+        x_k+1 = x_k (+) ((k1 + 2 k2 + 2 k3 + k4) / 6 + [k1, k4] / 12)
+
+    where the bracket acts on the hub's twist (the first six entries of dq) and is zero on the joints and
+    on the vector part (v, f): there it is classical RK4. Semi-implicit Euler: ``v+ = v + h dv/dt``,
+    ``q+ = q (+) h v+``.
+    """
+    if layout.root != "freeflyer":
+        raise PlantError(f"layout.root = {layout.root!r}: expected 'freeflyer' (the Euler root steps in R^n)")
+    nv = layout.nv
+    q, v, f = x[layout.state["q"]], x[layout.state["v"]], x[layout.state["thrust"]]
+
+    def at(d):   # the state reached from x along the tangent d = [dq (nv), dv (nv), df]
+        return ca.vertcat(integrate(model, q, d[0:nv]), v + d[nv:2 * nv], f + d[2 * nv:])
+
+    if integrator == "semi_implicit_euler":
+        a = ode(x, u)
+        v_next = v + h * a[nv:2 * nv]
+        return ca.vertcat(integrate(model, q, h * v_next), v_next, f + h * a[2 * nv:])
+    if integrator != "rk4":
+        raise PlantError(f"integrator={integrator!r}: expected one of {INTEGRATORS}")
+
+    def bracket(a, b):   # [a, b] on the hub's twist, zero elsewhere
+        return ca.vertcat(spatial.motion_cross(a[0:6], b[0:6]), 0 * a[6:])
+
+    k1 = h * ode(x, u)
+    k2 = h * ode(at(k1 / 2), u)
+    k3 = h * ode(at(k2 / 2 + bracket(k1, k2) / 8 if commutators else k2 / 2), u)
+    k4 = h * ode(at(k3), u)
+    d = (k1 + 2 * k2 + 2 * k3 + k4) / 6
+    return at(d + bracket(k1, k4) / 12 if commutators else d)
+
+
 @dataclass(frozen=True)
 class Plant:
     """The plant of one robot, as CasADi functions.
@@ -228,16 +352,24 @@ class Plant:
     Attributes
     ----------
     robot : Robot
+        On either root (``robot.root``).
     options : PlantOptions
     ode : casadi.Function
-        ``ode(x, u) -> dx/dt``.
+        ``ode(x, u) -> dx`` (``layout.ndx``): ``[v, dv/dt, df/dt]``. On the Euler root this is dx/dt; on the
+        free-flyer it is the tangent (q's rate is the body twist v, nv entries, not dq/dt).
     step : casadi.Function
         ``step(x, u) -> x_next`` over ``options.dt``.
     generalized_force : casadi.Function
-        ``generalized_force(x, u) -> tau`` (8): everything but the rigid-body terms.
+        ``generalized_force(x, u) -> tau`` (nv): everything but the rigid-body terms.
     in_bounds : casadi.Function
         ``in_bounds(x) -> 1`` when ``x`` is finite and inside the options' bounds, else 0
         (NaN-safe: every comparison with NaN is false).
+    layout : PlantLayout
+    euler : casadi.Function
+        ``euler(x) -> (q_euler, v_euler)``: the Euler-root coordinates of a state (``layout.euler``'s nq and
+        nv entries; :func:`uar_pin.dynamics.integrate.euler_view`; the identity on the Euler root).
+    from_euler : casadi.Function
+        ``from_euler(q_euler, v_euler) -> (q, v)``: its inverse (:func:`uar_pin.dynamics.integrate.freeflyer_state`).
     """
 
     robot: Robot
@@ -247,15 +379,17 @@ class Plant:
     generalized_force: ca.Function = field(repr=False)
     in_bounds: ca.Function = field(repr=False)
     layout: PlantLayout = field(repr=False, default=PAPER_LAYOUT)
+    euler: ca.Function | None = field(repr=False, default=None)
+    from_euler: ca.Function | None = field(repr=False, default=None)
 
     @staticmethod
     def build(robot: Robot, options: PlantOptions | None = None) -> "Plant":
         options = options or PlantOptions()
-        if robot.root != "euler":
-            raise PlantError(f"root={robot.root!r}: the plant integrates the Euler root "
-                             "(load_robot(root='euler'))")
+        if robot.root not in ROOTS:
+            raise PlantError(f"root={robot.root!r}: expected one of {ROOTS}")
         L = PlantLayout.of(robot)
         STATE_INDEX, INPUT_INDEX, Q_INDEX, NX, NU, _NQ = L.state, L.input, L.q, L.nx, L.nu, L.nq  # noqa: N806
+        free = L.root == "freeflyer"
         model = robot.model.copy()
         if not options.gravity:
             model.gravity = type(model.gravity)(np.zeros(3), np.zeros(3))
@@ -280,19 +414,19 @@ class Plant:
         body = robot.body_frame_id
         # Nothing in the dynamics depends on where the robot is (uniform gravity, forces at the hub):
         # evaluate them at x = y = z = 0, so the generated code carries no position terms at all.
-        q_dyn = ca.vertcat(0, 0, 0, q[Q_INDEX["attitude"].start:])
+        q_dyn = ca.vertcat(0, 0, 0, q[Q_INDEX["position"].stop:])
         J_B = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL)
         J_W = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         tau = ca.mtimes(J_B.T, ca.mtimes(W, thrust))                       # rotors, exact
         tau += ca.mtimes(J_W[0:3, :].T, u[INPUT_INDEX["wind"]])            # wind on the hub CoM
-        tau += u[INPUT_INDEX["tau_D"]]                                     # Eq. 10's tau_D
-        n_base = Q_INDEX["joints"].start
+        tau += u[INPUT_INDEX["tau_D"]]                                     # Eq. 10's tau_D (nv coordinates)
+        nq_base, n_base = Q_INDEX["joints"].start, L.v["joints"].start     # the first joint in q and in v
         tau += ca.vertcat(*([0] * n_base), u[INPUT_INDEX["arm_torque"]])
         if options.joint_limits:
             j = robot.joints
             limits = []
             for k in range(j.count):
-                qk, vk = q[n_base + k], v[n_base + k]
+                qk, vk = q[nq_base + k], v[n_base + k]
                 above = -j.limit_stiffness * (qk - j.upper[k]) - j.limit_damping * vk
                 below = -j.limit_stiffness * (qk - j.lower[k]) - j.limit_damping * vk
                 limits.append(ca.if_else(qk > j.upper[k], above, ca.if_else(qk < j.lower[k], below, 0.0)))
@@ -304,7 +438,9 @@ class Plant:
         gforce = ca.Function("generalized_force", [x, u], [tau], ["x", "u"], ["tau"])
 
         h = options.dt
-        if options.integrator == "rk4":
+        if free:
+            x_next = manifold_step(ode, x, u, h, L, robot.model, options.integrator)
+        elif options.integrator == "rk4":
             k1 = ode(x, u)
             k2 = ode(x + h / 2 * k1, u)
             k3 = ode(x + h / 2 * k2, u)
@@ -318,23 +454,42 @@ class Plant:
             x_next[STATE_INDEX["thrust"]] = f_cmd
         step = ca.Function("plant_step", [x, u], [x_next], ["x", "u"], ["x_next"])
 
-        tilt = math.radians(options.max_pitch_deg)
-        pos, att, th = Q_INDEX["position"], Q_INDEX["attitude"], Q_INDEX["theta"]
-        checks = ([ca.fabs(q[k]) < options.max_position for k in range(pos.start, pos.stop)]
-                  + [ca.fabs(q[th]) < tilt]
-                  + [ca.fabs(q[k]) < 1e3 for k in range(att.start, _NQ) if k != th]
-                  + [ca.fabs(v[k]) < options.max_speed for k in range(pos.start, pos.stop)]
-                  + [ca.fabs(v[k]) < options.max_rate for k in range(att.start, _NQ)]
-                  + [ca.fabs(f[k]) < 1e6 for k in range(r.count)])
+        pos = Q_INDEX["position"]
+        if free:
+            # no attitude limit (no singularity): finite quaternion and joints, world velocity, body rates
+            v_world = ca.mtimes(spatial.quaternion_to_matrix(*[q[k] for k in range(3, 7)]), v[L.v["linear"]])
+            checks = ([ca.fabs(q[k]) < options.max_position for k in range(pos.start, pos.stop)]
+                      + [ca.fabs(q[k]) < 1e3 for k in range(pos.stop, _NQ)]
+                      + [ca.fabs(v_world[k]) < options.max_speed for k in range(3)]
+                      + [ca.fabs(v[k]) < options.max_rate for k in range(L.v["angular"].start, L.nv)]
+                      + [ca.fabs(f[k]) < 1e6 for k in range(r.count)])
+        else:
+            tilt = math.radians(options.max_pitch_deg)
+            att, th = Q_INDEX["attitude"], Q_INDEX["theta"]
+            checks = ([ca.fabs(q[k]) < options.max_position for k in range(pos.start, pos.stop)]
+                      + [ca.fabs(q[th]) < tilt]
+                      + [ca.fabs(q[k]) < 1e3 for k in range(att.start, _NQ) if k != th]
+                      + [ca.fabs(v[k]) < options.max_speed for k in range(pos.start, pos.stop)]
+                      + [ca.fabs(v[k]) < options.max_rate for k in range(att.start, _NQ)]
+                      + [ca.fabs(f[k]) < 1e6 for k in range(r.count)])
         ok = checks[0]
         for c in checks[1:]:
             ok = ca.logic_and(ok, c)
         in_bounds = ca.Function("in_bounds", [x], [ca.if_else(ok, 1.0, 0.0)], ["x"], ["ok"])
+
+        E = L.euler                                                                         # noqa: N806
+        q_e, v_e = ca.SX.sym("q_euler", E.nq), ca.SX.sym("v_euler", E.nv)
+        if free:
+            view, native = euler_view(robot.model, q, v), freeflyer_state(robot.model, q_e, v_e)
+        else:
+            view, native = (q, v), (q_e, v_e)
+        to_euler = ca.Function("plant_euler_view", [x], list(view), ["x"], ["q_euler", "v_euler"])
+        from_euler = ca.Function("plant_from_euler", [q_e, v_e], list(native), ["q_euler", "v_euler"], ["q", "v"])
         return Plant(robot=robot, options=options, ode=ode, step=step, generalized_force=gforce,
-                     in_bounds=in_bounds, layout=L)
+                     in_bounds=in_bounds, layout=L, euler=to_euler, from_euler=from_euler)
 
     def hover_state(self, z: float = HOVER_HEIGHT, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
-        """State (NX) at rest at height ``z`` (m; the hover start by default), level, arm at zero, rotors at the
+        """State (nx) at rest at height ``z`` (m; the hover start by default), level, arm at zero, rotors at the
         hover thrust with this payload."""
         L = self.layout
         x = np.zeros(L.nx)
@@ -347,3 +502,36 @@ class Plant:
         """Per-rotor thrust (n_rotors, N) that holds the level robot with the arm at zero
         (:meth:`uar_pin.robot.model.Robot.hover_thrust`; zero with gravity off)."""
         return self.robot.hover_thrust(payload_mass, mass_scale, gravity=self.options.gravity)
+
+    def state(self, q_euler, v_euler=None, thrust=None) -> np.ndarray:
+        """The plant state (nx) at an Euler-root pose.
+
+        Parameters
+        ----------
+        q_euler : (6 + joints,) array
+            ``[x, y, z (m), psi, theta, phi, joints (rad)]`` (ZYX).
+        v_euler : (6 + joints,) array, optional
+            Its rate ``dq_euler/dt`` (m/s, rad/s); zero by default.
+        thrust : (rotors,) array, optional
+            N; the hover thrust by default.
+        """
+        E, L = self.layout.euler, self.layout                                      # noqa: N806
+        q_euler = np.asarray(q_euler, dtype=float).ravel()
+        v_euler = np.zeros(E.nv) if v_euler is None else np.asarray(v_euler, dtype=float).ravel()
+        for name, value, n in (("q_euler", q_euler, E.nq), ("v_euler", v_euler, E.nv)):
+            if value.shape != (n,):
+                raise PlantError(f"{name} has shape {value.shape}: expected ({n},) (the Euler root's coordinates)")
+        q, v = self.from_euler(q_euler, v_euler)
+        x = np.zeros(L.nx)
+        x[L.state["q"]] = np.asarray(q).ravel()
+        x[L.state["v"]] = np.asarray(v).ravel()
+        x[L.state["thrust"]] = self.hover_thrust() if thrust is None else thrust
+        return x
+
+    def euler_states(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """The Euler view ``(q_euler (n, 6 + joints), v_euler (n, 6 + joints))`` of states ``X`` (n, nx)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if self.layout.root == "euler":
+            return X[:, self.layout.state["q"]].copy(), X[:, self.layout.state["v"]].copy()
+        qe, ve = self.euler.map(X.shape[0])(X.T)
+        return np.asarray(qe).T, np.asarray(ve).T

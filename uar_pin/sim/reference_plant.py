@@ -5,6 +5,11 @@ A second transcription of :mod:`uar_pin.sim.plant` on Pinocchio's numeric API
 steps. It exists for two reasons: the tests hold the generated-C rollouts
 equal to it, and ``uar bench`` times it as "the loop a user would write".
 Never use it for real work.
+
+Both roots: on the free-flyer the configuration steps with ``pin.integrate``
+and RK4 is RKMK4, its commutators taken with Pinocchio's ``Motion.cross``
+(the scheme of :func:`uar_pin.sim.plant.manifold_step`, written again here on
+Pinocchio's own Lie-group operations).
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..robot.model import Robot, payload_inertia
-from .plant import INPUT_INDEX, NX, Q_INDEX, STATE_INDEX, PlantOptions
+from .plant import PlantLayout, PlantOptions
 
 __all__ = ["ReferencePlant"]
 
@@ -24,6 +29,7 @@ class ReferencePlant:
     def __init__(self, robot: Robot, options: PlantOptions | None = None):
         self.robot = robot
         self.options = options or PlantOptions()
+        self.layout = PlantLayout.of(robot)
         self.model = robot.model.copy()
         if not self.options.gravity:
             self.model.gravity = pin.Motion(np.zeros(3), np.zeros(3))
@@ -42,8 +48,10 @@ class ReferencePlant:
         self._inertia_key = None
 
     def ode(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """dx/dt (NX) at state x (NX) and input u (NU)."""
+        """dx (``layout.ndx``) at state x (nx) and input u (nu): ``[v, dv/dt, df/dt]`` (:attr:`Plant.ode`)."""
         model, data = self.model, self.data
+        L = self.layout
+        STATE_INDEX, INPUT_INDEX = L.state, L.input  # noqa: N806
         q, v, f = x[STATE_INDEX["q"]], x[STATE_INDEX["v"]], x[STATE_INDEX["thrust"]]
         mp = u[INPUT_INDEX["payload_mass"]][0]
         a, b = u[INPUT_INDEX["mass_scale"]][0], u[INPUT_INDEX["inertia_scale"]][0]
@@ -58,15 +66,15 @@ class ReferencePlant:
         J_B = pin.computeFrameJacobian(model, data, q, self.body, pin.LOCAL)
         J_W = pin.computeFrameJacobian(model, data, q, self.body, pin.LOCAL_WORLD_ALIGNED)
         tau = J_B.T @ (self.W @ thrust) + J_W[0:3].T @ u[INPUT_INDEX["wind"]] + u[INPUT_INDEX["tau_D"]]
-        arm = Q_INDEX["joints"]
+        arm, arm_q = L.v["joints"], L.q["joints"]
         tau[arm] += u[INPUT_INDEX["arm_torque"]]
         if self.options.joint_limits:
             j = self.robot.joints
-            for k, i in enumerate(range(arm.start, arm.stop)):
-                if q[i] > j.upper[k]:
-                    tau[i] += -j.limit_stiffness * (q[i] - j.upper[k]) - j.limit_damping * v[i]
-                elif q[i] < j.lower[k]:
-                    tau[i] += -j.limit_stiffness * (q[i] - j.lower[k]) - j.limit_damping * v[i]
+            for k, (i, iq) in enumerate(zip(range(arm.start, arm.stop), range(arm_q.start, arm_q.stop))):
+                if q[iq] > j.upper[k]:
+                    tau[i] += -j.limit_stiffness * (q[iq] - j.upper[k]) - j.limit_damping * v[i]
+                elif q[iq] < j.lower[k]:
+                    tau[i] += -j.limit_stiffness * (q[iq] - j.lower[k]) - j.limit_damping * v[i]
         ddq = pin.aba(model, data, q, v, tau)
         df = (f_cmd - f) / self.tau_m if self.lag else np.zeros(self.W.shape[1])
         return np.concatenate([v, ddq, df])
@@ -74,7 +82,11 @@ class ReferencePlant:
     def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """One step of ``options.integrator`` over ``options.dt``."""
         h = self.options.dt
-        if self.options.integrator == "rk4":
+        L = self.layout
+        STATE_INDEX, INPUT_INDEX = L.state, L.input  # noqa: N806
+        if L.root == "freeflyer":
+            x_next = self._manifold_step(x, u, h)
+        elif self.options.integrator == "rk4":
             k1 = self.ode(x, u)
             k2 = self.ode(x + h / 2 * k1, u)
             k3 = self.ode(x + h / 2 * k2, u)
@@ -89,9 +101,33 @@ class ReferencePlant:
             x_next[STATE_INDEX["thrust"]] = np.clip(u[INPUT_INDEX["thrust_cmd"]], self.f_min, self.f_max)
         return x_next
 
+    def _manifold_step(self, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
+        """The free-flyer step: ``pin.integrate`` on q; RK4 as RKMK4 with ``pin.Motion.cross`` commutators."""
+        L, model = self.layout, self.robot.model
+        nv = L.nv
+        q, v, f = x[L.state["q"]], x[L.state["v"]], x[L.state["thrust"]]
+
+        def at(d):
+            return np.concatenate([pin.integrate(model, q, d[:nv]), v + d[nv:2 * nv], f + d[2 * nv:]])
+
+        def bracket(a, b):   # the se(3) bracket of the hub's twists, zero on the joints and on (v, f)
+            out = np.zeros_like(a)
+            out[0:6] = pin.Motion(a[0:6]).cross(pin.Motion(b[0:6])).vector
+            return out
+
+        if self.options.integrator == "rk4":
+            k1 = h * self.ode(x, u)
+            k2 = h * self.ode(at(k1 / 2), u)
+            k3 = h * self.ode(at(k2 / 2 + bracket(k1, k2) / 8), u)
+            k4 = h * self.ode(at(k3), u)
+            return at((k1 + 2 * k2 + 2 * k3 + k4) / 6 + bracket(k1, k4) / 12)
+        a = self.ode(x, u)
+        v_next = v + h * a[nv:2 * nv]
+        return np.concatenate([pin.integrate(model, q, h * v_next), v_next, f + h * a[2 * nv:]])
+
     def rollout(self, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """States (n + 1, NX) from x0 under U (n, NU): the Python loop over time steps."""
-        X = np.empty((U.shape[0] + 1, NX))
+        """States (n + 1, nx) from x0 under U (n, nu): the Python loop over time steps."""
+        X = np.empty((U.shape[0] + 1, self.layout.nx))
         X[0] = x0
         for k in range(U.shape[0]):
             X[k + 1] = self.step(X[k], U[k])

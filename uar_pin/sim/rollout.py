@@ -29,6 +29,8 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -64,6 +66,11 @@ class RolloutResult:
         Time (s) of the first state that was non-finite or out of bounds.
     divergence_state : ndarray or None
         That state (it may hold NaN or inf).
+    layout : PlantLayout
+        The plant's layout (its root: ``layout.root``).
+    euler_view : callable, optional
+        ``euler_view(X) -> (q_euler, v_euler)`` for plant states X (n, nx) (:meth:`Plant.euler_states`);
+        needed on the free-flyer root, where :attr:`q` and :attr:`v` are that view.
     """
 
     t: np.ndarray
@@ -72,16 +79,42 @@ class RolloutResult:
     divergence_time: float | None = None
     divergence_state: np.ndarray | None = field(default=None, repr=False)
     layout: PlantLayout = field(default=PAPER_LAYOUT, repr=False)
+    euler_view: Callable | None = field(default=None, repr=False)
 
     @property
     def q(self) -> np.ndarray:
-        """Generalized coordinates (n + 1, nq): x, y, z (m), psi, theta, phi, the joints (rad)."""
-        return self.x[:, self.layout.state["q"]]
+        """Euler-root coordinates (n + 1, 6 + joints): x, y, z (m), psi, theta, phi (ZYX), the joints (rad).
+
+        On the Euler root the state's q; on the free-flyer its Euler view (yaw and roll in (-pi, pi],
+        pitch in [-pi/2, pi/2]), so that metrics and figures read either root alike (:attr:`q_native`:
+        the quaternion state).
+        """
+        return self.x[:, self.layout.state["q"]] if self.layout.root == "euler" else self._euler[0]
 
     @property
     def v(self) -> np.ndarray:
-        """Their rates (n + 1, nq), m/s and rad/s."""
+        """Their rates (n + 1, 6 + joints), m/s (world) and rad/s (Euler rates, joint rates); see :attr:`q`."""
+        return self.x[:, self.layout.state["v"]] if self.layout.root == "euler" else self._euler[1]
+
+    @property
+    def q_native(self) -> np.ndarray:
+        """The plant's own coordinates (n + 1, nq); free-flyer: x, y, z (m), qx, qy, qz, qw, the joints (rad)."""
+        return self.x[:, self.layout.state["q"]]
+
+    @property
+    def v_native(self) -> np.ndarray:
+        """The plant's own velocities (n + 1, nv); free-flyer: v_B (m/s), omega_B (rad/s, body axes), joint rates."""
         return self.x[:, self.layout.state["v"]]
+
+    @cached_property
+    def _euler(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.euler_view is None:
+            raise ValueError(f"a {self.layout.root!r}-root result without its euler_view: expected "
+                             "make_result(..., euler_view=plant.euler_states)")
+        if len(self.x) == 0:
+            n = self.layout.nv
+            return np.zeros((0, n)), np.zeros((0, n))
+        return self.euler_view(self.x[:, :self.layout.nx])
 
     @property
     def thrust(self) -> np.ndarray:
@@ -328,14 +361,15 @@ class Simulator:
     Parameters
     ----------
     robot : Robot
-        Euler root.
+        Either root; on the free-flyer the results' ``q``/``v`` are the Euler view (``q_native``: the state).
     options : PlantOptions, optional
     """
 
     def __init__(self, robot: Robot, options: PlantOptions | None = None):
         self.plant = Plant.build(robot, options)
         self.options = self.plant.options
-        self.engine = CompiledRollout(self.plant.step, self.plant.in_bounds, "uar_plant")
+        name = "uar_plant" if self.plant.layout.root == "euler" else "uar_plant_freeflyer"
+        self.engine = CompiledRollout(self.plant.step, self.plant.in_bounds, name)
 
     @property
     def dt(self) -> float:
@@ -356,11 +390,12 @@ class Simulator:
 
 
     def rollout(self, x0: np.ndarray, U: np.ndarray, t0: float = 0.0) -> RolloutResult:
-        """One rollout: initial state ``x0`` (22) at time ``t0`` (s), inputs ``U`` (n, 22) -> :class:`RolloutResult`."""
+        """One rollout: initial state ``x0`` (nx) at time ``t0`` (s), inputs ``U`` (n, nu) -> :class:`RolloutResult`."""
         X, bad = self.engine.run(x0, U)
-        return make_result(X, bad, t0, self.dt, layout=self.plant.layout)
+        return make_result(X, bad, t0, self.dt, layout=self.plant.layout, euler_view=self.plant.euler_states)
 
     def rollout_batch(self, X0: np.ndarray, U: np.ndarray, t0: float = 0.0) -> list[RolloutResult]:
-        """Many rollouts on all cores: ``X0`` (b, 22), ``U`` (b, n, 20), all starting at ``t0`` (s) -> results."""
+        """Many rollouts on all cores: ``X0`` (b, nx), ``U`` (b, n, nu), all starting at ``t0`` (s) -> results."""
         X, bad = self.engine.run_batch(X0, U)
-        return [make_result(X[i], bad[i], t0, self.dt, layout=self.plant.layout) for i in range(X.shape[0])]
+        return [make_result(X[i], bad[i], t0, self.dt, layout=self.plant.layout, euler_view=self.plant.euler_states)
+                for i in range(X.shape[0])]
