@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -95,8 +97,9 @@ def test_bad_options_and_roots():
         PlantOptions(dt=0)
     with pytest.raises(PlantError, match="max_pitch_deg=95"):
         PlantOptions(max_pitch_deg=95)
-    with pytest.raises(PlantError, match="root='freeflyer'"):
-        Plant.build(uar_pin.load_robot(root="freeflyer"))
+    # the free-flyer root is a plant now (tests/sim/test_freeflyer.py); a root it does not know is refused
+    with pytest.raises(PlantError, match="root='quaternion': expected one of"):
+        Plant.build(dataclasses.replace(uar_pin.load_robot(), root="quaternion"))
 
 
 def test_plant_step_is_symbolic(plant):

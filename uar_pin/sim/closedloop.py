@@ -36,18 +36,20 @@ the references should stay within (-pi, pi].
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from ..control.cascade import Cascade, CascadeOptions
 from ..control.gains import CascadeGains
-from ..robot.model import Robot
+from ..robot.model import Robot, payload_inertia, reroot_euler
 from .plant import PAPER_LAYOUT, Plant, PlantOptions, layout
 from .rollout import CompiledRollout, RolloutResult, input_array, make_result
 
-__all__ = ["ClosedLoop", "ClosedLoopResult", "input_layout", "W_INDEX", "W_DEFAULTS", "NW", "NOISE_INDEX"]
+__all__ = ["ClosedLoop", "ClosedLoopResult", "input_layout", "controller_robot", "W_INDEX", "W_DEFAULTS", "NW",
+           "NOISE_INDEX"]
 
 
 def input_layout(n_channels: int, n_joints: int) -> tuple[dict, int, dict]:
@@ -60,6 +62,24 @@ def input_layout(n_channels: int, n_joints: int) -> tuple[dict, int, dict]:
                     ("wind", 3), ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1),
                     ("input_noise", n_noise), ("measurement_noise", nc), ("horizontal", 1)])
     return w, nw, noise
+
+
+def controller_robot(robot: Robot) -> Robot:
+    """The robot the controller is built on: ``robot`` itself on the Euler root, else the same robot on it.
+
+    The cascade reads Euler-root coordinates (its channels) and takes the arm's gravity torque from
+    ``robot.model`` at the measured Euler pose; on the free-flyer root it is handed the Euler-root model of
+    the same URDF (:func:`uar_pin.robot.model.reroot_euler`, the same gravity and payload), every other fact
+    unchanged (the nominal model is taken on the Euler root on both).
+    """
+    if robot.root == "euler":
+        return robot
+    model = reroot_euler(pin.buildModelFromXML(robot.urdf_text))
+    model.gravity = pin.Motion(robot.model.gravity.vector.copy())
+    if robot.payload_mass > 0.0:
+        joint, inertia = payload_inertia(model, robot.payload_frame, robot.payload_mass)
+        model.inertias[joint] = model.inertias[joint] + inertia
+    return replace(robot, model=model, root="euler")
 
 
 # the paper's robot's input layout; code handed a loop uses that loop's (loop.w_index, loop.noise_index)
@@ -144,7 +164,7 @@ class ClosedLoop:
             raise ValueError(f"cascade_options.kind = {cascade_options.kind!r} but kind = {kind!r}: expected the same")
         self.plant = Plant.build(robot, plant_options)
         base = cascade_options or CascadeOptions(kind=kind)
-        self.cascade = Cascade.build(robot, CascadeOptions(kind=kind, dt=self.plant.options.dt,
+        self.cascade = Cascade.build(controller_robot(robot), CascadeOptions(kind=kind, dt=self.plant.options.dt,
                                                            attitude_divider=base.attitude_divider,
                                                            position_divider=base.position_divider,
                                                            max_tilt=base.max_tilt))
