@@ -68,7 +68,7 @@ from ..core.ops import clip
 from ..dynamics import spatial
 from ..dynamics.integrate import euler_view, freeflyer_state, integrate
 from ..dynamics.kinematics import euler_rate_matrix, rotation_zyx
-from ..robot.model import EULER_COORDINATES, Robot, payload_inertia
+from ..robot.model import EULER_COORDINATES, ROOTS, Robot, payload_inertia
 from ..robot.urdf import ARM_JOINT_NAMES, ROTOR_NAMES
 
 __all__ = [
@@ -87,7 +87,6 @@ __all__ = [
     "HOVER_HEIGHT",
     "hover_pose",
     "paper_generalized_force",
-    "ROOTS",
     "manifold_step",
 ]
 
@@ -107,9 +106,6 @@ class PlantError(UarError):
 
 
 HOVER_HEIGHT = 1.0   # m: the hover start -- level, arm at zero, at this height -- where every run begins unless told
-
-
-ROOTS = ("euler", "freeflyer")   # the plant's roots (robot.root)
 
 
 @dataclass(frozen=True)
