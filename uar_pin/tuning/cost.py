@@ -218,7 +218,7 @@ class TuningProblem:
 
     # -- evaluation ------------------------------------------------------------------------------------------------
     def initial_state(self, gains: CascadeGains) -> np.ndarray:
-        return self.loop.initial_state(gains, self._xp0[self.loop.plant.layout.state["q"]])
+        return self.loop.initial_state(gains)          # at rest at the hover start
 
     def _batch_inputs(self, m: int) -> np.ndarray:
         if self._W_tiled is None:
