@@ -169,7 +169,6 @@ class TuningProblem:
         self.W = self._inputs()
         ref = loop.w_index["reference"]
         self.reference = np.vstack([self.W[:, ref], self.W[-1:, ref]])      # at each state's time (n + 1, channels)
-        self._xp0 = loop.plant.hover_state()          # the hover start
         self.cols = [self.channels.index(c) for c in robot.loops[loop_name]]   # every channel of the loop is scored
         idx = loop.cascade.index
         NX = loop.plant.layout.nx                                             # noqa: N806
