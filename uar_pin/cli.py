@@ -20,56 +20,125 @@ from .core.errors import UarError
 __all__ = ["main"]
 
 
+def _load_robot(args, **kwargs):
+    """The robot of ``--robot`` (a robot file), or the paper's; imported here so that parsing stays light."""
+    from .robot.model import load_robot
+
+    return load_robot(robot_file=args.robot, **kwargs) if args.robot else load_robot(**kwargs)
+
+
 def _model(args) -> int:
     # imported here so that `uar --help` answers without loading Pinocchio
-    import numpy as np
-    import pinocchio as pin
+    if args.print_robot:
+        from .robot.robotfile import ROBOT_TEMPLATE
 
-    from .robot.model import load_robot, validate_urdf
+        print(ROBOT_TEMPLATE, end="")
+        return 0
     from .robot.params import load_params
     from .robot.urdf import urdf_text
 
     params = load_params(args.params)
+    wrote = False
     if args.write_urdf:
         out = Path(args.write_urdf)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(urdf_text(params))
         print(f"wrote {out} from {params.source}")
-        if not args.check:
-            return 0
-    robot = load_robot(args.urdf, root=args.root, params=params)
-    model = robot.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, robot.neutral())
-    geo = robot.rotors.geometry
-    ee = data.oMf[robot.body_frame_id].actInv(data.oMf[robot.ee_frame_id]).translation
-    print(f"URDF          {robot.urdf_source}")
-    print(f"parameters    {params.source}")
-    print(f"root          {robot.root}: nq = {model.nq}, nv = {model.nv}, q = [{', '.join(robot.coordinate_names)}]")
-    masses = validate_urdf(robot.urdf_text, robot.urdf_source).link_masses
-    print("link masses   " + ", ".join(f"{name} {m:.3f} kg" for name, m in masses.items() if m > 0))
-    print(f"total mass    {robot.total_mass:.3f} kg (hover thrust {robot.weight:.2f} N, "
-          f"{robot.nominal.hover_thrust[0]:.3f} N per rotor)")
-    print("rotors        #  x [m]    y [m]    z [m]    l [m]   azimuth [deg]  spin")
-    for i, (pos, l, az, s) in enumerate(zip(geo.positions, geo.arm_lengths, geo.azimuths_deg, geo.spin), start=1):
-        print(f"              {i}  {pos[0]:+.4f}  {pos[1]:+.4f}  {pos[2]:+.4f}  {l:.4f}  {az:6.1f}         {int(s):+d}")
-    j = robot.joints
-    lims = ", ".join(f"{np.degrees(lo):.0f}..{np.degrees(hi):.0f} deg" for lo, hi in zip(j.lower, j.upper))
-    print(f"arm joints    {', '.join(j.coordinates)} in {lims}; ee at [{', '.join(f'{x:+.4f}' for x in ee)}] m "
-          "in body axes at q = 0")
-    print("nominal b0    " + ", ".join(f"{c} {b:.4g}" for c, b in robot.nominal.b0.items()))
-    print(f"check         ok ({time.perf_counter() - args.start:.2f} s)")
+        wrote = True
+    if args.write_robot:
+        from .robot.robotfile import paper_robot_file_text
+
+        out = Path(args.write_robot)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(paper_robot_file_text(params))
+        print(f"wrote {out} from {params.source}")
+        wrote = True
+    if wrote and not args.check:
+        return 0
+    from .robot.meshes import missing_meshes
+    from .robot.model import load_robot
+
+    if args.robot:
+        robot = load_robot(robot_file=args.robot, root=args.root)
+    else:
+        robot = load_robot(args.urdf, root=args.root, params=params)
+    urdf_path = robot.spec.urdf if robot.spec.urdf is not None else args.urdf
+    for mesh, where in missing_meshes(robot.urdf_text, urdf_path):
+        print(f"uar: warning: {robot.urdf_source}: {where}: mesh {mesh!r} not found (the dynamics do not need "
+              "it; visual tools will)", file=sys.stderr)
+    _print_check(robot, params if robot.params is not None else None, time.perf_counter() - args.start)
     return 0
 
 
+def _print_check(robot, params, elapsed: float) -> None:
+    """``uar model --check``: every number of the robot's description with where it came from."""
+    import numpy as np
+    import pinocchio as pin
+
+    from .control.gains import default_bandwidths
+    from .robot.model import validate_urdf
+
+    model, spec, r, j, nom = robot.model, robot.spec, robot.rotors, robot.joints, robot.nominal
+    origin = robot.origins
+    numbers = "robot file" if params is None else "parameters"       # rotor numbers, gravity, limit springs
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, robot.neutral())
+    ee = data.oMf[robot.body_frame_id].actInv(data.oMf[robot.ee_frame_id]).translation
+    fmt = lambda v, d=4: "[" + ", ".join(f"{x:+.{d}f}" for x in v) + "]"  # noqa: E731
+    print(f"robot file    {spec.source if params is None else '(none: the paper robot, ' + params.source + ')'}")
+    print(f"URDF          {robot.urdf_source}")
+    print(f"frames        hub {spec.hub}, end effector {spec.end_effector}, payload {spec.payload_frame} "
+          f"[{'robot file' if params is None else 'parameters'}]")
+    print(f"root          {robot.root}: nq = {model.nq}, nv = {model.nv}, q = [{', '.join(robot.coordinate_names)}]")
+    print(f"counts        {r.count} rotors, {j.count} arm joints, {len(robot.channels)} channels [URDF + "
+          f"{'robot file' if params is None else 'parameters'}]")
+    print(f"channels      {', '.join(robot.channels)}")
+    masses = validate_urdf(robot.urdf_text, robot.urdf_source, require_uar=False).link_masses
+    print("link masses   " + ", ".join(f"{name} {m:.3f} kg" for name, m in masses.items() if m > 0) + " [URDF]")
+    print(f"total mass    {robot.total_mass:.3f} kg, weight {robot.weight:.2f} N, gravity {robot.gravity:g} m/s^2 "
+          f"[URDF; gravity: {numbers}]")
+    geo_from = origin.get("rotor geometry", "URDF")
+    print(f"rotors        position [m] and thrust axis in {spec.hub} axes [{geo_from}]; spin, thrust limits [N], "
+          f"drag/thrust [m], lag [s], k_f [N/(rad/s)^2] [{origin.get('rotors', numbers)}]")
+    print("              #  x [m]    y [m]    z [m]    l [m]   azimuth [deg]  spin")
+    geo = r.geometry
+    for i, (pos, l, az, s) in enumerate(zip(geo.positions, geo.arm_lengths, geo.azimuths_deg, geo.spin), start=1):
+        print(f"              {i}  {pos[0]:+.4f}  {pos[1]:+.4f}  {pos[2]:+.4f}  {l:.4f}  {az:6.1f}         {int(s):+d}")
+    print("              #  name              thrust axis               f_min [N]  f_max [N]  k_m/k_f [m]  "
+          "lag [s]  k_f")
+    for i, name in enumerate(r.names):
+        print(f"              {i + 1}  {name:16s}  {fmt(geo.axes[i], 3):24s}  {r.thrust_min[i]:9.3f}  "
+              f"{r.thrust_max[i]:9.3f}  {r.drag_to_thrust[i]:11.4f}  {r.motor_time_constant[i]:7.3f}  "
+              f"{r.thrust_coefficient[i]:.3g}")
+    sv = np.linalg.svd(r.mixer, compute_uv=False)
+    rank = int(np.sum(sv > 1e-9 * sv[0]))
+    lateral = np.abs(r.wrench[0:2] @ nom.hover_thrust).max()
+    print(f"mixer         rank {rank} of 4 ([F, tau_x, tau_y, tau_z] from {r.count} thrusts), singular values "
+          f"{', '.join(f'{s:.4g}' for s in sv)}; lateral force at hover {lateral:.3g} N")
+    print(f"hover thrust  {', '.join(f'{f:.3f}' for f in nom.hover_thrust)} N (sum {nom.hover_thrust.sum():.3f} N; "
+          f"thrust-to-weight {r.total_thrust_max / nom.weight:.2f})")
+    print("arm joints    #  joint             channel     lower [deg]  upper [deg]  effort [N m]  velocity [rad/s]")
+    for k, (name, chan) in enumerate(zip(j.names, j.coordinates)):
+        src = {key: origin.get(f"{name}.{key}", "URDF") for key in ("lower", "upper", "effort", "velocity")}
+        srcs = sorted(set(src.values()))
+        print(f"              {k + 1}  {name:16s}  {chan:10s}  {np.degrees(j.lower[k]):+11.1f}  "
+              f"{np.degrees(j.upper[k]):+11.1f}  {j.effort[k]:12.3f}  {j.velocity[k]:16.3f}  "
+              f"[{', '.join(f'{key}: {v}' for key, v in src.items()) if len(srcs) > 1 else srcs[0]}]")
+    print(f"joint stops   {j.limit_stiffness:g} N m/rad, {j.limit_damping:g} N m s/rad [{numbers}]")
+    print(f"end effector  {fmt(ee)} m in {spec.hub} axes at q = 0 [URDF]")
+    print("nominal b0    " + ", ".join(f"{c} {b:.4g}" for c, b in nom.b0.items()) + " [nominal model at hover]")
+    wc = default_bandwidths(robot)
+    print("default wc    " + ", ".join(f"{c} {w:.3g}" for c, w in wc.items()) + " rad/s [uar_pin.control.gains]")
+    print(f"check         ok ({elapsed:.2f} s)")
+
+
 def _codegen(args) -> int:
+    robot = _load_robot(args)
     if args.embedded:
         from .control.cascade import CascadeOptions
         from .control.gains import load_gains
         from .export.embedded import write_embedded
-        from .robot.model import load_robot
 
-        robot = load_robot()
         gains = load_gains(args.gains, robot) if args.gains else None
         paths = write_embedded(args.out, robot=robot, kind=args.kind, gains=gains, precision=args.precision,
                                options=CascadeOptions(kind=args.kind, dt=args.dt))
@@ -77,7 +146,7 @@ def _codegen(args) -> int:
         from .export.kernels import write_kernels
         from .sim.plant import PlantOptions
 
-        paths = write_kernels(args.out, options=PlantOptions(dt=args.dt))
+        paths = write_kernels(args.out, robot=robot, options=PlantOptions(dt=args.dt))
     for path in paths:
         print(f"wrote {path} ({path.stat().st_size / 1e3:.0f} kB)")
     return 0
@@ -86,7 +155,7 @@ def _codegen(args) -> int:
 def _bench(args) -> int:
     from .jobs.bench import run_benchmark
 
-    run_benchmark(steps=args.steps, repeats=args.repeats, json_path=args.json)
+    run_benchmark(steps=args.steps, repeats=args.repeats, json_path=args.json, robot=_load_robot(args))
     return 0
 
 
@@ -98,8 +167,9 @@ def _simulate(args) -> int:
         return 0
     from .scenario.run import run_scenario, write_outputs
 
-    scn = load_scenario(args.config)
-    result, metrics = run_scenario(scn)
+    robot = _load_robot(args) if args.robot else None     # --robot wins over the scenario's [robot] file
+    scn = load_scenario(args.config, robot=robot)
+    result, metrics = run_scenario(scn, robot)
     paths = write_outputs(result, metrics, args.out, title=f"{Path(args.config).stem} ({scn.kind})")
     if result.diverged:
         print(f"warning: {result.message()}", file=sys.stderr)
@@ -111,13 +181,16 @@ def _simulate(args) -> int:
 
 
 def _mission(args) -> int:
-    from .jobs.mission import MISSION_CONFIG, run_mission
-
     if args.print_config:
-        print(MISSION_CONFIG, end="")
+        from .jobs.mission import mission_config
+
+        print(mission_config(_load_robot(args) if args.robot else None), end="")
         return 0
+    from .jobs.mission import run_mission
+
     kinds = KIND_NAMES if args.compare else (args.controller,)
-    runs = run_mission(args.config, kinds=kinds, out=args.out, gif=not args.no_gif)
+    runs = run_mission(args.config, kinds=kinds, out=args.out, gif=not args.no_gif,
+                       robot=_load_robot(args) if args.robot else None)
     return 0 if all(r["success"] for r in runs.values()) else 3
 
 
@@ -129,7 +202,7 @@ def _montecarlo(args) -> int:
         return 0
     kinds = KIND_NAMES if args.controller == "both" else (args.controller,)
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
-                           scheduler=args.scheduler, workers=args.workers)
+                           scheduler=args.scheduler, workers=args.workers, robot=args.robot)
     for kind in kinds:
         s = summary[kind]
         print(f"{kind}: {s['successes']}/{s['trials']} successful = {100 * s['success_rate']:.1f} % "
@@ -149,7 +222,7 @@ def _tune(args) -> int:
 
     res = run_tuning(args.loop, controller=args.controller, budget=args.budget, seed=args.seed, out=args.out,
                      resume=args.resume, optimizer=args.optimizer, config=args.config,
-                     progress=not args.no_progress)
+                     progress=not args.no_progress, robot=_load_robot(args) if args.robot else None)
     print(f"tuned the {res.loop} loop ({res.controller}, {res.optimizer}, seed {res.seed}): cost "
           f"{res.default_cost:.4g} (default gains) -> {res.best_cost:.4g} in {res.evaluations} evaluations, "
           f"{res.wall_time:.1f} s")
@@ -184,19 +257,36 @@ class _Parser(argparse.ArgumentParser):
         if missing and not ns.print_config:
             self._commands.choices[ns.command].error(
                 f"the following arguments are required: {', '.join(missing)} (or --print-config)")
+        if ns.command == "model" and ns.robot and (ns.urdf or ns.params):
+            self._commands.choices["model"].error(
+                f"--robot {ns.robot}: a robot file names its own URDF and numbers: expected no URDF argument "
+                "and no --params with it")
         return ns
+
+
+def _robot_option(parser: argparse.ArgumentParser, what: str, beats: str | None = None) -> None:
+    wins = f"; it wins over {beats}" if beats else ""
+    parser.add_argument("--robot", metavar="ROBOT.toml", default=None,
+                        help=f"{what}: a robot file (uar model --print-robot; examples in urdf/*.toml){wins} "
+                        "(default: the paper's hexarotor)")
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="uar", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=argparse.ArgumentParser)
-    m = sub.add_parser("model", help="validate a URDF and print the robot's summary")
+    m = sub.add_parser("model", help="validate a robot and print every number of its description, with its source")
     m.add_argument("urdf", nargs="?", default=None,
-                   help="URDF file (default: the robot generated from the parameters = urdf/uar.urdf)")
+                   help="the paper's robot from this URDF file (default: the one generated from the parameters = "
+                   "urdf/uar.urdf); for any other robot use --robot")
+    _robot_option(m, "the robot to check")
     m.add_argument("--check", action="store_true", help="validate and print the summary (the default action)")
     m.add_argument("--root", choices=("euler", "freeflyer"), default="euler", help="root joint (default: euler)")
-    m.add_argument("--params", default=None, help="vehicle parameter TOML (default: the packaged one)")
+    m.add_argument("--params", default=None, help="vehicle parameter TOML of the paper's robot (default: the "
+                   "packaged one)")
     m.add_argument("--write-urdf", metavar="FILE", default=None, help="write the URDF generated from the parameters")
+    m.add_argument("--write-robot", metavar="FILE", default=None,
+                   help="write the paper's robot file from the parameters (urdf/uar.toml, beside urdf/uar.urdf)")
+    m.add_argument("--print-robot", action="store_true", help="print the documented robot-file template")
     m.set_defaults(func=_model)
     c = sub.add_parser("codegen", help="write the generated C kernels (M, C, G, ABA, plant step, rollout)")
     c.add_argument("--out", required=True, help="output folder")
@@ -208,16 +298,19 @@ def _parser() -> argparse.ArgumentParser:
                    help="with --embedded: uar_real (default double)")
     c.add_argument("--kind", choices=KIND_NAMES, default="ladrc", help="with --embedded: controller")
     c.add_argument("--gains", default=None, help="with --embedded: gains TOML (default: the built-in gains)")
+    _robot_option(c, "the robot whose kernels (or controller library) are generated")
     c.set_defaults(func=_codegen)
     b = sub.add_parser("bench", help="time the compiled plant against MuJoCo and a Python+Pinocchio loop")
     b.add_argument("--json", default=None, help="also write the results to this JSON file")
     b.add_argument("--steps", type=int, default=2000, help="steps per timed rollout (default 2000)")
     b.add_argument("--repeats", type=int, default=7, help="interleaved repeats; medians are reported (default 7)")
+    _robot_option(b, "the robot whose plant is timed")
     b.set_defaults(func=_bench)
     s = sub.add_parser("simulate", help="run a scenario file on the compiled closed loop")
     s.add_argument("config", nargs="?", help="scenario TOML (see --print-config)")
     s.add_argument("--out", help="output folder: metrics.json, trajectory.npz, PNG plots")
     s.add_argument("--print-config", action="store_true", help="print a complete default scenario with comments")
+    _robot_option(s, "the robot to fly", "the scenario's [robot] file")
     s.set_defaults(func=_simulate)
     t = sub.add_parser("tune", help="tune one loop's gains (ABC or CMA-ES) on the IITAE cost of Eq. 41")
     t.add_argument("--loop", choices=("attitude", "position", "arm"), help="the loop whose channels are tuned")
@@ -230,6 +323,7 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--config", default=None, help="tuning config TOML (see --print-config)")
     t.add_argument("--print-config", action="store_true", help="print the default tuning config with comments")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _robot_option(t, "the robot to tune")
     t.set_defaults(func=_tune)
     mi = sub.add_parser("mission", help="fly the pick-and-place mission: metrics, plots, 3D replay, report")
     mi.add_argument("--config", default=None, help="mission TOML (default: the built-in mission; see --print-config)")
@@ -237,7 +331,10 @@ def _parser() -> argparse.ArgumentParser:
     mi.add_argument("--compare", action="store_true", help="fly it with LADRC and with PID, side by side")
     mi.add_argument("--out", default="mission_out", help="output folder (default mission_out)")
     mi.add_argument("--no-gif", action="store_true", help="skip the animated 3D replay")
-    mi.add_argument("--print-config", action="store_true", help="print the built-in mission config")
+    mi.add_argument("--print-config", action="store_true",
+                    help="print the built-in mission config (for --robot's robot, if given)")
+    _robot_option(mi, "the robot to fly (the built-in mission is derived from its arm's reach)",
+                  "the mission file's [robot] file")
     mi.set_defaults(func=_mission)
     mc = sub.add_parser("montecarlo", help="the mission under random uncertainty: success rate and error spread")
     mc.add_argument("--trials", type=int, default=20, help="trials per controller (default 20)")
@@ -248,6 +345,7 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--workers", type=int, default=None, help="threads for the compiled batches (default: all cores)")
     mc.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler to run on")
     mc.add_argument("--print-config", action="store_true", help="print the default Monte-Carlo config")
+    _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
     mc.set_defaults(func=_montecarlo)
     return parser
 

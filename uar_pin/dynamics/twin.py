@@ -515,12 +515,11 @@ def _robot_parts(robot_or_model):
     """(pinocchio model, point masses, symbolic payload or None) for a Robot or a bare pinocchio.Model."""
     if isinstance(robot_or_model, pin.Model):
         return robot_or_model, (), None
-    from ..robot.model import payload_inertia  # a Robot: payload at its ee frame
-    from ..robot.urdf import EE_FRAME
+    from ..robot.model import payload_inertia  # a Robot: payload at its payload frame
 
     robot = robot_or_model
     mp = ca.SX.sym("payload_mass")
-    joint, inertia = payload_inertia(robot.model, EE_FRAME, 1.0)
+    joint, inertia = payload_inertia(robot.model, robot.payload_frame, 1.0)
     lever = inertia.lever
     # the robot's model may already hold a numeric payload: remove it, the input replaces it
     points = [(joint, lever, mp - robot.payload_mass)]

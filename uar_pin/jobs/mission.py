@@ -21,6 +21,21 @@ geometry is this project's choice, documented here and in the config:
   35 (hover 33-37), return 37-44, land 44.5-49, end 50. Table 4's knots
   (5, 13, 21, 27, 50 s) put the arm out at 13-21 s and back by 27 s.
 
+For any other robot (``uar mission --robot FILE``, :func:`mission_config`) the floor plan,
+the timeline and the criteria are the same; what depends on the robot is derived from it:
+
+* the arm's knots (same times as Table 4): from a rest pose (every joint at 0, or
+  the nearest point 10 % of its range inside its limits) out to a grasp pose and
+  back -- each joint moves towards the limit it has more room to, by half that
+  room, at most 45 deg (:func:`default_arm_poses`); a mission file gives its own
+  ``[[reference.joints]]`` knots, one angle per joint of the robot;
+* ``[mission] grasp_joints_deg``: the arm's pose at the grasp (default: where the
+  knots are at the grasp time);
+* ``[mission] bottle``: where the end effector is at the grasp time -- the hub at
+  its reference there (the pick point), level, the arm at ``grasp_joints_deg``
+  (forward kinematics of the payload frame, :func:`bottle_position`). A mission
+  file may give it; left out, it is derived.
+
 Success criteria (all must hold; ``metrics.json`` says which failed):
 
 1. ``grasp``: the end effector is within ``grasp_tolerance`` (5 cm) of the
@@ -43,15 +58,15 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..scenario.inputs import reference_signals
 from ..scenario.metrics import channel_metrics, tracked_reference
-from ..robot.model import load_robot
-from ..scenario.spec import Scenario, load_scenario, parse_scenario
+from ..scenario.spec import Scenario, ScenarioError, load_scenario, parse_scenario
 from ..scenario.run import run_scenario, write_outputs
 from ..dynamics.twin import frame_functions
 from ..sim.plant import Q_INDEX
 
-__all__ = ["MISSION_CONFIG", "mission_scenario", "end_effector_positions", "evaluate_mission", "run_mission",
-           "CRITERIA"]
+__all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses", "bottle_position",
+           "end_effector_positions", "evaluate_mission", "run_mission", "CRITERIA"]
 
 CRITERIA = ("grasp", "release", "landed", "attitude", "no_divergence")
 
@@ -149,22 +164,127 @@ eps2_deg = -30.0
 '''
 
 
-def mission_scenario(path: str | Path | None = None, kind: str | None = None) -> Scenario:
-    """The built-in mission, or the mission file at ``path``; ``kind`` overrides its controller."""
-    scn = load_scenario(path) if path is not None else parse_scenario(MISSION_CONFIG, "<built-in mission>")
+# the paper's mission text around what depends on the robot (the initial arm pose, the bottle, Table 4's knots)
+_PAPER_INITIAL = "z = 0.3\neps2 = -0.5235987755982988\n"
+_PAPER_BOTTLE = ("bottle = [2.1325, 0.0, 0.8235]   # m: the end effector at the pick point with the arm at "
+                 "eps1 = -60 deg, eps2 = 0\n")
+_PAPER_KNOTS = MISSION_CONFIG[MISSION_CONFIG.index("[[reference.joints]]     # Table 4"):]
+_KNOT_TIMES = (5.0, 13.0, 21.0, 27.0, 50.0)     # Table 4's: rest, out to the grasp pose, hold, back, rest
+_KNOT_POSES = ("rest", "grasp", "grasp", "rest", "rest")
+MAX_ARM_MOVE = math.radians(45.0)               # rad, the largest move of a joint to the default grasp pose
+
+
+def default_arm_poses(robot) -> tuple[np.ndarray, np.ndarray]:
+    """``(rest, grasp)``, rad (joints,): the default arm poses of the mission for ``robot`` (module docstring).
+
+    Rest: every joint at 0, or the nearest point 10 % of its range inside its limits. Grasp: each joint moved
+    from rest towards the limit it has more room to (that margin kept), by half that room, at most
+    :data:`MAX_ARM_MOVE`. Both lie within the joints' limits.
+    """
+    j = robot.joints
+    margin = 0.1 * (j.upper - j.lower)
+    lo, hi = j.lower + margin, j.upper - margin
+    rest = np.clip(0.0, lo, hi)
+    up, down = hi - rest, rest - lo
+    grasp = rest + np.where(up > down, 1.0, -1.0) * np.minimum(0.5 * np.maximum(up, down), MAX_ARM_MOVE)
+    return rest, grasp
+
+
+TABLE4_GRASP_DEG = (-60.0, 0.0)   # deg, the paper's arm at the grasp (Table 4 between 13 and 21 s)
+
+
+def _is_paper(robot) -> bool:
+    """The paper's robot from its parameters (the default): the mission is :data:`MISSION_CONFIG` as it is."""
+    return robot is None or robot.params is not None
+
+
+def _table4_fits(robot) -> bool:
+    """An arm with the paper's channels whose limits hold Table 4's poses: Table 4's knots apply to it."""
+    if robot.joints.coordinates != ("eps1", "eps2"):
+        return False
+    poses = np.radians([TABLE4_GRASP_DEG, (0.0, -30.0)])
+    return bool(np.all((poses >= robot.joints.lower) & (poses <= robot.joints.upper)))
+
+
+def mission_config(robot=None) -> str:
+    """The built-in mission file for ``robot`` (default and the paper's robot: :data:`MISSION_CONFIG`).
+
+    For another robot: the paper's mission with the robot's rest pose at the start, its knots
+    (:func:`default_arm_poses` at Table 4's times), its grasp pose and the bottle where its arm reaches
+    (:func:`bottle_position`), and a ``[robot] file`` naming its robot file.
+    """
+    if _is_paper(robot):
+        return MISSION_CONFIG
+    deg = lambda x: f"{math.degrees(x):.4f}"  # noqa: E731
+    if _table4_fits(robot):     # the paper's arm (e.g. from urdf/uar.toml): Table 4 as it is, the bottle derived
+        grasp = np.radians(TABLE4_GRASP_DEG)
+        text = MISSION_CONFIG
+    else:
+        rest, grasp = default_arm_poses(robot)
+        names = robot.joints.coordinates
+        initial = "z = 0.3\n" + "".join(f"{n} = {float(r)!r}\n" for n, r in zip(names, rest) if r != 0.0)
+        knots = []
+        for k, (t, pose) in enumerate(zip(_KNOT_TIMES, _KNOT_POSES)):
+            angles = rest if pose == "rest" else grasp
+            knots.append("[[reference.joints]]" + ("     # rest -> grasp pose -> rest (Table 4's times)" if k == 0
+                                                   else "")
+                         + f"\ntime = {t}\n" + "".join(f"{n}_deg = {deg(a)}\n" for n, a in zip(names, angles)))
+        text = MISSION_CONFIG.replace(_PAPER_INITIAL, initial).replace(_PAPER_KNOTS, "\n".join(knots))
+    grasp_line = f"grasp_joints_deg = [{', '.join(deg(a) for a in grasp)}]   # the arm at the grasp\n"
+    text = text.replace(_PAPER_BOTTLE, grasp_line)
+    source = Path(robot.spec.source).resolve()
+    text = text.replace("[sim]\n", f'[robot]\nfile = "{source}"\n\n[sim]\n', 1)
+    scn = parse_scenario(text, f"<built-in mission for {robot.spec.source}>", robot)
+    bottle = bottle_position(scn, robot)
+    return text.replace(grasp_line, grasp_line + f"bottle = [{', '.join(f'{x:.4f}' for x in bottle)}]   # m: the "
+                        "end effector at the pick point with the arm at the grasp pose\n")
+
+
+def _grasp_joints(scn: Scenario) -> np.ndarray:
+    """The arm's pose at the grasp, rad: ``[mission] grasp_joints_deg``, or the knots' at the grasp time."""
+    given = scn.mission.get("grasp_joints_deg")
+    if given is not None:
+        return np.radians(np.asarray(given, dtype=float))
+    ref, _, _ = reference_signals(scn, np.array([scn.grasp_time]))
+    return ref[0, 6:]
+
+
+def bottle_position(scn: Scenario, robot) -> np.ndarray:
+    """Where the end effector is at the grasp, m (3,): the hub at its reference at ``scn.grasp_time`` (the pick
+    point), level, the arm at the grasp pose (``[mission] grasp_joints_deg`` or the knots')."""
+    ref, _, _ = reference_signals(scn, np.array([scn.grasp_time]))
+    q = ref[0].copy()
+    q[4:6] = 0.0                                    # level (pitch, roll)
+    q[6:] = _grasp_joints(scn)
+    return end_effector_positions(robot, q[None, :])[0]
+
+
+def mission_scenario(path: str | Path | None = None, kind: str | None = None, robot=None) -> Scenario:
+    """The built-in mission (:func:`mission_config` for ``robot``), or the mission file at ``path``; ``kind``
+    overrides its controller, ``robot`` its ``[robot] file``. The ``[mission]`` keys left out
+    (``grasp_joints_deg``, ``bottle``) are derived (module docstring)."""
+    if path is not None:
+        scn = load_scenario(path, robot)
+    else:
+        scn = parse_scenario(mission_config(robot), "<built-in mission>", None if _is_paper(robot) else robot)
     if scn.mission is None:
-        from ..scenario.spec import ScenarioError
         raise ScenarioError(f"{scn.source}: no [mission] section: expected the mission's success criteria "
                             "(see `uar mission --print-config`)")
+    mission = dict(scn.mission)
+    mission["grasp_joints_deg"] = [float(a) for a in np.degrees(_grasp_joints(scn))]
+    if mission["bottle"] is None:
+        mission["bottle"] = tuple(float(x) for x in bottle_position(scn, robot or scn.robot()))
+    import dataclasses
+    scn = dataclasses.replace(scn, mission=mission)
     if kind is not None and kind != scn.kind:
-        import dataclasses
         scn = dataclasses.replace(scn, kind=kind, gains_path="" if scn.gains_path and kind != scn.kind else
                                   scn.gains_path)
     return scn
 
 
 def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
-    """World positions (n, 3) of the end effector for the configurations ``q`` (n, 8), one vectorized call."""
+    """World positions (n, 3) of the payload frame for the configurations ``q`` (n, nq) on the Euler root, one
+    vectorized call."""
     f = frame_functions(robot, robot.payload_frame)["placement"]
     _, p = f.map(q.shape[0])(ca.DM(q.T))
     return np.asarray(p).T
@@ -201,8 +321,7 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
     out["failed"] = [c for c in CRITERIA if not out["criteria"][c]["ok"]]
     out["success"] = not out["failed"]
     ref = tracked_reference(result)
-    out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(
-        ("x", "y", "z", "yaw", "pitch", "roll", "eps1", "eps2"))}
+    out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(result.loop.channels)}
     dt = np.diff(t, prepend=t[0])
     u_app = result.xc[:, result.loop.cascade.index["u_app"]]
     out["control_effort"] = {
@@ -223,7 +342,7 @@ def _report(out: Path, runs: dict, wall: float) -> Path:
         for key, unit in (("rmse", "m"), ("max_error", "m")):
             lines.append(f"| {c} {key.replace('_', ' ')} ({unit}) | " +
                          " | ".join(f"{runs[k]['tracking'][c][key]:.4f}" for k in kinds) + " |")
-    for c in ("yaw", "pitch", "roll", "eps1", "eps2"):
+    for c in list(runs[kinds[0]]["tracking"])[3:]:
         lines.append(f"| {c} rmse (deg) | " + " | ".join(
             f"{math.degrees(runs[k]['tracking'][c]['rmse']):.3f}" for k in kinds) + " |")
     lines.append("| saturation (% of attitude updates) | " + " | ".join(
@@ -249,8 +368,24 @@ def _report(out: Path, runs: dict, wall: float) -> Path:
 
 
 def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
-                gif: bool = True, progress=print) -> dict:
+                gif: bool = True, progress=print, robot=None) -> dict:
     """Fly the mission with each controller in ``kinds``; write metrics, trajectories, figures and report.md.
+
+    Parameters
+    ----------
+    config : path, optional
+        Mission file (default: the built-in mission, :func:`mission_config` for the robot).
+    kinds : sequence of str
+        Controller kinds, flown one after the other.
+    out : path
+        Output folder.
+    gif : bool
+        Write the animated 3D replay.
+    progress : callable
+        Receives one line per stage.
+    robot : Robot, optional
+        The robot to fly; it wins over the mission file's ``[robot] file`` (default: that file's robot, or
+        the paper's).
 
     Returns
     -------
@@ -261,18 +396,18 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
 
     start = time.perf_counter()
     out = Path(out)
-    robot = load_robot()
     runs = {}
     for kind in kinds:
-        scn = mission_scenario(config, kind)
+        scn = mission_scenario(config, kind, robot)
+        flown = robot or scn.robot()
         progress(f"flying the mission with {kind} ...")
-        result, metrics = run_scenario(scn, robot)
-        mission = evaluate_mission(result, scn, robot)
+        result, metrics = run_scenario(scn, flown)
+        mission = evaluate_mission(result, scn, flown)
         ee = mission.pop("ee_path")
         metrics["mission"] = mission
         folder = out / kind
         write_outputs(result, metrics, folder, title=f"mission ({kind})")
-        mission_figures(result, scn, robot, ee, folder, title=f"mission ({kind})", gif=gif)
+        mission_figures(result, scn, flown, ee, folder, title=f"mission ({kind})", gif=gif)
         runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
         verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
         progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(

@@ -116,18 +116,27 @@ def trial_scenario(base, cfg: dict, index: int):
     return scn, draws
 
 
+def _campaign_robot(cfg: dict):
+    """The robot of a campaign: ``cfg["robot"]`` (a robot file; it wins over the mission file's ``[robot]``), or
+    the mission's own (its ``[robot] file``, or the paper's). Loaded once per process."""
+    from ..scenario.spec import scenario_robot
+
+    if cfg.get("robot"):
+        return scenario_robot(cfg["robot"])
+    return mission_scenario(cfg["mission"] or None).robot()
+
+
 def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict per trial.
 
-    Self-contained (builds its robot and compiled loop), so that it also runs on a Dask worker.
-    ``cfg["workers"]``: threads for this batch (``None``: all cores), passed to the call -- the compiled loop,
-    shared by the process, is not changed.
+    Self-contained (builds its robot -- ``cfg["robot"]``, a robot file, or the mission's -- and compiled loop),
+    so that it also runs on a Dask worker. ``cfg["workers"]``: threads for this batch (``None``: all cores),
+    passed to the call -- the compiled loop, shared by the process, is not changed.
     """
-    from ..robot.model import load_robot
     from ..scenario.run import closed_loop
 
-    robot = load_robot()
-    base = mission_scenario(cfg["mission"] or None, kind)
+    robot = _campaign_robot(cfg)
+    base = mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None)
     gains = check_gains(base, robot)
     loop = closed_loop(robot, kind, base.dt)        # shared by the process: the worker count goes with the call
     scns, draws, X0, Ws = [], [], [], []
@@ -215,9 +224,21 @@ def _plot(rows, kinds, path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _robot_file(robot) -> str:
+    """The robot file of ``robot`` (a path, or a Robot read from a robot file) as a string; "" for None."""
+    if robot is None:
+        return ""
+    if isinstance(robot, (str, Path)):
+        return str(Path(robot).resolve())
+    if robot.spec.urdf is None:
+        raise McError(f"robot = the paper's robot from {robot.urdf_source}: expected a robot file (e.g. "
+                      "urdf/uar.toml) or None, which trials can load on any worker")
+    return str(Path(robot.spec.source).resolve())
+
+
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
-                 progress: bool = True) -> dict:
+                 progress: bool = True, robot=None) -> dict:
     """Run (or resume) a campaign of ``trials`` per controller; return the summary.
 
     Parameters
@@ -237,13 +258,21 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         Address of a Dask distributed scheduler to run the batches on.
     workers : int, optional
         Threads for the local batches (default: all cores).
+    progress : bool
+        A ``tqdm`` bar of the trials.
+    robot : str, Path or Robot, optional
+        The robot to fly: a robot file, or a Robot read from one (its file is what every trial loads, so that
+        trials run on Dask workers too); it wins over the mission file's ``[robot] file``. Default: the
+        mission's robot (that file's, or the paper's).
     """
     from tqdm import tqdm
 
     if trials < 1:
         raise McError(f"trials = {trials}: expected at least 1")
     cfg = load_mc_config(config)
-    mission_scenario(cfg["mission"] or None)          # a bad mission file fails here, before any trial
+    cfg["robot"] = _robot_file(robot)
+    robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
+    mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "trials.jsonl"

@@ -118,7 +118,7 @@ def scenario_metrics(result, steps=()) -> dict:
     ref = tracked_reference(result)
     out = {"channels": {}, "diverged": bool(result.diverged), "diverged_at": result.divergence_time,
            "saturation_fraction": result.saturation_fraction, "duration": float(t[-1] - t[0])}
-    for i, c in enumerate(CHANNELS):
+    for i, c in enumerate(result.loop.channels):
         m = channel_metrics(t, q[:, i], ref[:, i])
         own = sorted((s for s in steps if s.channel == c), key=lambda s: s.time)
         m["steps"] = []

@@ -35,7 +35,7 @@ from ..robot.model import load_robot
 from ..sim.plant import PlantLayout
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
-           "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS"]
+           "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS", "MISSION_DERIVED"]
 
 
 class ScenarioError(UarError):
@@ -216,7 +216,9 @@ _SCHEMA = {
 # the mission's success criteria (uar_pin.jobs.mission); all optional, a [mission] section switches them on
 MISSION_KEYS = {"bottle": "vec3", "grasp_tolerance": "positive", "drop_center": "vec2", "drop_radius": "positive",
                 "ground_height": "number", "landing_tolerance": "positive", "landing_speed": "positive",
-                "max_tilt_deg": "positive"}
+                "max_tilt_deg": "positive", "grasp_joints_deg": "arm"}
+# [mission] keys that may be left out: None in Scenario.mission, derived from the robot by uar_pin.jobs.mission
+MISSION_DERIVED = ("bottle", "grasp_joints_deg")
 _DEFAULTS = parse_toml(DEFAULT_CONFIG, "<default scenario>", ScenarioError)
 _LISTS = {"reference": ("steps", "waypoints", "joints"), "disturbance": ("steps",)}
 
@@ -278,8 +280,8 @@ def scenario_robot(robot_file: str = ""):
 def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
     """Validate scenario TOML ``text`` (errors name ``source``; relative paths are relative to it).
 
-    ``robot``: the robot to check channel names against when the file has no ``[robot] file``
-    (default: the paper's).
+    ``robot``: the robot the scenario is for; it wins over the file's ``[robot] file`` (as ``--robot`` does
+    on the command line). Default: the ``[robot] file``'s robot, or the paper's.
     """
     chk = Checker(ScenarioError, source)
     table = chk.keys(parse_toml(text, source, ScenarioError), [*_SCHEMA, *_LISTS, "mission"])
@@ -304,7 +306,9 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
     if values["sim.dt"] > values["sim.duration"]:
         chk.fail("sim.dt", values["sim.dt"], "<= sim.duration")
     robot_file = values["robot.file"]
-    if robot_file:
+    if robot is not None:                            # the caller's robot wins over the file's
+        robot_file = str(robot.spec.source) if robot.spec.urdf is not None else ""
+    elif robot_file:
         path = Path(robot_file)
         if not path.is_absolute() and source and Path(source).parent.exists():
             path = Path(source).parent / path
@@ -324,8 +328,11 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
     gusts = _gusts(table, chk)
     mission = None
     if "mission" in table:
-        given = chk.keys(chk.table("mission", table["mission"]), MISSION_KEYS, "[mission]", required=MISSION_KEYS)
-        mission = {k: _value(chk, given[k], kind, f"mission.{k}") for k, kind in MISSION_KEYS.items()}
+        given = chk.keys(chk.table("mission", table["mission"]), MISSION_KEYS, "[mission]",
+                         required=[k for k in MISSION_KEYS if k not in MISSION_DERIVED])
+        mission = {k: None if k not in given else
+                   chk.vector(f"mission.{k}", given[k], len(channels) - 6, unit="deg") if kind == "arm" else
+                   _value(chk, given[k], kind, f"mission.{k}") for k, kind in MISSION_KEYS.items()}
     return Scenario(
         source=source, duration=values["sim.duration"], dt=values["sim.dt"], seed=values["sim.seed"],
         kind=values["controller.kind"], gains_path=values["controller.gains"],
@@ -390,9 +397,9 @@ def _gusts(table, chk: Checker) -> tuple:
     return tuple(out)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file."""
-    return parse_scenario(read_text(path, "scenario", ScenarioError), str(path))
+def load_scenario(path: str | Path, robot=None) -> Scenario:
+    """Read and validate a scenario file (``robot``: as :func:`parse_scenario`'s, it wins over the file's)."""
+    return parse_scenario(read_text(path, "scenario", ScenarioError), str(path), robot)
 
 
 def check_gains(scn: Scenario, robot) -> CascadeGains:
