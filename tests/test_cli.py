@@ -177,3 +177,85 @@ def test_help_and_argument_errors_come_before_heavy_imports():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and "unrecognized arguments: --bogus" in run.stderr, run.stderr
     assert run.stdout.splitlines()[-1] == "loaded:", run.stdout
+
+
+# --robot on every command ------------------------------------------------------------------------------------------
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "urdf"
+QUAD = str(EXAMPLES / "quad_arm1.toml")
+HEX = str(EXAMPLES / "hex_tilt_arm2.toml")
+
+
+@pytest.mark.parametrize("argv", [
+    ["model", "--check"], ["simulate", "s.toml", "--out", "o"], ["mission"], ["montecarlo", "--out", "o"],
+    ["tune", "--loop", "attitude", "--out", "o"], ["codegen", "--out", "o"], ["codegen", "--embedded", "--out", "o"],
+    ["bench"]])
+def test_every_command_takes_a_robot(argv):
+    from uar_pin.cli import _parser
+
+    ns = _parser().parse_args(argv + ["--robot", QUAD])
+    assert ns.robot == QUAD
+    help_text = _parser()._commands.choices[argv[0]].format_help()
+    assert "--robot ROBOT.toml" in help_text
+    if argv[0] in ("simulate", "mission", "montecarlo"):
+        assert "wins over" in help_text          # the command line beats the file's [robot] file
+
+
+def test_model_robot_with_a_urdf_is_an_argument_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "--check", "some.urdf", "--robot", QUAD])
+    assert exc.value.code == 2 and "a robot file names its own URDF" in capsys.readouterr().err
+
+
+def test_simulate_takes_a_robot_and_the_command_line_wins(tmp_path, capsys):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(f'[robot]\nfile = "{QUAD}"\n[sim]\nduration = 0.3\n'
+                   '[[reference.steps]]\nchannel = "shoulder"\ntime = 0.1\nvalue = 0.1\n')
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "quad")]) == 0
+    import json
+    metrics = json.loads((tmp_path / "quad" / "metrics.json").read_text())
+    assert list(metrics["channels"])[6:] == ["shoulder"]                  # the file's robot
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "hex"), "--robot", HEX]) == 0
+    metrics = json.loads((tmp_path / "hex" / "metrics.json").read_text())
+    assert list(metrics["channels"])[6:] == ["shoulder", "elbow"]         # --robot wins
+    assert "simulated 0.30 s" in capsys.readouterr().out
+
+
+def test_codegen_kernels_for_a_robot(tmp_path, capsys):
+    assert main(["codegen", "--out", str(tmp_path), "--robot", QUAD]) == 0
+    header = (tmp_path / "uar_kernels.h").read_text()
+    assert "plant_step" in header and "aba" in header
+    from uar_pin.export.kernels import kernel_functions
+    aba = kernel_functions(uar_pin.load_robot(robot_file=QUAD))[3]
+    assert aba.size1_in(0) == 7                                          # nq of a 1-joint arm
+    assert capsys.readouterr().out.count("wrote") == 3
+
+
+def test_tune_and_bench_get_the_robot(tmp_path, monkeypatch, capsys):
+    """`uar tune` and `uar bench` hand --robot's robot to run_tuning and run_benchmark (their runs are timed and
+    tested elsewhere; the tuning cost is not yet sized for other robots, see the report)."""
+    import uar_pin.jobs.bench as bench
+    import uar_pin.tuning.run as run
+
+    seen = {}
+
+    def fake_tuning(loop, **kw):
+        seen["tune"] = kw["robot"]
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run, "run_tuning", fake_tuning)
+    monkeypatch.setattr(bench, "run_benchmark", lambda **kw: seen.setdefault("bench", kw["robot"]))
+    assert main(["tune", "--loop", "arm", "--out", str(tmp_path), "--robot", QUAD]) == 130
+    assert main(["bench", "--robot", QUAD]) == 0
+    assert seen["tune"].channels[6:] == ("shoulder",) and seen["bench"].channels[6:] == ("shoulder",)
+
+
+def test_print_configs_for_a_robot(capsys):
+    assert main(["mission", "--print-config", "--robot", QUAD]) == 0
+    text = capsys.readouterr().out
+    assert f'file = "{QUAD}"' in text and "shoulder_deg = " in text and "eps1" not in text
+    assert main(["mission", "--print-config"]) == 0
+    from uar_pin.jobs.mission import MISSION_CONFIG
+    assert capsys.readouterr().out == MISSION_CONFIG
+    assert main(["montecarlo", "--print-config", "--robot", QUAD]) == 0 and "[montecarlo]" in capsys.readouterr().out
+    assert main(["tune", "--print-config", "--robot", QUAD]) == 0 and "[abc]" in capsys.readouterr().out

@@ -13,7 +13,7 @@ noisy: a ratio measured in one run holds, a single time does not):
    (:mod:`uar_pin.export.mjcf`; its mass matrix and bias forces are checked against
    Pinocchio before anything is timed). MuJoCo steps without actuation, run
    by its own C loop (``nstep``) -- the most favourable setting for the peer.
-3. **Closed loop**: the full step -- plant RK4, allocation, the 8-channel
+3. **Closed loop**: the full step -- plant RK4, allocation, the robot's (8-channel for the paper's)
    LADRC cascade -- against the same MuJoCo step (which has no controller).
 4. **Batched throughput**: env-steps per second of 1 and of 1,000 rollouts
    run together on all cores.
@@ -37,21 +37,25 @@ import pinocchio as pin
 from ..control.allocation import allocator
 from ..sim.compile import compile_functions
 from ..robot.model import load_robot
-from ..sim.plant import INPUT_DEFAULTS, INPUT_INDEX, NU, Q_INDEX, Plant, PlantOptions
+from ..sim.plant import INPUT_DEFAULTS, Plant, PlantOptions
 from ..sim.reference_plant import ReferencePlant
 from ..sim.rollout import CompiledRollout
 from ..dynamics.twin import dynamics_functions
 
-__all__ = ["run_benchmark", "allocated_step"]
+__all__ = ["run_benchmark", "allocated_step", "n_wrench_inputs"]
 
-N_WRENCH_INPUTS = 4 + NU - 6   # [F, tau_phi, tau_theta, tau_psi] replaces the six thrust commands
+
+def n_wrench_inputs(plant: Plant) -> int:
+    """Inputs of :func:`allocated_step`: [F, tau_phi, tau_theta, tau_psi] replaces the rotors' thrust commands."""
+    return 4 + plant.layout.nu - plant.layout.n_rotors
 
 
 def allocated_step(plant: Plant) -> ca.Function:
-    """``step(x, w) -> x_next`` where ``w`` = [wrench (4), the plant's inputs after the thrusts (14)]."""
+    """``step(x, w) -> x_next`` where ``w`` = [wrench (4), the plant's inputs after the thrusts]
+    (:func:`n_wrench_inputs`)."""
     alloc = allocator(plant.robot)
     x = ca.SX.sym("x", plant.step.size1_in(0))
-    w = ca.SX.sym("w", N_WRENCH_INPUTS)
+    w = ca.SX.sym("w", n_wrench_inputs(plant))
     thrust, _ = alloc.expression(w[0:4])
     return ca.Function("allocated_plant_step", [x, w], [plant.step(x, ca.vertcat(thrust, w[4:]))])
 
@@ -76,14 +80,13 @@ def _interleaved(fns: dict, repeats: int) -> dict[str, float]:
     return {k: statistics.median(v) for k, v in samples.items()}
 
 
-def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix) -> float:
+def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix, arm: slice) -> float:
     """Largest relative difference of MuJoCo's M and bias forces from Pinocchio's at seeded states."""
     model, data = robot.model, robot.model.createData()
     d = mujoco.MjData(mj)
     worst = 0.0
     for _ in range(20):
         q = rng.uniform(-1.0, 1.0, model.nq)
-        arm = Q_INDEX["joints"]
         q[arm] = rng.uniform(model.lowerPositionLimit[arm], model.upperPositionLimit[arm])
         v = rng.normal(size=model.nv)
         d.qpos[:], d.qvel[:] = q, v
@@ -98,7 +101,7 @@ def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix) -> float:
 
 
 def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_steps: int = 1000,
-                  json_path: str | Path | None = None, progress=print) -> dict:
+                  json_path: str | Path | None = None, progress=print, robot=None) -> dict:
     """Run the three comparisons and return (and optionally write) the results.
 
     Parameters
@@ -115,6 +118,8 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
         Where to write the results as JSON.
     progress : callable
         Receives one line per stage.
+    robot : Robot, optional
+        The robot whose plant is timed (Euler root; default: the paper's).
 
     Returns
     -------
@@ -128,26 +133,28 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     from ..export.mjcf import full_mass_matrix, mjcf_from_model
 
     rng = np.random.default_rng(0)
-    robot = load_robot()
+    robot = robot or load_robot()
     options = PlantOptions(dt=1e-3)
     plant = Plant.build(robot, options)
+    L = plant.layout
+    nq, arm = L.nq, L.q["joints"]
+    out_of = {"robot": robot.spec.source, "rotors": L.n_rotors, "joints": L.n_joints}
     out: dict = {"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
                              "python": platform.python_version(), "casadi": ca.__version__,
                              "pinocchio": pin.__version__, "mujoco": mujoco.__version__},
-                 "steps": steps, "repeats": repeats, "dt_s": options.dt}
+                 "steps": steps, "repeats": repeats, "dt_s": options.dt, **out_of}
 
     # 1. forward dynamics
     progress("compiling the generated ABA and the allocated RK4 plant (cached after the first run) ...")
     F = dynamics_functions(robot)
     n_states = 10_000
-    qs, vs, ts = (ca.MX.sym(s, 8, n_states) for s in ("q", "v", "tau"))
+    qs, vs, ts = (ca.MX.sym(s, nq, n_states) for s in ("q", "v", "tau"))
     mp = ca.MX.sym("payload_mass", 1, n_states)
     aba_batch = ca.Function("aba_batch", [qs, vs, ts, mp], [F["aba"].map(n_states)(qs, vs, ts, mp)])
     aba_c = compile_functions([aba_batch], "uar_bench_aba")["aba_batch"]
-    Q = rng.uniform(-1, 1, (n_states, 8))
-    arm = Q_INDEX["joints"]
+    Q = rng.uniform(-1, 1, (n_states, nq))
     Q[:, arm] = rng.uniform(robot.joints.lower, robot.joints.upper, (n_states, robot.joints.count))
-    V, T = rng.normal(size=(n_states, 8)), rng.normal(size=(n_states, 8))
+    V, T = rng.normal(size=(n_states, nq)), rng.normal(size=(n_states, nq))
     P = np.zeros(n_states)
     (ddq_c,) = aba_c(Q, V, T, P)
     model, data = robot.model, robot.model.createData()
@@ -170,19 +177,20 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
 
     # 2. plant RK4 step with allocation
     engine = CompiledRollout(allocated_step(plant), plant.in_bounds, "uar_bench_plant")
-    hover_w = np.zeros(N_WRENCH_INPUTS)
+    shift = L.n_rotors - 4                        # the wrench's 4 columns replace the rotors' thrust commands
+    hover_w = np.zeros(n_wrench_inputs(plant))
     hover_w[0] = robot.weight
     t_grid = np.arange(steps) * options.dt
-    for name, value in INPUT_DEFAULTS.items():    # the vehicle scales (1), shifted by the 6 - 4 thrust columns
-        hover_w[INPUT_INDEX[name].start - 2] = value
+    for name, value in INPUT_DEFAULTS.items():    # the vehicle scales (1), shifted by the n - 4 thrust columns
+        hover_w[L.input[name].start - shift] = value
     W = np.tile(hover_w, (steps, 1))
     W[:, 1] = 0.05 * np.sin(2 * np.pi * t_grid)          # a gentle roll torque, so nothing is trivially constant
     x0 = plant.hover_state()
     ref = ReferencePlant(robot, options)
     alloc = allocator(robot)
-    U_ref = np.zeros((steps, NU))
+    U_ref = np.zeros((steps, L.nu))
     for name, value in INPUT_DEFAULTS.items():
-        U_ref[:, INPUT_INDEX[name]] = value
+        U_ref[:, L.input[name]] = value
     n_ref = max(200, steps // 10)
 
     def python_loop():
@@ -190,16 +198,16 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
         for k in range(n_ref):
             # what a user writes: allocate with NumPy, then RK4 on pin.aba
             f = np.clip(alloc.B_pinv @ W[k, 0:4], alloc.f_min, alloc.f_max)
-            U_ref[k, INPUT_INDEX["thrust_cmd"]] = f
-            U_ref[k, 6:] = W[k, 4:]
+            U_ref[k, L.input["thrust_cmd"]] = f
+            U_ref[k, L.n_rotors:] = W[k, 4:]
             x = ref.step(x, U_ref[k])
 
     mj = mujoco.MjModel.from_xml_string(mjcf_from_model(robot.model, timestep=options.dt, integrator="RK4"))
-    mismatch = _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix)
+    mismatch = _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix, arm)
     if mismatch > 1e-9:
         raise RuntimeError(f"the generated MJCF disagrees with Pinocchio (relative {mismatch:.2e}): not timing it")
     mj_data = mujoco.MjData(mj)
-    mj_data.qpos[:] = x0[:8]
+    mj_data.qpos[:] = x0[:nq]
 
     def mujoco_steps():
         mujoco.mj_step(mj, mj_data, nstep=steps)
@@ -214,9 +222,12 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     from ..control.gains import default_gains
 
     loop = ClosedLoop(robot, "ladrc", options)
-    r_cl = np.tile(np.array([0, 0, 1.0, 0, 0, 0, 0, 0]), (steps, 1))
+    r_cl = np.zeros((steps, nq))
+    r_cl[:, 2] = 1.0
     r_cl[:, 0] = 0.2 * np.sin(0.5 * t_grid)                 # a slow x sweep: every loop is working
-    r_cl[:, 6] = -0.3 * (1 - np.cos(t_grid))
+    if L.n_joints:                                          # the first joint swings within its limits
+        lo, hi = robot.joints.lower[0], robot.joints.upper[0]
+        r_cl[:, arm.start] = np.clip(-0.3 * (1 - np.cos(t_grid)), lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo))
     W_cl = loop.inputs(steps, reference=r_cl)
     gains_cl = default_gains(robot, "ladrc")
     x0_cl = loop.initial_state(gains_cl)
@@ -240,7 +251,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
              f"from Python), Python+Pinocchio {step_us['python_pinocchio_rk4']:.1f} us")
     progress(f"  -> {out['speedup_vs_mujoco_rk4']:.1f}x faster than MuJoCo RK4, "
              f"{out['speedup_vs_python_pinocchio']:.0f}x faster than the Python+Pinocchio loop")
-    progress(f"closed loop (plant RK4 + allocation + 8-channel LADRC cascade): "
+    progress(f"closed loop (plant RK4 + allocation + {len(robot.channels)}-channel LADRC cascade): "
              f"{step_us['uar_closed_loop_ladrc']:.2f} us/step -> {out['closed_loop_speedup_vs_mujoco_rk4']:.1f}x "
              "faster than MuJoCo's RK4 step alone")
 

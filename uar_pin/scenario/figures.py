@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.gains import CHANNELS
 from ..control.kinds import controller_kind
 from .metrics import tracked_reference
 from ..sim.plant import Q_INDEX
@@ -38,7 +37,7 @@ _UNITS = {"x": "m", "y": "m", "z": "m"}
 def _grid(result, channels, ref, title, path, degrees):
     """One panel per channel: the coordinate against the reference it tracked."""
     scale = np.degrees(1.0) if degrees else 1.0
-    idx = [CHANNELS.index(c) for c in channels]
+    idx = [result.loop.channels.index(c) for c in channels]
     unit = "deg" if degrees else ("m" if channels[0] in _UNITS else "rad")
     return _series(result.t, result.q[:, idx].T * scale, channels, unit, title, path, ref[:, idx].T * scale)
 
@@ -51,16 +50,16 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
     paths = [
         _grid(result, ("x", "y", "z"), ref, f"{title}: position", out / "position.png", False),
         _grid(result, ("yaw", "pitch", "roll"), ref, f"{title}: attitude", out / "attitude.png", True),
-        _grid(result, ("eps1", "eps2"), ref, f"{title}: arm joints", out / "arm.png", True),
+        _grid(result, result.loop.channels[6:], ref, f"{title}: arm joints", out / "arm.png", True),
     ]
     fig = new_figure(figsize=(8, 5))
     a1, a2 = fig.subplots(2, 1, sharex=True)
-    for k in range(6):
+    for k in range(result.thrust.shape[1]):
         a1.plot(result.t, result.thrust[:, k], lw=1, label=f"rotor {k + 1}")
     a1.set_ylabel("rotor thrust [N]")
     a1.legend(ncol=3, fontsize=8)
     a1.grid(alpha=0.3)
-    for k, c in enumerate(("eps1", "eps2")):
+    for k, c in enumerate(result.loop.channels[6:]):
         a2.plot(result.t, result.arm_torque[:, k], lw=1, label=f"{c} torque")
     a2.set_ylabel("joint torque [N m]")
     a2.set_xlabel("t [s]")
@@ -74,8 +73,8 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
     if state is not None:
         z = result.observer
         fig = new_figure(figsize=(9, 8))
-        axes = fig.subplots(4, 2, sharex=True)
-        for ax, (i, c) in zip(axes.T.ravel(), enumerate(CHANNELS)):
+        axes = fig.subplots((len(result.loop.channels) + 1) // 2, 2, sharex=True)
+        for ax, (i, c) in zip(axes.T.ravel(), enumerate(result.loop.channels)):
             ax.plot(result.t, z[:, i, state], lw=1)
             ax.set_ylabel(f"z3 {c}")
             ax.grid(alpha=0.3)
@@ -112,7 +111,7 @@ def _robot_points(robot, q):
     model, data = robot.model, robot.model.createData()
     pin.framesForwardKinematics(model, data, q)
     hub = data.oMf[robot.body_frame_id].translation.copy()
-    rotors = np.array([data.oMf[f].translation for f in robot.rotor_frame_ids])
+    rotors = np.array([data.oMf[robot.body_frame_id].act(p) for p in robot.rotors.geometry.positions])
     arm = np.array([*(data.oMi[model.getJointId(name)].translation for name in robot.joints.names),
                     data.oMf[robot.ee_frame_id].translation])
     return hub, rotors, arm
@@ -135,8 +134,9 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
                 f"{title}: angular velocity (Fig. 16)", out / "angular_velocity.png"),
     ]
     fig = new_figure(figsize=(10, 5))
-    axes = fig.subplots(2, 2, sharex=True)
-    for k, c in enumerate(("eps1", "eps2")):
+    arm = robot.joints.coordinates
+    axes = fig.subplots(2, len(arm), sharex=True, squeeze=False)
+    for k, c in enumerate(arm):
         axes[0, k].plot(t, ref[:, 6 + k] * deg, "k--", lw=1, label="reference (Table 4)")
         axes[0, k].plot(t, q[:, 6 + k] * deg, lw=1.2, label=c)
         axes[0, k].set_ylabel(f"{c} [deg]")

@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..robot.model import Robot, payload_inertia
-from .plant import INPUT_INDEX, NX, Q_INDEX, STATE_INDEX, PlantOptions
+from .plant import PlantLayout, PlantOptions
 
 __all__ = ["ReferencePlant"]
 
@@ -24,6 +24,7 @@ class ReferencePlant:
     def __init__(self, robot: Robot, options: PlantOptions | None = None):
         self.robot = robot
         self.options = options or PlantOptions()
+        self.layout = PlantLayout.of(robot)              # sized from the robot, as Plant's
         self.model = robot.model.copy()
         if not self.options.gravity:
             self.model.gravity = pin.Motion(np.zeros(3), np.zeros(3))
@@ -42,8 +43,9 @@ class ReferencePlant:
         self._inertia_key = None
 
     def ode(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """dx/dt (NX) at state x (NX) and input u (NU)."""
+        """dx/dt (nx) at state x (nx) and input u (nu) (``self.layout``)."""
         model, data = self.model, self.data
+        STATE_INDEX, INPUT_INDEX, Q_INDEX = self.layout.state, self.layout.input, self.layout.q
         q, v, f = x[STATE_INDEX["q"]], x[STATE_INDEX["v"]], x[STATE_INDEX["thrust"]]
         mp = u[INPUT_INDEX["payload_mass"]][0]
         a, b = u[INPUT_INDEX["mass_scale"]][0], u[INPUT_INDEX["inertia_scale"]][0]
@@ -74,6 +76,7 @@ class ReferencePlant:
     def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """One step of ``options.integrator`` over ``options.dt``."""
         h = self.options.dt
+        STATE_INDEX, INPUT_INDEX = self.layout.state, self.layout.input
         if self.options.integrator == "rk4":
             k1 = self.ode(x, u)
             k2 = self.ode(x + h / 2 * k1, u)
@@ -90,8 +93,8 @@ class ReferencePlant:
         return x_next
 
     def rollout(self, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """States (n + 1, NX) from x0 under U (n, NU): the Python loop over time steps."""
-        X = np.empty((U.shape[0] + 1, NX))
+        """States (n + 1, nx) from x0 under U (n, nu): the Python loop over time steps."""
+        X = np.empty((U.shape[0] + 1, self.layout.nx))
         X[0] = x0
         for k in range(U.shape[0]):
             X[k + 1] = self.step(X[k], U[k])
