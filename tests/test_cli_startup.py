@@ -38,6 +38,8 @@ CASES = {
     "a bad root": (["model", "--root", "quaternion"], 2),
     "not a number": (["codegen", "--out", "o", "--dt", "fast"], 2),
     "an unknown option": (["mission", "--fast"], 2),
+    "a robot file with a URDF": (["model", "my.urdf", "--robot", "my.toml"], 2),
+    "a command's --robot help": (["codegen", "--help"], 0),
 }
 
 

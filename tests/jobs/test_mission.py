@@ -155,3 +155,93 @@ def test_campaign_worker_count_goes_with_the_call(tmp_path):
     assert loop.engine.workers == before
     assert one["ladrc"]["rmse_median"] == more["ladrc"]["rmse_median"]        # threads change nothing but speed
     assert (one["config"]["workers"], more["config"]["workers"]) == (1, before + 1)
+
+
+# the mission for any robot -----------------------------------------------------------------------------------------
+
+from conftest import REPO  # noqa: E402
+
+EXAMPLES = ("quad_arm1", "hex_tilt_arm2", "cad_arm", "x8_arm3")
+# measured with today's default LADRC gains (uar_pin.control.gains): the 0.3 kg bottle on hex_tilt_arm2's arm
+# tilts it past 30 deg after the grasp (it succeeds without the bottle, and with PID); x8_arm3 saturates for most
+# of the flight even with its arm held still and no bottle (the default gains, not the mission). When the gains
+# are fixed this test fails: take the robot out of this dict.
+KNOWN_LADRC_FAILURES = {"hex_tilt_arm2": "attitude > 30 deg after the grasp",
+                        "x8_arm3": "saturated most of the flight, climbs or falls"}
+WALL: dict[str, float] = {}
+
+
+def test_default_arm_poses_are_within_the_limits():
+    from uar_pin.jobs.mission import MAX_ARM_MOVE, default_arm_poses
+
+    for name in EXAMPLES:
+        robot = uar_pin.load_robot(robot_file=REPO / "urdf" / f"{name}.toml")
+        rest, grasp = default_arm_poses(robot)
+        lo, hi = robot.joints.lower, robot.joints.upper
+        assert np.all((lo < rest) & (rest < hi) & (lo < grasp) & (grasp < hi)), name
+        moved = np.abs(grasp - rest)
+        assert np.all(moved > np.radians(5.0)) and np.all(moved <= MAX_ARM_MOVE + 1e-12), name   # every joint moves
+
+
+def test_the_bottle_is_where_any_robots_arm_reaches():
+    """For another robot the bottle is the payload frame's position at the pick point with the arm at the grasp
+    pose: the knots' pose at the grasp time, or [mission] grasp_joints_deg."""
+    robot = uar_pin.load_robot(robot_file=REPO / "urdf" / "x8_arm3.toml")
+    scn = mission_scenario(None, "ladrc", robot)
+    assert scn.channels[6:] == ("turret", "shoulder", "elbow") and len(scn.joints) == 5
+    grasp = np.radians(scn.mission["grasp_joints_deg"])
+    np.testing.assert_allclose(scn.joints[1].angles, grasp, atol=1e-6)           # the knot at 13 s
+    q = np.concatenate([[2.0, 0.0, 1.0, 0.0, 0.0, 0.0], grasp])[None, :]
+    np.testing.assert_allclose(end_effector_positions(robot, q)[0], scn.mission["bottle"], atol=1e-4)
+    # a mission file without a bottle, with its own grasp pose: the bottle follows that pose
+    from uar_pin.jobs.mission import mission_config
+    text = re.sub(r"bottle = .*\n", "", mission_config(robot))
+    text = re.sub(r"grasp_joints_deg = .*\n", "grasp_joints_deg = [0.0, 0.0, 0.0]\n", text)
+    scn = parse_scenario(text, "<no bottle>")
+    from uar_pin.jobs.mission import bottle_position
+    np.testing.assert_allclose(bottle_position(scn, robot), [2.0, 0.0, 1.0 - 0.79], atol=1e-9)  # ee 0.79 m below
+
+
+def test_paper_mission_from_the_paper_robot_file():
+    """urdf/uar.toml flies Table 4 with the bottle the paper's mission names (derived, to 1e-4 m)."""
+    robot = uar_pin.load_robot(robot_file=REPO / "urdf" / "uar.toml")
+    scn = mission_scenario(None, "ladrc", robot)
+    assert [j.angles for j in scn.joints] == [j.angles for j in mission_scenario().joints]
+    np.testing.assert_allclose(scn.mission["bottle"], mission_scenario().mission["bottle"], atol=1e-4)
+
+
+def test_a_paper_mission_file_for_another_robot_names_the_joint(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text(MISSION_CONFIG)
+    from uar_pin.scenario.spec import ScenarioError
+    with pytest.raises(ScenarioError, match=r"initial.*eps2|eps2.*expected"):
+        mission_scenario(path, "ladrc", uar_pin.load_robot(robot_file=REPO / "urdf" / "quad_arm1.toml"))
+
+
+def test_mission_on_every_example_robot(tmp_path, capsys):
+    """`uar mission --robot urdf/NAME.toml --no-gif` for each example robot, with LADRC."""
+    import time
+
+    outcome = {}
+    for name in EXAMPLES:
+        t0 = time.perf_counter()
+        code = main(["mission", "--robot", str(REPO / "urdf" / f"{name}.toml"), "--no-gif",
+                     "--out", str(tmp_path / name)])
+        WALL[name] = time.perf_counter() - t0
+        summary = json.loads((tmp_path / name / "summary.json").read_text())["ladrc"]
+        outcome[name] = summary["success"]
+        assert code == (0 if summary["success"] else 3)
+        assert (tmp_path / name / "report.md").exists() and (tmp_path / name / "ladrc" / "joints.png").exists()
+    capsys.readouterr()
+    expected = {name: name not in KNOWN_LADRC_FAILURES for name in EXAMPLES}
+    assert outcome == expected, f"mission successes {outcome}, expected {expected}; wall times {WALL} s"
+
+
+def test_campaign_for_a_robot(tmp_path):
+    quad = REPO / "urdf" / "quad_arm1.toml"
+    summary = run_campaign(2, tmp_path / "quad", kinds=("ladrc",), robot=quad, progress=False)
+    assert summary["ladrc"]["trials"] == 2 and summary["config"]["robot"] == str(quad.resolve())
+    rows = [json.loads(x) for x in (tmp_path / "quad" / "trials.jsonl").read_text().splitlines()]
+    assert {r["trial"] for r in rows} == {0, 1}
+    with pytest.raises(McError, match="expected a robot file"):
+        run_campaign(1, tmp_path / "paper", kinds=("ladrc",), robot=uar_pin.load_robot(), progress=False)
