@@ -85,7 +85,8 @@ def _print_check(robot, params, elapsed: float) -> None:
     pin.framesForwardKinematics(model, data, robot.neutral())
     ee = data.oMf[robot.body_frame_id].actInv(data.oMf[robot.ee_frame_id]).translation
     fmt = lambda v, d=4: "[" + ", ".join(f"{x:+.{d}f}" for x in v) + "]"  # noqa: E731
-    print(f"robot file    {spec.source if params is None else '(none: the paper robot, ' + params.source + ')'}")
+    paper = f"(none: the paper's robot, {params.source})" if params is not None else ""
+    print(f"robot file    {paper or spec.source}")
     print(f"URDF          {robot.urdf_source}")
     print(f"frames        hub {spec.hub}, end effector {spec.end_effector}, payload {spec.payload_frame} "
           f"[{'robot file' if params is None else 'parameters'}]")
