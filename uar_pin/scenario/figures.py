@@ -115,7 +115,7 @@ def _robot_points(robot, q):
     model, data = robot.model, robot.model.createData()
     pin.framesForwardKinematics(model, data, q)
     hub = data.oMf[robot.body_frame_id].translation.copy()
-    rotors = np.array([data.oMf[f].translation for f in robot.rotor_frame_ids])
+    rotors = np.array([data.oMf[robot.body_frame_id].act(p) for p in robot.rotors.geometry.positions])
     arm = np.array([*(data.oMi[model.getJointId(name)].translation for name in robot.joints.names),
                     data.oMf[robot.ee_frame_id].translation])
     return hub, rotors, arm
