@@ -237,12 +237,10 @@ def saturation_windows(result, window: float) -> tuple[np.ndarray, np.ndarray, i
 def _held(result) -> np.ndarray:
     """(n + 1, channels) bool: whether the controller held each channel at each row -- all of them, except x
     and y while the ``horizontal`` input is 0 (altitude hold only: they drift, they are not tracked)."""
-    from ..sim.closedloop import W_INDEX
-
     channels = result.loop.channels
     n = len(result.t)
     W = result.W[:n]
-    h = W[:, W_INDEX["horizontal"]].ravel()
+    h = W[:, result.loop.w_index["horizontal"]].ravel()
     horizontal = np.concatenate([h, h[-1:]])[:n] > 0.5
     held = np.ones((n, len(channels)), dtype=bool)
     for c in result.loop.cascade.robot.loops["position"]:
