@@ -23,6 +23,15 @@ priority:
 3. **yaw** is sacrificed first: its differential is scaled by the largest
    factor in [0, 1] that keeps every rotor inside the limits.
 
+Any layout (:mod:`uar_pin.robot.rotors`): tilted thrust axes, coaxial pairs,
+per-rotor limits (then the collective is shifted until every rotor is inside
+its own limits, and the roll/pitch spread is scaled to the tightest rotor's
+range). Only ``[F, tau]`` is commanded: the lateral force tilted rotors make
+(their wrench's x and y rows) is not allocated -- at hover it cancels on a
+symmetric tilted layout, and what is left is a force on the hub that the
+position loop's observers estimate as a disturbance. A layout whose mixer
+cannot make all four components is refused when the robot is loaded.
+
 Every step is a CasADi expression, so the same allocation runs in Python, in
 the generated C of the plant and controller, and in the embedded build.
 """
