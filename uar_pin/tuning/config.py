@@ -232,9 +232,9 @@ def parse_config(text: str | None = None, source: str = "<tuning config>", robot
     TuningError
         Bad TOML, an unknown section or key, or a bad value.
     """
-    text = DEFAULT_CONFIG if text is None else text
     chk = Checker(TuningError, source)
-    user = parse_toml(text, source, TuningError)
+    user = {} if text is None else parse_toml(text, source, TuningError)   # None: the defaults alone
+    text = DEFAULT_CONFIG if text is None else text
     loops_of = robot.loops if robot is not None else LOOPS
     channels_of = robot.channels if robot is not None else CHANNELS
     sections = ("cost", "abc", "cmaes", *LOOPS)

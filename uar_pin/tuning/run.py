@@ -118,7 +118,10 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     """
     _validate_request(loop_name, controller, budget, seed, optimizer)
     budget, seed = int(budget), int(seed)
-    cfg = config if isinstance(config, TuningConfig) else load_config(config)
+    if robot is None:
+        from ..robot.model import load_robot
+        robot = load_robot()
+    cfg = config if isinstance(config, TuningConfig) else load_config(config, robot)
     if optimizer == "abc" and budget < cfg.food_sources:
         raise TuningError(f"budget = {budget}: expected >= abc.food_sources = {cfg.food_sources} (the first "
                           f"colony alone costs that many evaluations)")
