@@ -20,6 +20,24 @@ from .core.errors import UarError
 __all__ = ["main"]
 
 
+# where each command writes: checked before any work (uar_pin.core.files), so a bad location costs no compile
+_OUTPUTS = {"simulate": (("out", "dir"),), "mission": (("out", "dir"),), "montecarlo": (("out", "dir"),),
+            "tune": (("out", "dir"),), "codegen": (("out", "dir"),), "bench": (("json", "file"),),
+            "model": (("write_urdf", "file"), ("write_robot", "file"))}
+
+
+def _check_outputs(args) -> None:
+    """Reject a bad output location of ``args``'s command in one line, before anything heavy is imported."""
+    if getattr(args, "print_config", False) or getattr(args, "print_robot", False):
+        return
+    from .core.files import check_output_dir, check_output_file
+
+    for attr, kind in _OUTPUTS.get(args.command, ()):
+        value = getattr(args, attr, None)
+        if value is not None:
+            (check_output_dir if kind == "dir" else check_output_file)(value, "--" + attr.replace("_", "-"))
+
+
 def _load_robot(args, **kwargs):
     """The robot of ``--robot`` (a robot file), or the paper's; imported here so that parsing stays light."""
     from .robot.model import load_robot
@@ -361,6 +379,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)   # before any heavy import: --help and argument errors answer at once
     args.start = start
     try:
+        _check_outputs(args)
         return args.func(args)
     except UarError as exc:             # the user's to fix; anything else is a bug and keeps its traceback
         print(f"uar: error: {exc}", file=sys.stderr)

@@ -1,0 +1,82 @@
+"""Output locations are checked before any work: one line naming the option, the path and the reason."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO
+from uar_pin.core.errors import UarError
+from uar_pin.core.files import OutputError, check_output_dir, check_output_file
+
+
+def test_a_good_folder_is_accepted_and_nothing_is_created(tmp_path):
+    target = tmp_path / "a" / "b"
+    assert check_output_dir(target) == target
+    assert not (tmp_path / "a").exists()              # the check creates nothing
+    assert check_output_dir(tmp_path) == tmp_path
+    assert check_output_file(tmp_path / "x" / "bench.json", "--json") == tmp_path / "x" / "bench.json"
+    assert list(tmp_path.iterdir()) == []             # and leaves no probe file behind
+
+
+@pytest.mark.parametrize("case", ["file", "under_file", "long_name", "empty"])
+def test_bad_folders_are_one_line(tmp_path, case):
+    (tmp_path / "f.txt").write_text("x")
+    path, words = {
+        "file": (tmp_path / "f.txt", "expected a folder (it is a file)"),
+        "under_file": (tmp_path / "f.txt" / "out", "is a file"),
+        "long_name": (tmp_path / ("n" * 300), "expected names of at most"),
+        "empty": ("", "expected a folder"),
+    }[case]
+    with pytest.raises(OutputError) as err:
+        check_output_dir(path, "--out")
+    message = str(err.value)
+    assert message.startswith("--out = ") and words in message and "\n" not in message
+    assert isinstance(err.value, UarError)
+
+
+def test_bad_files_are_one_line(tmp_path):
+    with pytest.raises(OutputError, match=r"^--json = .*: expected a file \(it is a folder\)$"):
+        check_output_file(tmp_path, "--json")
+    (tmp_path / "f.txt").write_text("x")
+    with pytest.raises(OutputError, match=r"is a file"):
+        check_output_file(tmp_path / "f.txt" / "x.json", "--json")
+
+
+_COMMANDS = [
+    ["simulate", "SCN", "--out", "BAD"],
+    ["mission", "--out", "BAD"],
+    ["montecarlo", "--trials", "2", "--out", "BAD"],
+    ["tune", "--loop", "attitude", "--out", "BAD"],
+    ["codegen", "--out", "BAD"],
+    ["codegen", "--embedded", "--out", "BAD"],
+]
+
+
+@pytest.mark.parametrize("argv", _COMMANDS, ids=lambda a: " ".join(a[:2]))
+def test_every_command_rejects_a_bad_out_before_any_work(tmp_path, argv):
+    """`--out` a file: exit 1, one line, and neither Pinocchio nor CasADi was loaded (nothing compiled)."""
+    bad = tmp_path / "taken.txt"
+    bad.write_text("not a folder")
+    scn = tmp_path / "s.toml"
+    scn.write_text("[sim]\\nduration = 1.0\\n")
+    args = [str(bad) if a == "BAD" else str(scn) if a == "SCN" else a for a in argv]
+    code = ("import sys; from uar_pin.cli import main; status = main(%r); "
+            "print('LOADED', ' '.join(m for m in ('pinocchio', 'casadi') if m in sys.modules)); "
+            "sys.exit(status)" % (args,))
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert run.returncode == 1, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("uar: error: --out = ") and "is a file" in lines[0], run.stderr
+    assert run.stdout.strip() == "LOADED", f"heavy modules loaded before the check: {run.stdout}"
+    assert bad.read_text() == "not a folder"
+
+
+def test_json_and_write_urdf_that_are_folders(tmp_path):
+    from uar_pin.cli import main
+
+    assert main(["bench", "--json", str(tmp_path)]) == 1
+    assert main(["model", "--write-urdf", str(tmp_path)]) == 1
+    assert main(["model", "--write-robot", str(tmp_path)]) == 1
