@@ -16,6 +16,7 @@ from pathlib import Path
 
 from .control.kinds import KIND_NAMES
 from .core.errors import UarError
+from .core.files import write_atomic
 
 __all__ = ["main"]
 
@@ -60,7 +61,7 @@ def _model(args) -> int:
     if args.write_urdf:
         out = Path(args.write_urdf)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(urdf_text(params))
+        write_atomic(out, urdf_text(params))
         print(f"wrote {out} from {params.source}")
         wrote = True
     if args.write_robot:
@@ -68,7 +69,7 @@ def _model(args) -> int:
 
         out = Path(args.write_robot)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(paper_robot_file_text(params))
+        write_atomic(out, paper_robot_file_text(params))
         print(f"wrote {out} from {params.source}")
         wrote = True
     if wrote and not args.check:

@@ -80,3 +80,22 @@ def test_json_and_write_urdf_that_are_folders(tmp_path):
     assert main(["bench", "--json", str(tmp_path)]) == 1
     assert main(["model", "--write-urdf", str(tmp_path)]) == 1
     assert main(["model", "--write-robot", str(tmp_path)]) == 1
+
+
+def test_write_atomic_is_whole_or_nothing(tmp_path, monkeypatch):
+    import os
+
+    from uar_pin.core.files import write_atomic
+
+    path = tmp_path / "metrics.json"
+    write_atomic(path, '{"ok": 1}')
+    assert path.read_text() == '{"ok": 1}' and sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]
+
+    def killed(src, dst):          # the process dies between writing the temporary file and the rename
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        write_atomic(path, '{"ok": 2, "half": ')
+    assert path.read_text() == '{"ok": 1}'                               # the old file, whole
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]  # and no temporary left behind

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .errors import UarError
 
-__all__ = ["OutputError", "check_output_dir", "check_output_file"]
+__all__ = ["OutputError", "check_output_dir", "check_output_file", "write_atomic"]
 
 
 class OutputError(UarError):
@@ -83,3 +83,20 @@ def check_output_file(path, option: str) -> Path:
         raise OutputError(f"{option} = {str(path)!r}: expected a file (it is a folder)")
     _probe(_existing_ancestor(p.parent, option, path), option, path)
     return p
+
+
+def write_atomic(path, text: str) -> Path:
+    """Write ``text`` to ``path`` whole or not at all: a temporary file in the same folder, synced, then renamed
+    over ``path`` -- a crash or a kill never leaves a half-written file. Returns the path."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with open(tmp, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path

@@ -41,6 +41,7 @@ from ..sim.plant import INPUT_DEFAULTS, Plant, PlantOptions
 from ..sim.reference_plant import ReferencePlant
 from ..sim.rollout import CompiledRollout
 from ..dynamics.twin import dynamics_functions
+from ..core.files import write_atomic
 
 __all__ = ["run_benchmark", "allocated_step", "n_wrench_inputs"]
 
@@ -266,6 +267,6 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
              f"{batch * batch_steps / many / 1e6:.2f} M env-steps/s on {engine.workers} threads")
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
-        Path(json_path).write_text(json.dumps(out, indent=2))
+        write_atomic(Path(json_path), json.dumps(out, indent=2))
         progress(f"wrote {json_path}")
     return out

@@ -69,6 +69,7 @@ from ..scenario.spec import Scenario, ScenarioError, load_scenario, parse_scenar
 from ..scenario.run import run_scenario, write_outputs
 from ..dynamics.twin import frame_functions
 from ..sim.plant import Q_INDEX
+from ..core.files import write_atomic
 
 __all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses", "bottle_position",
            "end_effector_positions", "evaluate_mission", "run_mission", "CRITERIA"]
@@ -371,7 +372,7 @@ def _report(out: Path, runs: dict, wall: float) -> Path:
             lines.append(f"![{caption}]({k}/{name})")
         lines.append("")
     path = out / "report.md"
-    path.write_text("\n".join(lines))
+    write_atomic(path, "\n".join(lines))
     return path
 
 
@@ -422,6 +423,6 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
             f"{mission['tracking'][c]['rmse']:.3f}" for c in ("x", "y", "z")) + " m")
     wall = time.perf_counter() - start
     report = _report(out, runs, wall)
-    (out / "summary.json").write_text(json.dumps(runs, indent=2, default=float))
+    write_atomic(out / "summary.json", json.dumps(runs, indent=2, default=float))
     progress(f"report: {report}")
     return runs

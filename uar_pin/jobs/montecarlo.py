@@ -40,6 +40,7 @@ from ..control.kinds import KIND_NAMES
 from .mission import CRITERIA, evaluate_mission, mission_scenario
 from ..scenario.inputs import build_inputs
 from ..scenario.spec import Gust, check_gains
+from ..core.files import write_atomic
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "run_campaign", "wilson"]
 
@@ -309,6 +310,6 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     summary = _summary(rows, kinds)
     summary["wall_time_s"] = time.perf_counter() - start
     summary["config"] = {k: v for k, v in cfg.items()}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=float))
     _plot(rows, kinds, out / "distributions.png")
     return summary

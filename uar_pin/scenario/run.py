@@ -12,6 +12,7 @@ from .metrics import scenario_metrics, tracked_reference
 from ..sim.plant import PlantOptions
 from .inputs import build_inputs
 from .spec import Scenario, check_gains
+from ..core.files import write_atomic
 
 __all__ = ["run_scenario", "write_outputs"]
 
@@ -47,7 +48,7 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False, default=float))
+    write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False, default=float))
     n = len(result.t)
     np.savez_compressed(
         out / "trajectory.npz", t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),

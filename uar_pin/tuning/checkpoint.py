@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .cost import TuningError
+from ..core.files import write_atomic
 
 __all__ = ["CHECKPOINT_FORMAT", "encode", "decode", "write_atomic", "checkpoint_path", "write_checkpoint",
            "read_checkpoint"]
@@ -60,17 +61,6 @@ def decode(obj):
     if isinstance(obj, list):
         return [decode(v) for v in obj]
     return obj
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole or not at all: a temporary file in the same folder, synced, then renamed."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
 
 
 def checkpoint_path(out) -> Path | None:

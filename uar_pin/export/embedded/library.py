@@ -26,6 +26,7 @@ from ...control.schedule import CASES, LoopSchedule
 from ...robot.model import Robot, load_robot
 from .postprocess import postprocess
 from .render import render
+from ...core.files import write_atomic
 
 __all__ = ["write_embedded", "embedded_functions", "STATUS_BITS", "FAULT_MASK", "CASE_SHIFT", "PRECISIONS",
            "DT_TOLERANCE", "TARGETS", "SOURCES"]
@@ -161,8 +162,8 @@ def write_embedded(out_dir: str | Path, robot: Robot | None = None, kind: str = 
         gen.generate(tmp + os.sep)
         code = (Path(tmp) / "uar_ctrl_casadi.c").read_text()
         header = (Path(tmp) / "uar_ctrl_casadi.h").read_text()
-    (out / "uar_ctrl_casadi.c").write_text(postprocess(code, precision))
-    (out / "uar_ctrl_casadi.h").write_text(header)
+    write_atomic(out / "uar_ctrl_casadi.c", postprocess(code, precision))
+    write_atomic(out / "uar_ctrl_casadi.h", header)
 
     fs = list(functions.values())
     case0 = cascade.cases[0]
@@ -199,9 +200,9 @@ def write_embedded(out_dir: str | Path, robot: Robot | None = None, kind: str = 
         "CASE_RULE": LoopSchedule.of(opts).case_index_c(counter="counter", result="which", real="UAR_R",
                                                         divider="UAR_CTRL_ATTITUDE_DIVIDER"),
     }
-    (out / "uar_ctrl.h").write_text(render("uar_ctrl.h.in", values))
-    (out / "uar_ctrl.c").write_text(render("uar_ctrl.c.in", values))
-    (out / "uar_ctrl_gains.c").write_text(_gains_source(cascade, gains, p, precision, kind))
-    (out / "Makefile").write_text(render("Makefile.in", values))
+    write_atomic(out / "uar_ctrl.h", render("uar_ctrl.h.in", values))
+    write_atomic(out / "uar_ctrl.c", render("uar_ctrl.c.in", values))
+    write_atomic(out / "uar_ctrl_gains.c", _gains_source(cascade, gains, p, precision, kind))
+    write_atomic(out / "Makefile", render("Makefile.in", values))
     return [out / name for name in ("uar_ctrl.h", "uar_ctrl.c", "uar_ctrl_casadi.c", "uar_ctrl_casadi.h",
                                     "uar_ctrl_gains.c", "Makefile")]
