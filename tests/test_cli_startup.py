@@ -55,3 +55,22 @@ def test_parsing_imports_nothing_heavy(case):
     if status == 2:   # argparse's usage line and one error line, no traceback
         assert "Traceback" not in run.stderr and run.stderr.splitlines()[-1].startswith("uar")
         assert "error: " in run.stderr.splitlines()[-1]
+
+
+@pytest.mark.parametrize("argv,option", [
+    (["bench", "--steps", "0"], "--steps"), (["bench", "--repeats", "-1"], "--repeats"),
+    (["codegen", "--out", "x", "--dt", "-0.001"], "--dt"), (["codegen", "--out", "x", "--dt", "nan"], "--dt"),
+    (["codegen", "--out", "x", "--dt", "inf"], "--dt"), (["montecarlo", "--out", "x", "--workers", "-2"], "--workers"),
+    (["montecarlo", "--out", "x", "--trials", "0"], "--trials"), (["tune", "--loop", "arm", "--out", "x",
+                                                                   "--budget", "0"], "--budget"),
+    (["tune", "--loop", "arm", "--out", "x", "--seed", "-3"], "--seed"), (["bench", "--steps", "2.5"], "--steps"),
+])
+def test_bad_numbers_are_usage_errors_naming_the_option(argv, option, capsys):
+    """Every numeric option is checked for type, finiteness and range by the parser (exit 2, the option named)."""
+    from uar_pin.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {option}" in err and "expected" in err

@@ -39,6 +39,27 @@ def _check_outputs(args) -> None:
             (check_output_dir if kind == "dir" else check_output_file)(value, "--" + attr.replace("_", "-"))
 
 
+def _number(kind, lo, what):
+    """An argparse type: ``kind`` (int or float), finite, >= ``lo`` (> 0 when ``lo`` is None)."""
+    def parse(text: str):
+        import math
+
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {what}") from None
+        if not math.isfinite(value) or (value <= 0 if lo is None else value < lo):
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {what}")
+        return value
+    parse.__name__ = kind.__name__
+    return parse
+
+
+_POSITIVE_INT = _number(int, 1, "an integer >= 1")
+_COUNT = _number(int, 0, "an integer >= 0")
+_POSITIVE_S = _number(float, None, "a finite time > 0 s")
+
+
 def _load_robot(args, **kwargs):
     """The robot of ``--robot`` (a robot file), or the paper's; imported here so that parsing stays light."""
     from .robot.model import load_robot
@@ -314,7 +335,7 @@ def _parser() -> argparse.ArgumentParser:
     m.set_defaults(func=_model)
     c = sub.add_parser("codegen", help="write the generated C kernels (M, C, G, ABA, plant step, rollout)")
     c.add_argument("--out", required=True, help="output folder")
-    c.add_argument("--dt", type=float, default=1e-3,
+    c.add_argument("--dt", type=_POSITIVE_S, default=1e-3,
                    help="plant step of plant_step and the rollout (with --embedded: the controller's tick), s")
     c.add_argument("--embedded", action="store_true",
                    help="write the controller's embedded C library instead (uar_ctrl.h/.c, gains, Makefile)")
@@ -326,8 +347,8 @@ def _parser() -> argparse.ArgumentParser:
     c.set_defaults(func=_codegen)
     b = sub.add_parser("bench", help="time the compiled plant against MuJoCo and a Python+Pinocchio loop")
     b.add_argument("--json", default=None, help="also write the results to this JSON file")
-    b.add_argument("--steps", type=int, default=2000, help="steps per timed rollout (default 2000)")
-    b.add_argument("--repeats", type=int, default=7, help="interleaved repeats; medians are reported (default 7)")
+    b.add_argument("--steps", type=_POSITIVE_INT, default=2000, help="steps per timed rollout (default 2000)")
+    b.add_argument("--repeats", type=_POSITIVE_INT, default=7, help="interleaved repeats; medians are reported (default 7)")
     _robot_option(b, "the robot whose plant is timed")
     b.set_defaults(func=_bench)
     s = sub.add_parser("simulate", help="run a scenario file on the compiled closed loop")
@@ -339,8 +360,8 @@ def _parser() -> argparse.ArgumentParser:
     t = sub.add_parser("tune", help="tune one loop's gains (ABC or CMA-ES) on the IITAE cost of Eq. 41")
     t.add_argument("--loop", choices=("attitude", "position", "arm"), help="the loop whose channels are tuned")
     t.add_argument("--controller", choices=KIND_NAMES, default="ladrc", help="default: ladrc")
-    t.add_argument("--budget", type=int, default=8000, help="closed-loop evaluations (default 8000)")
-    t.add_argument("--seed", type=int, default=0, help="seed of the optimizer (default 0)")
+    t.add_argument("--budget", type=_POSITIVE_INT, default=8000, help="closed-loop evaluations (default 8000)")
+    t.add_argument("--seed", type=_COUNT, default=0, help="seed of the optimizer (default 0)")
     t.add_argument("--out", help="output folder: gains.toml, tuning.json, PNG plots, checkpoint.json")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.json")
     t.add_argument("--optimizer", choices=("abc", "cmaes"), default="abc", help="default: abc")
@@ -361,12 +382,12 @@ def _parser() -> argparse.ArgumentParser:
                   "the mission file's [robot] file")
     mi.set_defaults(func=_mission)
     mc = sub.add_parser("montecarlo", help="the mission under random uncertainty: success rate and error spread")
-    mc.add_argument("--trials", type=int, default=20, help="trials per controller (default 20)")
+    mc.add_argument("--trials", type=_POSITIVE_INT, default=20, help="trials per controller (default 20)")
     mc.add_argument("--controller", choices=(*KIND_NAMES, "both"), default="both")
     mc.add_argument("--config", default=None, help="Monte-Carlo TOML (see --print-config)")
     mc.add_argument("--out", default=None, help="output folder (trials.jsonl, summary.json, distributions.png)")
     mc.add_argument("--resume", action="store_true", help="continue the campaign already in --out")
-    mc.add_argument("--workers", type=int, default=None, help="threads for the compiled batches (default: all cores)")
+    mc.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches (default: all cores)")
     mc.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler to run on")
     mc.add_argument("--print-config", action="store_true", help="print the default Monte-Carlo config")
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
