@@ -115,3 +115,25 @@ def test_step_metrics_on_a_known_signal():
     envelope = 0.5 * np.log(1 / 0.02)                     # exp(-ts/0.5) = 2 %: the envelope bound
     assert 0.5 < m["settling_time"] <= envelope + 1e-3
     assert m["overshoot"] == pytest.approx(100 * (y.max() - 1.0), rel=1e-9)
+
+
+@pytest.mark.parametrize("section,words", [
+    ('[[reference.steps]]\nchannel = "z"\ntime = 12.0\nvalue = 1.5\n', "reference.steps[0].time = 12.0"),
+    ('[[disturbance.steps]]\nchannel = "roll"\ntime = 10.0\nvalue = 0.5\nduration = 1.0\n', "disturbance.steps[0].time"),
+    ('[[reference.waypoints]]\ntime = 11.0\nduration = 2.0\nx = 1.0\n', "reference.waypoints"),
+    ('[payload]\nmass = 0.3\ngrasp_time = 15.0\n', "payload.grasp_time = 15.0"),
+    ('[[wind.gusts]]\ntime = 20.0\nduration = 1.0\nforce = [1.0, 0.0, 0.0]\n', "wind.gusts"),
+    ('[[reference.joints]]\ntime = 0.0\neps1 = 0.0\neps2 = 0.0\n[[reference.joints]]\ntime = 10.5\neps1 = 0.1\neps2 = 0.0\n',
+     "reference.joints"),
+])
+def test_events_after_the_end_of_the_run_are_errors(section, words):
+    """One rule for every timed entry (as the tuning config's): before sim.duration (a joint knot may be at it)."""
+    from uar_pin.scenario.spec import ScenarioError, parse_scenario
+
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario("[sim]\nduration = 10.0\n" + section, "late.toml")
+    assert str(err.value).startswith("late.toml: ") and words in str(err.value)
+    assert "before the end of the run (sim.duration = 10 s)" in str(err.value)
+    knot_at_end = "[[reference.joints]]\ntime = 0.0\neps1 = 0.0\neps2 = 0.0\n[[reference.joints]]\ntime = 10.0\n" \
+                  "eps1 = 0.1\neps2 = 0.0\n"
+    assert parse_scenario("[sim]\nduration = 10.0\n" + knot_at_end, "ok.toml").joints[-1].time == 10.0

@@ -329,6 +329,19 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
     waypoints = _waypoints(table, chk)
     joints = _joints(table, chk, channels[6:])
     gusts = _gusts(table, chk)
+    # one rule for every timed event in every file: it must happen before the run ends (the tuning config's rule);
+    # a joint knot is a point of the trajectory and may sit at the end
+    end = values["sim.duration"]
+    timed = ([(f"reference.steps[{k}].time", e.time) for k, e in enumerate(steps)]
+             + [(f"disturbance.steps[{k}].time", e.time) for k, e in enumerate(dists)]
+             + [(f"reference.waypoints (the move at {w.time:g} s).time", w.time) for w in waypoints]
+             + [(f"reference.joints (the knot at {j.time:g} s).time", j.time) for j in joints if j.time > end]
+             + [(f"wind.gusts (the gust at {g.time:g} s).time", g.time) for g in gusts]
+             + [(f"payload.{k}", values[f"payload.{k}"]) for k in ("grasp_time", "release_time")
+                if np.isfinite(values[f"payload.{k}"])])
+    for key, t_event in timed:
+        if t_event >= end:
+            chk.fail(key, t_event, f"a time before the end of the run (sim.duration = {end:g} s)")
     mission = None
     if "mission" in table:
         given = chk.keys(chk.table("mission", table["mission"]), MISSION_KEYS, "[mission]",
