@@ -248,3 +248,20 @@ def test_campaign_for_a_robot(tmp_path):
     assert {r["trial"] for r in rows} == {0, 1}
     with pytest.raises(McError, match="expected a robot file"):
         run_campaign(1, tmp_path / "paper", kinds=("ladrc",), robot=uar_pin.load_robot(), progress=False)
+
+
+def test_monte_carlo_scales_of_zero_and_an_unreachable_scheduler_are_one_line(tmp_path, monkeypatch):
+    from uar_pin.jobs import montecarlo
+    from uar_pin.jobs.montecarlo import McError, load_mc_config
+
+    cfg = tmp_path / "mc.toml"
+    cfg.write_text("[montecarlo]\nmass_scale = [0.0, 0.0]\n")
+    with pytest.raises(McError, match=r"montecarlo.mass_scale = \[0.0, 0.0\]: expected \[low, high\]: two finite "
+                                      r"numbers > 0"):
+        load_mc_config(cfg)
+    cfg.write_text("[montecarlo]\npayload_mass = [0.0, 0.0]\n")
+    assert load_mc_config(cfg)["payload_mass"] == [0.0, 0.0]     # no bottle is a campaign one may run
+    monkeypatch.setattr(montecarlo, "SCHEDULER_TIMEOUT", 1.0)
+    with pytest.raises(McError, match=r"^--scheduler = 'tcp://127.0.0.1:9': no Dask scheduler answered within 1 s"):
+        montecarlo.run_campaign(1, tmp_path / "mc", kinds=("ladrc",), scheduler="tcp://127.0.0.1:9", progress=False)
+    assert not (tmp_path / "mc").exists()                   # nothing written for a campaign that did not start

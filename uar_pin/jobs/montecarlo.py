@@ -58,6 +58,9 @@ gust_duration = [0.5, 2.0]   # s, uniform
 batch = 4                    # trials per compiled batch
 '''
 
+SCHEDULER_TIMEOUT = 10.0   # s: how long a --scheduler address may take to answer before it is an error
+
+
 class McError(UarError):
     """An invalid Monte-Carlo config; the message names file, key, value and expectation."""
 
@@ -69,7 +72,8 @@ def load_mc_config(path: str | Path | None = None) -> dict:
     ------
     McError
         Unreadable file or bad TOML, a section other than ``[montecarlo]``, an unknown key, or a bad value
-        (ranges are ``[low, high]`` with ``0 <= low <= high``; counts are integers; the gust force a number >= 0).
+        (ranges are ``[low, high]`` with ``0 < low <= high``, the payload's ``0 <= low``; counts are integers; the
+        gust force a number >= 0).
     """
     defaults = parse_toml(MC_CONFIG, "<built-in>", McError)["montecarlo"]
     if path is None:
@@ -88,10 +92,22 @@ def load_mc_config(path: str | Path | None = None) -> dict:
         elif key == "gust_force":
             out[key] = chk.number(name, raw, lo=0.0)
         else:                                   # mass_scale, inertia_scale, payload_mass, gust_duration
-            out[key] = list(chk.interval(name, raw, lo=0.0))
+            # a scale of 0 is no vehicle at all, a gust of 0 s none: those ranges start above 0
+            out[key] = list(chk.interval(name, raw, lo=0.0, lo_open=key != "payload_mass"))
     if out["mission"] and not Path(out["mission"]).is_absolute():
         out["mission"] = str(Path(path).parent / out["mission"])
     return out
+
+
+def _connect(scheduler: str):
+    """A Dask client of ``scheduler``, or one line within :data:`SCHEDULER_TIMEOUT` when none answers."""
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+    except (OSError, TimeoutError) as exc:
+        raise McError(f"--scheduler = {scheduler!r}: no Dask scheduler answered within {SCHEDULER_TIMEOUT:g} s "
+                      f"({type(exc).__name__}): expected the address of a running scheduler") from None
 
 
 def trial_scenario(base, cfg: dict, index: int):
@@ -274,6 +290,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     cfg["robot"] = _robot_file(robot)
     robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
     mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None)
+    client = _connect(scheduler) if scheduler else None    # an unreachable scheduler fails here, before any output
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "trials.jsonl"
@@ -296,9 +313,9 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         bar.update(len(rows))
 
     if scheduler:
-        from distributed import Client, as_completed
+        from distributed import as_completed
 
-        with Client(scheduler) as client:
+        with client:
             futures = [client.submit(run_trials, kind, idx, cfg, pure=False) for kind, idx in batches]
             for fut in as_completed(futures):
                 record(fut.result())
