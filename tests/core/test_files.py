@@ -99,3 +99,24 @@ def test_write_atomic_is_whole_or_nothing(tmp_path, monkeypatch):
         write_atomic(path, '{"ok": 2, "half": ')
     assert path.read_text() == '{"ok": 1}'                               # the old file, whole
     assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]  # and no temporary left behind
+
+
+def test_a_run_too_large_for_memory_is_refused_before_any_work(monkeypatch, capsys):
+    import uar_pin
+    from uar_pin.core.resources import ResourceError, check_memory, memory_limit
+    from uar_pin.scenario.run import run_scenario
+    from uar_pin.scenario.spec import parse_scenario
+
+    monkeypatch.setenv("UAR_PIN_MEMORY_LIMIT", "1GB")
+    assert memory_limit() == 1e9
+    scn = parse_scenario("[sim]\nduration = 1e7\n", "huge.toml")          # 1e10 steps at 1 ms
+    with pytest.raises(ResourceError, match=r"^huge.toml: sim.duration = 1e\+07 s at sim.dt = 0.001 s \(10000000000 "
+                                            r"steps\) would need about .* TiB of memory: expected at most 953.7 MiB"):
+        run_scenario(scn, uar_pin.load_robot())
+    check_memory(1e8, "small")                                             # under the limit: nothing
+    for bad in ("lots", "-1", "0", "5XB"):
+        monkeypatch.setenv("UAR_PIN_MEMORY_LIMIT", bad)
+        with pytest.raises(ResourceError, match="UAR_PIN_MEMORY_LIMIT"):
+            memory_limit()
+    monkeypatch.setenv("UAR_PIN_MEMORY_LIMIT", "0.25")
+    assert 0 < memory_limit() < 2 ** 50

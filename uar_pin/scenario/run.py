@@ -13,8 +13,11 @@ from ..sim.plant import PlantOptions
 from .inputs import build_inputs
 from .spec import Scenario, check_gains
 from ..core.files import write_atomic
+from ..core.resources import check_memory
+from ..sim.closedloop import input_layout
+from ..sim.plant import PlantLayout
 
-__all__ = ["run_scenario", "write_outputs"]
+__all__ = ["run_scenario", "write_outputs", "check_scenario_memory"]
 
 _LOOPS: dict = {}
 
@@ -27,9 +30,20 @@ def closed_loop(robot, kind: str, dt: float) -> ClosedLoop:
     return _LOOPS[key]
 
 
+def check_scenario_memory(scn: Scenario, robot) -> None:
+    """Refuse, in one line with the estimate, a scenario whose rollout would not fit in memory
+    (:func:`uar_pin.core.resources.check_memory`): every state of every step is kept, with its inputs."""
+    nc, nj, nr = len(robot.channels), robot.joints.count, robot.rotors.count
+    _, nw, _ = input_layout(nc, nj)
+    nx = PlantLayout.of(robot).nx + 5 * nc + 2 + nr + nj + 2       # plant, controller, saturation count
+    check_memory((scn.n_steps + 1) * (2 * nw + nx) * 8.0,
+                 f"{scn.source}: sim.duration = {scn.duration:g} s at sim.dt = {scn.dt:g} s ({scn.n_steps} steps)")
+
+
 def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     """Simulate ``scn``; return the result and its metrics (:func:`uar_pin.scenario.metrics.scenario_metrics`)."""
     robot = robot or scn.robot()
+    check_scenario_memory(scn, robot)          # before the gains, the compile and the inputs
     gains = check_gains(scn, robot)
     loop = closed_loop(robot, scn.kind, scn.dt)
     _, W = build_inputs(scn, loop)
