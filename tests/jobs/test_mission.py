@@ -265,3 +265,34 @@ def test_monte_carlo_scales_of_zero_and_an_unreachable_scheduler_are_one_line(tm
     with pytest.raises(McError, match=r"^--scheduler = 'tcp://127.0.0.1:9': no Dask scheduler answered within 1 s"):
         montecarlo.run_campaign(1, tmp_path / "mc", kinds=("ladrc",), scheduler="tcp://127.0.0.1:9", progress=False)
     assert not (tmp_path / "mc").exists()                   # nothing written for a campaign that did not start
+
+
+def test_resume_files_are_checked_and_another_config_is_refused(tmp_path):
+    from uar_pin.jobs.montecarlo import McError, _read, run_campaign
+
+    log = tmp_path / "trials.jsonl"
+    good = json.dumps({"controller": "ladrc", "trial": 0, "success": True, "rmse": {"x": 0.1, "y": 0.1, "z": 0.1},
+                       "max_error": {"x": 0.2, "y": 0.2, "z": 0.2}})
+    log.write_text(good + "\n" + good[:25])                   # the last line cut by a kill: dropped, re-run
+    assert len(_read(log)) == 1
+    cases = [
+        (b"\xff\xfe\x00binary", "not UTF-8 text"),
+        ((good + "\n{oops\n" + good + "\n").encode(), "trials.jsonl:2: not a JSON object"),
+        (b"[1, 2]\n", "trials.jsonl:1: '[1, 2]': expected a JSON object"),
+        ((json.dumps({"controller": "ladrc", "trial": 0}) + "\n").encode(), "trials.jsonl:1: success = None"),
+        ((good.replace('"trial": 0', '"trial": -1') + "\n").encode(), "expected a trial index >= 0"),
+    ]
+    for data, words in cases:
+        log.write_bytes(data)
+        with pytest.raises(McError) as err:
+            _read(log)
+        assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+    out = tmp_path / "camp"
+    run_campaign(1, out, kinds=("ladrc",), progress=False)
+    cfg = tmp_path / "other.toml"
+    cfg.write_text("[montecarlo]\nseed = 7\n")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    with pytest.raises(McError, match=r"montecarlo.seed = 0 in the campaign being resumed, 7 now"):
+        run_campaign(2, out, kinds=("ladrc",), config=cfg, resume=True, progress=False)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before     # nothing rewritten

@@ -189,17 +189,61 @@ def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float,
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+_ROW_KEYS = {"controller": str, "trial": int, "success": bool, "rmse": dict, "max_error": dict}
+CAMPAIGN_KEYS = ("mission", "seed", "mass_scale", "inertia_scale", "payload_mass", "gusts", "gust_force",
+                 "gust_duration", "robot")
+
+
 def _read(path: Path) -> list[dict]:
+    """The trials recorded in ``path`` (``trials.jsonl``), each line checked; a last line cut short by an
+    interruption (no newline, not JSON) is dropped, and that trial runs again."""
     if not path.exists():
         return []
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise McError(f"{path}: not UTF-8 text: expected the trials.jsonl a campaign writes") from None
+    lines = text.split("\n")
     rows = []
-    for line in path.read_text().splitlines():
-        if line.strip():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:      # a line cut by an interruption: that trial runs again
+    for n, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            if n == len(lines):               # the last line, without its newline: cut by an interruption
                 continue
+            raise McError(f"{path}:{n}: not a JSON object: expected one trial per line") from None
+        if not isinstance(row, dict):
+            raise McError(f"{path}:{n}: {line[:40]!r}: expected a JSON object (one trial)")
+        for key, kind in _ROW_KEYS.items():
+            if not isinstance(row.get(key), kind) or (kind is int and isinstance(row.get(key), bool)):
+                raise McError(f"{path}:{n}: {key} = {row.get(key)!r}: expected a {kind.__name__} "
+                              "(a trial as this command writes it)")
+        if row["trial"] < 0 or not all(isinstance(row["rmse"].get(c), (int, float)) for c in ("x", "y", "z")):
+            raise McError(f"{path}:{n}: trial {row['trial']!r}, rmse {row['rmse']!r}: expected a trial index >= 0 "
+                          "and x, y, z RMSE numbers")
+        rows.append(row)
     return rows
+
+
+def _check_campaign(out: Path, cfg: dict, resume: bool) -> None:
+    """Record the campaign's settings in ``out/campaign.json``; on resume, refuse other settings, naming the
+    first that differs."""
+    path = out / "campaign.json"
+    mine = {k: cfg.get(k) for k in CAMPAIGN_KEYS}
+    if path.exists() and resume:
+        try:
+            theirs = json.loads(path.read_text())
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            raise McError(f"{path}: not the JSON this command writes: expected the campaign's settings") from None
+        if not isinstance(theirs, dict):
+            raise McError(f"{path}: expected the campaign's settings (a JSON object)")
+        for k in CAMPAIGN_KEYS:
+            if json.loads(json.dumps(mine[k])) != theirs.get(k):
+                raise McError(f"{path}: montecarlo.{k} = {theirs.get(k)!r} in the campaign being resumed, "
+                              f"{mine[k]!r} now: expected the same settings to resume it (or another --out)")
+    write_atomic(path, json.dumps(mine, indent=2, default=float))
 
 
 def _summary(rows: list[dict], kinds) -> dict:
@@ -297,6 +341,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     if log.exists() and not resume:
         raise McError(f"{log} exists: expected --resume to continue that campaign, or another --out")
     done = {(r["controller"], r["trial"]) for r in _read(log)}
+    _check_campaign(out, cfg, resume)
     todo = [(kind, i) for kind in kinds for i in range(trials) if (kind, i) not in done]
     batches = []
     for kind in kinds:
