@@ -276,3 +276,29 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_result(tmp_path, s
     assert (tmp_path / "whole" / "gains.toml").read_text() == (tmp_path / "cut" / "gains.toml").read_text()
     with pytest.raises(TuningError, match="seed = 1: expected 2"):
         run_tuning("attitude", out=tmp_path / "cut", resume=True, **{**kw, "seed": 2})
+
+
+def test_a_corrupt_checkpoint_is_one_line(tmp_path, small_config):
+    """Binary, truncated or wrongly shaped checkpoints are refused naming the file; nothing is rewritten."""
+    from uar_pin.tuning.config import TuningError
+
+    out = tmp_path / "run"
+    kw = dict(budget=72, seed=1, config=small_config, progress=False, plots=False)
+    run_tuning("attitude", out=out, max_cycles=1, **kw)
+    ckpt = out / "checkpoint.json"
+    good = ckpt.read_text()
+    state = json.loads(good)
+    broken = {
+        "binary": b"\xff\xfe\x00\x01",
+        "truncated": good[: len(good) // 2].encode(),
+        "a list": b"[1, 2, 3]",
+        "no optimizer state": json.dumps({k: v for k, v in state.items() if k != "optimizer_state"}).encode(),
+        "bad history": json.dumps({**state, "history": {"cycle": 3}}).encode(),
+    }
+    for what, data in broken.items():
+        ckpt.write_bytes(data)
+        before = {p.name: p.read_bytes() for p in out.iterdir()}
+        with pytest.raises(TuningError) as err:
+            run_tuning("attitude", out=out, resume=True, **kw)
+        assert str(err.value).startswith(str(ckpt)) and "\n" not in str(err.value), (what, str(err.value))
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before, what

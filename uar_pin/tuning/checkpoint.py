@@ -93,7 +93,13 @@ def read_checkpoint(path: Path | None, expect: dict, config_source: str) -> dict
     """
     if path is None or not path.is_file():
         raise TuningError(f"{path}: no checkpoint to resume from (run without resume first)")
-    state = json.loads(path.read_text())
+    try:
+        state = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise TuningError(f"{path}: not a checkpoint this command wrote ({type(exc).__name__}): expected the "
+                          "JSON of an interrupted run") from None
+    if not isinstance(state, dict):
+        raise TuningError(f"{path}: not a checkpoint this command wrote: expected a JSON object")
     for key, want in {"format": CHECKPOINT_FORMAT, **expect}.items():
         if state.get(key) != want:
             if key == "config":

@@ -137,9 +137,15 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     if resume:
         state = read_checkpoint(ckpt, {"loop": loop_name, "controller": controller, "optimizer": optimizer,
                                        "seed": seed, "config": cfg.text}, cfg.source)
-        opt = OPTIMIZER_CLASSES[optimizer].from_state(state["optimizer_state"])
-        history = state["history"]
-        wall_before = float(state["wall_time"])
+        try:
+            opt = OPTIMIZER_CLASSES[optimizer].from_state(state["optimizer_state"])
+            history = state["history"]
+            wall_before = float(state["wall_time"])
+            if not all(isinstance(history.get(k), list) for k in ("cycle", "evaluations", "best_cost", "best_point")):
+                raise KeyError("history")
+        except (KeyError, IndexError, TypeError, ValueError, AttributeError) as exc:
+            raise TuningError(f"{ckpt}: a checkpoint of this run but its {exc!s} is missing or malformed: expected "
+                              "a checkpoint this command wrote (delete it to start again)") from None
     else:
         opt = OPTIMIZER_CLASSES[optimizer].create(space.dim, space.default_point, seed, cfg)
 
