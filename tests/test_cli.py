@@ -259,3 +259,22 @@ def test_print_configs_for_a_robot(capsys):
     assert capsys.readouterr().out == MISSION_CONFIG
     assert main(["montecarlo", "--print-config", "--robot", QUAD]) == 0 and "[montecarlo]" in capsys.readouterr().out
     assert main(["tune", "--print-config", "--robot", QUAD]) == 0 and "[abc]" in capsys.readouterr().out
+
+
+def test_an_error_never_shares_a_progress_bars_line(monkeypatch, capsys):
+    """A user error raised while a bar is drawn is printed on a line of its own."""
+    import uar_pin.cli as cli
+    from tqdm import tqdm
+    from uar_pin.core.errors import UarError
+
+    def failing(args):
+        bar = tqdm(total=10, desc="trials")
+        bar.update(3)
+        raise UarError("trials.jsonl:2: not a JSON object: expected one trial per line")
+
+    monkeypatch.setattr(cli, "_mission", failing)
+    monkeypatch.setitem(cli._OUTPUTS, "mission", ())
+    assert cli.main(["mission"]) == 1
+    err = capsys.readouterr().err
+    line = [x for x in err.replace("\r", "\n").split("\n") if "uar: error" in x]
+    assert line == ["uar: error: trials.jsonl:2: not a JSON object: expected one trial per line"], err

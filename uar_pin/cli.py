@@ -60,6 +60,14 @@ _COUNT = _number(int, 0, "an integer >= 0")
 _POSITIVE_S = _number(float, None, "a finite time > 0 s")
 
 
+def _close_progress_bars() -> None:
+    """End any progress bar's line, so that a message never shares it (tqdm only if a command loaded it)."""
+    tqdm = sys.modules.get("tqdm")
+    if tqdm is not None:
+        for bar in list(getattr(tqdm.tqdm, "_instances", ())):
+            bar.close()
+
+
 def _load_robot(args, **kwargs):
     """The robot of ``--robot`` (a robot file), or the paper's; imported here so that parsing stays light."""
     from .robot.model import load_robot
@@ -404,12 +412,14 @@ def main(argv: list[str] | None = None) -> int:
         _check_outputs(args)
         return args.func(args)
     except UarError as exc:             # the user's to fix; anything else is a bug and keeps its traceback
+        _close_progress_bars()
         print(f"uar: error: {exc}", file=sys.stderr)
         return 1
     except BrokenPipeError:  # `uar model | head`: the reader left, which is not an error
         sys.stdout = open(os.devnull, "w")
         return 0
     except KeyboardInterrupt:
+        _close_progress_bars()
         where = f" (the best gains so far are in {args.out}/gains.toml)" if args.command == "tune" and args.out else ""
         print(f"uar: interrupted{where}", file=sys.stderr)
         return 130
