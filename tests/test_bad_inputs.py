@@ -158,6 +158,211 @@ for cmd in (["simulate", "s.toml", "--out", "o"], ["mission"], [*TUNE], [*MC], [
     case(f"{cmd[0]} robot file missing", [*cmd, "--robot", "nope.toml"], S, 1, "nope.toml", "robot file")
 
 
+
+# ---- scenario files (uar simulate): sections, keys, types, NaN/inf, ranges, events after the end ---------
+def scenario_case(name, text, *words, extra=None):
+    case(f"scenario: {name}", ["simulate", "s.toml", "--out", "o"], {"s.toml": text, **(extra or {})}, 1,
+         "s.toml: ", *words)
+
+
+SHORT = sub(SCENARIO, "duration = 10.0", "duration = 2.0")
+scenario_case("unknown section", SCENARIO + "\n[simulation]\ndt = 0.001\n", "simulation")
+scenario_case("unknown key", sub(SCENARIO, "dt = 0.001", "dtt = 0.001"), "dtt")
+scenario_case("top-level key", "dt = 0.001\n" + SCENARIO, "dt")
+scenario_case("section as a value", "sim = 3\n", "sim")
+scenario_case("dt text", sub(SCENARIO, "dt = 0.001", 'dt = "fast"'), "sim.dt")
+scenario_case("dt nan", sub(SCENARIO, "dt = 0.001", "dt = nan"), "sim.dt = nan")
+scenario_case("dt negative", sub(SCENARIO, "dt = 0.001", "dt = -0.001"), "sim.dt = -0.001")
+scenario_case("duration inf", sub(SCENARIO, "duration = 10.0", "duration = inf"), "sim.duration = inf")
+scenario_case("duration negative", sub(SCENARIO, "duration = 10.0", "duration = -1.0"), "sim.duration")
+scenario_case("duration too long for memory", sub(SCENARIO, "duration = 10.0", "duration = 1e9"), "memory")
+scenario_case("seed float", sub(SCENARIO, "seed = 0 ", "seed = 1.5 "), "sim.seed = 1.5")
+scenario_case("seed negative", sub(SCENARIO, "seed = 0 ", "seed = -3 "), "sim.seed = -3")
+scenario_case("controller kind", sub(SCENARIO, 'kind = "ladrc"', 'kind = "mpc"'), "controller.kind", "mpc")
+scenario_case("position_hold", sub(SCENARIO, 'position_hold = "xyz"', 'position_hold = "xy"'),
+              "controller.position_hold")
+scenario_case("gains missing", sub(SCENARIO, 'gains = ""', 'gains = "g.toml"'), "g.toml")
+scenario_case("gains bad", sub(SCENARIO, 'gains = ""', 'gains = "g.toml"'), "g.toml", "wc = -1",
+              extra={"g.toml": 'kind = "ladrc"\n[x]\nwc = -1.0\n'})
+scenario_case("robot file missing", sub(SCENARIO, 'file = ""', 'file = "r.toml"'), "r.toml")
+scenario_case("initial unknown channel", sub(SCENARIO, "# z = 1.0", "q = 1.0"), "initial", "q")
+scenario_case("initial nan", sub(SCENARIO, "# z = 1.0", "z = nan"), "initial.z = nan")
+scenario_case("initial text", sub(SCENARIO, "# z = 1.0", 'z = "high"'), "initial.z")
+scenario_case("mass scale 0", sub(SCENARIO, "mass_scale = 1.0", "mass_scale = 0.0"), "vehicle.mass_scale = 0")
+scenario_case("inertia scale negative", sub(SCENARIO, "inertia_scale = 1.0", "inertia_scale = -1.0"),
+              "vehicle.inertia_scale")
+scenario_case("payload mass negative", sub(SCENARIO, "mass = 0.0 ", "mass = -0.1 "), "payload.mass = -0.1")
+scenario_case("release before grasp", sub(sub(SCENARIO, "grasp_time = inf", "grasp_time = 5.0"),
+                                          "release_time = inf", "release_time = 2.0"), "release_time")
+scenario_case("grasp after the end", sub(sub(SHORT, "mass = 0.0 ", "mass = 0.3 "), "grasp_time = inf",
+                                         "grasp_time = 5.0"), "payload.grasp_time = 5", "end of the run")
+scenario_case("input variance negative", sub(SCENARIO, "input_variance = 0.0 ", "input_variance = -1.0 "),
+              "noise.input_variance")
+scenario_case("measurement std nan", sub(SCENARIO, "measurement_std = 0.0", "measurement_std = nan"),
+              "noise.measurement_std = nan")
+scenario_case("arm variance inf", sub(SCENARIO, "arm_input_variance = 0.0", "arm_input_variance = inf"),
+              "noise.arm_input_variance = inf")
+scenario_case("wind two numbers", sub(SCENARIO, "force = [0.0, 0.0, 0.0]", "force = [0.0, 0.0]"), "wind.force")
+scenario_case("wind inf", sub(SCENARIO, "force = [0.0, 0.0, 0.0]", "force = [0.0, 0.0, inf]"), "wind.force")
+STEP = '\n[[reference.steps]]\nchannel = "{c}"\ntime = {t}\nvalue = {v}\n'
+scenario_case("step channel", SCENARIO + STEP.format(c="w", t=1.0, v=0.2), "reference.steps[0].channel", "w")
+scenario_case("step after the end", SHORT + STEP.format(c="roll", t=5.0, v=0.2), "reference.steps[0].time = 5",
+              "end of the run")
+scenario_case("step value nan", SCENARIO + STEP.format(c="roll", t=1.0, v="nan"), "reference.steps[0].value = nan")
+scenario_case("step time negative", SCENARIO + STEP.format(c="roll", t=-1.0, v=0.2), "reference.steps[0].time")
+scenario_case("step without value", SCENARIO + '\n[[reference.steps]]\nchannel = "roll"\ntime = 1.0\n',
+              "reference.steps[0]", "value")
+scenario_case("step unknown key", SCENARIO + STEP.format(c="roll", t=1.0, v=0.2) + "ramp = 1.0\n", "ramp")
+WAYPOINT = "\n[[reference.waypoints]]\ntime = {t}\nduration = {d}\nx = {x}\n"
+scenario_case("waypoint after the end", SHORT + WAYPOINT.format(t=3.0, d=1.0, x=1.0),
+              "reference.waypoints (the move at 3 s).time = 3.0", "end of the run")
+scenario_case("waypoint duration negative", SCENARIO + WAYPOINT.format(t=1.0, d=-1.0, x=1.0),
+              "reference.waypoints[0].duration")
+scenario_case("waypoint x inf", SCENARIO + WAYPOINT.format(t=1.0, d=1.0, x="inf"), "reference.waypoints[0].x")
+scenario_case("waypoint roll", SCENARIO + WAYPOINT.format(t=1.0, d=1.0, x=1.0) + "roll = 0.1\n",
+              "reference.waypoints[0]", "roll")
+JOINTS = "\n[[reference.joints]]\ntime = {t}\neps1_deg = {e}\neps2_deg = 0.0\n"
+scenario_case("joint knot after the end", SHORT + JOINTS.format(t=5.0, e=0.0), "reference.joints (the knot at 5 s).time = 5.0",
+              "end of the run")
+scenario_case("joint knot inf", SCENARIO + JOINTS.format(t=1.0, e="inf"), "reference.joints[0].eps1_deg = inf")
+scenario_case("joint knot unknown joint", SCENARIO + "\n[[reference.joints]]\ntime = 1.0\nelbow_deg = 3.0\n",
+              "reference.joints[0]", "elbow_deg")
+DISTURBANCE = '\n[[disturbance.steps]]\nchannel = "roll"\ntime = {t}\nvalue = 0.5\nduration = {d}\n'
+scenario_case("disturbance duration negative", SCENARIO + DISTURBANCE.format(t=1.0, d=-1.0),
+              "disturbance.steps[0].duration")
+scenario_case("disturbance after the end", SHORT + DISTURBANCE.format(t=5.0, d=1.0), "disturbance.steps[0].time = 5",
+              "end of the run")
+GUST = "\n[[wind.gusts]]\ntime = {t}\nduration = 1.0\nforce = {f}\n"
+scenario_case("gust force nan", SCENARIO + GUST.format(t=1.0, f="[nan, 0.0, 0.0]"), "wind.gusts[0].force")
+scenario_case("gust after the end", SHORT + GUST.format(t=5.0, f="[1.0, 0.0, 0.0]"), "wind.gusts (the gust at 5 s).time = 5.0",
+              "end of the run")
+scenario_case("tracking factor negative", sub(SCENARIO, "tracking_factor = 1.5", "tracking_factor = -1.5"),
+              "failure.tracking_factor")
+scenario_case("saturation limit above 1", sub(SCENARIO, "saturation_limit = 0.9", "saturation_limit = 2.0"),
+              "failure.saturation_limit = 2")
+scenario_case("saturation window 0", sub(SCENARIO, "saturation_window = 1.0", "saturation_window = 0.0"),
+              "failure.saturation_window = 0")
+scenario_case("unknown failure key", SCENARIO + "tilt_limit = 1.0\n", "tilt_limit")
+
+# ---- mission files (uar mission --config): a scenario with a [mission] section ---------------------------
+MISSION = ('[sim]\nduration = 10.0\n[mission]\nbottle = [2.0, 0.0, 0.8]\ngrasp_tolerance = 0.05\n'
+           'drop_center = [2.0, 2.0]\ndrop_radius = 0.3\nground_height = 0.3\nlanding_tolerance = 0.05\n'
+           'landing_speed = 0.1\nmax_tilt_deg = 30.0\n')
+
+
+def mission_case(name, text, *words):
+    case(f"mission: {name}", ["mission", "--config", "m.toml"], {"m.toml": text}, 1, "m.toml: ", *words)
+
+
+mission_case("unknown key", sub(MISSION, "drop_radius", "drop_raduis"), "drop_raduis")
+mission_case("grasp tolerance negative", sub(MISSION, "grasp_tolerance = 0.05", "grasp_tolerance = -0.05"),
+             "mission.grasp_tolerance")
+mission_case("drop radius nan", sub(MISSION, "drop_radius = 0.3", "drop_radius = nan"), "mission.drop_radius = nan")
+mission_case("bottle two numbers", sub(MISSION, "[2.0, 0.0, 0.8]", "[2.0, 0.0]"), "mission.bottle")
+mission_case("drop center text", sub(MISSION, "[2.0, 2.0]", '"there"'), "mission.drop_center")
+mission_case("max tilt inf", sub(MISSION, "max_tilt_deg = 30.0", "max_tilt_deg = inf"), "mission.max_tilt_deg = inf")
+mission_case("waypoint after the end", MISSION + WAYPOINT.format(t=12.0, d=1.0, x=1.0),
+             "reference.waypoints (the move at 12 s).time = 12.0",
+             "end of the run")
+mission_case("grasp after the end", MISSION + "[payload]\nmass = 0.3\ngrasp_time = 20.0\n", "payload.grasp_time = 20",
+             "end of the run")
+mission_case("dt nan", sub(MISSION, "duration = 10.0", "duration = 10.0\ndt = nan"), "sim.dt = nan")
+
+# ---- tuning configs (uar tune --config) ------------------------------------------------------------------
+def tuning_case(name, text, *words, loop="attitude"):
+    case(f"tuning config: {name}", ["tune", "--loop", loop, "--out", "o", "--config", "t.toml"], {"t.toml": text},
+         1, "t.toml: ", *words)
+
+
+tuning_case("unknown section", "[yaw]\nc1 = 1.0\n", "yaw")
+tuning_case("unknown key", "[cost]\nbandd = 0.02\n", "bandd")
+tuning_case("band 0", "[cost]\nband = 0.0\n", "cost.band = 0")
+tuning_case("band nan", "[cost]\nband = nan\n", "cost.band = nan")
+tuning_case("food sources 0", "[abc]\nfood_sources = 0\n", "abc.food_sources = 0")
+tuning_case("food sources float", "[abc]\nfood_sources = 2.5\n", "abc.food_sources = 2.5")
+tuning_case("start from defaults text", '[abc]\nstart_from_defaults = "yes"\n', "abc.start_from_defaults")
+tuning_case("sigma negative", "[cmaes]\nsigma = -0.25\n", "cmaes.sigma = -0.25")
+tuning_case("population negative", "[cmaes]\npopulation = -4\n", "cmaes.population = -4")
+tuning_case("weight negative", "[attitude]\nc1 = -1.0\n", "attitude.c1 = -1", "expected a weight >= 0")
+tuning_case("weight inf", "[attitude]\nc2 = inf\n", "attitude.c2 = inf")
+tuning_case("channel not of the loop", '[attitude]\nchannels = ["x"]\n', "attitude.channels")
+tuning_case("duration inf", "[attitude]\nduration = inf\n", "attitude.duration = inf")
+tuning_case("step after the end", TUNING.replace("time = 3.25", "time = 6.0"), "attitude.steps[2].time = 6")
+tuning_case("step channel of another loop", '[[attitude.steps]]\nchannel = "x"\ntime = 1.0\nvalue = 1.0\n',
+            "attitude.steps[0].channel")
+tuning_case("box reversed", "[attitude]\nladrc = { wc = [3.0, 0.3], wo_ratio = [2.0, 30.0], b0 = [0.5, 2.0] }\n",
+            "attitude.ladrc.wc")
+tuning_case("box from 0", "[attitude]\npid = { kp = [0.0, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }\n",
+            "attitude.pid.kp")
+tuning_case("box unknown gain", "[attitude]\nladrc = { wc = [0.3, 3.0], kp = [1.0, 2.0] }\n", "attitude.ladrc", "kp")
+tuning_case("noise seed negative", "[position]\nnoise_seed = -1\n", "position.noise_seed = -1", loop="position")
+tuning_case("position hold", '[arm]\nposition_hold = "q"\n', "arm.position_hold", loop="arm")
+tuning_case("measurement std nan", "[arm]\nmeasurement_std = nan\n", "arm.measurement_std = nan", loop="arm")
+
+# ---- Monte-Carlo configs (uar montecarlo --config) -------------------------------------------------------
+def mc_case(name, text, *words):
+    case(f"Monte-Carlo config: {name}", [*MC, "--config", "mc.toml"], {"mc.toml": text}, 1, "mc.toml: ", *words)
+
+
+mc_case("no section", "", "[montecarlo]")
+mc_case("unknown section", MC_CONFIG + "[campaign]\nseed = 1\n", "campaign")
+mc_case("unknown key", "[montecarlo]\ntrials = 20\n", "trials")
+mc_case("mass scale 0", "[montecarlo]\nmass_scale = [0.0, 0.0]\n", "montecarlo.mass_scale")
+mc_case("mass scale reversed", "[montecarlo]\nmass_scale = [1.1, 0.9]\n", "montecarlo.mass_scale")
+mc_case("mass scale inf", "[montecarlo]\nmass_scale = [0.9, inf]\n", "montecarlo.mass_scale")
+mc_case("inertia scale text", '[montecarlo]\ninertia_scale = "wide"\n', "montecarlo.inertia_scale")
+mc_case("inertia scale three", "[montecarlo]\ninertia_scale = [0.8, 1.0, 1.25]\n", "montecarlo.inertia_scale")
+mc_case("payload negative", "[montecarlo]\npayload_mass = [-0.1, 0.3]\n", "montecarlo.payload_mass")
+mc_case("gusts negative", "[montecarlo]\ngusts = -1\n", "montecarlo.gusts = -1")
+mc_case("gusts float", "[montecarlo]\ngusts = 2.5\n", "montecarlo.gusts = 2.5")
+mc_case("gust force inf", "[montecarlo]\ngust_force = inf\n", "montecarlo.gust_force = inf")
+mc_case("gust force negative", "[montecarlo]\ngust_force = -3.0\n", "montecarlo.gust_force = -3")
+mc_case("gust duration 0", "[montecarlo]\ngust_duration = [0.0, 2.0]\n", "montecarlo.gust_duration")
+mc_case("batch 0", "[montecarlo]\nbatch = 0\n", "montecarlo.batch = 0")
+mc_case("seed negative", "[montecarlo]\nseed = -1\n", "montecarlo.seed = -1")
+mc_case("mission number", "[montecarlo]\nmission = 3\n", "montecarlo.mission = 3")
+case("Monte-Carlo config: mission missing", [*MC, "--config", "mc.toml"],
+     {"mc.toml": '[montecarlo]\nmission = "m.toml"\n'}, 1, "m.toml")
+case("Monte-Carlo config: mission bad", [*MC, "--config", "mc.toml"],
+     {"mc.toml": '[montecarlo]\nmission = "m.toml"\n', "m.toml": sub(MISSION, "drop_radius = 0.3", "drop_radius = -1")},
+     1, "m.toml: ", "mission.drop_radius")
+
+# ---- gains files (uar codegen --embedded --gains; uar simulate's controller.gains) ----------------------
+def gains_case(name, text, *words, kind="ladrc"):
+    case(f"gains: {name}", [*EMB, "--kind", kind, "--gains", "g.toml"], {"g.toml": text}, 1, "g.toml: ", *words)
+
+
+gains_case("no kind", "[x]\nwc = 2.5\n", "kind")
+gains_case("unknown kind", 'kind = "mpc"\n', "mpc")
+gains_case("unknown channel", 'kind = "ladrc"\n[w]\nwc = 2.5\n', "w")
+gains_case("key of the other kind", 'kind = "ladrc"\n[x]\nkp = 2.5\n', "[x]", "kp")
+gains_case("wc negative", 'kind = "ladrc"\n[x]\nwc = -2.5\n', "[x] wc = -2.5")
+gains_case("wo nan", 'kind = "ladrc"\n[yaw]\nwo = nan\n', "[yaw] wo = nan")
+gains_case("b0 text", 'kind = "ladrc"\n[z]\nb0 = "big"\n', "[z] b0")
+gains_case("channel not a table", 'kind = "ladrc"\nx = 3.0\n', "x")
+gains_case("pid tf inf", 'kind = "pid"\n[roll]\ntf = inf\n', "[roll] tf = inf", kind="pid")
+gains_case("pid kd 0", 'kind = "pid"\n[pitch]\nkd = 0.0\n', "[pitch] kd = 0", kind="pid")
+
+# ---- vehicle parameter files (uar model --params) --------------------------------------------------------
+def params_case(name, text, *words):
+    case(f"parameters: {name}", ["model", "--params", "p.toml"], {"p.toml": text}, 1, "p.toml: ", *words)
+
+
+params_case("body mass negative", sub(PARAMS, "mass = 3.64", "mass = -3.64"), "body.mass = -3.64")
+params_case("body mass nan", sub(PARAMS, "mass = 3.64", "mass = nan"), "body.mass = nan")
+params_case("inertia two numbers", sub(PARAMS, "inertia = [7.2e-2, 6.9e-2, 1.1e-2]", "inertia = [7.2e-2, 6.9e-2]"),
+            "body.inertia")
+params_case("unknown key", sub(PARAMS, "mass = 3.64", "mass = 3.64\ncolour = 1"), "colour")
+params_case("unknown section", PARAMS + "\n[camera]\nmass = 0.1\n", "camera")
+params_case("missing key", sub(PARAMS, "mass = 3.64", ""), "body", "mass")
+params_case("gravity inf", sub(PARAMS, "gravity = 9.81", "gravity = inf"), "gravity = inf")
+params_case("thrust max below min", sub(PARAMS, "thrust_max = 15.0", "thrust_max = -1.0"), "rotors.thrust_max")
+params_case("spin of 2", sub(PARAMS, "spin = [1, -1, 1, -1, 1, -1]", "spin = [1, -1, 1, -1, 1, 2]"), "rotors.spin")
+params_case("joint limits reversed", sub(PARAMS, "upper_deg = 10.0", "upper_deg = -70.0"), "arm.link1")
+params_case("motor lag negative", sub(PARAMS, "motor_time_constant = 0.03", "motor_time_constant = -0.03"),
+            "rotors.motor_time_constant = -0.03")
+
+
 # ---- the check every row gets ---------------------------------------------------------------------------
 def _tree(root: Path) -> set[str]:
     return {str(p.relative_to(root)) for p in root.rglob("*")}
