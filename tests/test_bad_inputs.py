@@ -363,6 +363,141 @@ params_case("motor lag negative", sub(PARAMS, "motor_time_constant = 0.03", "mot
             "rotors.motor_time_constant = -0.03")
 
 
+
+# ---- robot files (uar model --robot; every command reads them the same way) -----------------------------
+def robot_file_case(name, toml, *words):
+    robot_case(f"robot file: {name}", toml, 1, "r.toml: ", *words)
+
+
+Q = QUAD_TOML
+robot_file_case("no [robot]", drop(Q, r"\[robot\].*?(?=\n\[rotors\])"), "[robot]")
+robot_file_case("unknown section", Q + "\n[motors]\nkv = 900\n", "motors")
+robot_file_case("unknown key", sub(Q, 'hub = "base_link"', 'hubb = "base_link"'), "hubb")
+robot_case("robot file: urdf missing", sub(Q, 'urdf = "quad_arm1.urdf"', 'urdf = "nope.urdf"'), 1, "nope.urdf",
+           "cannot read the URDF")
+robot_file_case("urdf a number", sub(Q, 'urdf = "quad_arm1.urdf"', "urdf = 3"), "robot.urdf = 3")
+robot_file_case("hub not a link", sub(Q, 'hub = "base_link"', 'hub = "chassis"'), "robot.hub", "chassis")
+robot_file_case("hub on the arm", sub(Q, 'hub = "base_link"', 'hub = "arm_link"'), "robot.hub", "arm_link")
+robot_file_case("end effector not a frame", sub(Q, 'end_effector = "ee"', 'end_effector = "hand"'),
+                "robot.end_effector", "hand")
+robot_file_case("end effector not on the arm", sub(Q, 'end_effector = "ee"', 'end_effector = "prop_rear_left"'),
+                "robot.end_effector", "prop_rear_left")
+robot_file_case("payload frame not a frame", sub(Q, 'payload_frame = "ee"', 'payload_frame = "claw"'),
+                "robot.payload_frame", "claw")
+robot_file_case("gravity negative", sub(Q, "gravity = 9.81", "gravity = -9.81"), "robot.gravity = -9.81")
+robot_file_case("gravity nan", sub(Q, "gravity = 9.81", "gravity = nan"), "robot.gravity = nan")
+robot_file_case("rotor frame missing", sub(Q, '"prop_rear_right"', '"prop_rear_middle"'), "rotors.frames",
+                "prop_rear_middle")
+robot_file_case("rotor frame twice", sub(Q, '"prop_rear_right"', '"prop_rear_left"'), "rotors.frames",
+                "prop_rear_left")
+robot_file_case("rotor frames and prefix", sub(Q, "spin = ", 'prefix = "prop"\nspin = '), "rotors", "prefix")
+robot_file_case("rotor prefix matches nothing", drop(Q, r"frames = \[[^\]]*\]").replace(
+    "spin = ", 'prefix = "rotor"\nspin = ', 1), "rotors.prefix", "rotor")
+robot_file_case("no rotors", drop(Q, r"frames = \[[^\]]*\]"), "rotors")
+robot_file_case("spins fewer than rotors", sub(Q, "spin = [1, -1, 1, -1]", "spin = [1, -1, 1]"), "rotors.spin")
+robot_file_case("spin of 2", sub(Q, "spin = [1, -1, 1, -1]", "spin = [1, -1, 1, 2]"), "rotors.spin")
+robot_file_case("spin text", sub(Q, "spin = [1, -1, 1, -1]", 'spin = "alternate"'), "rotors.spin")
+robot_file_case("thrust max below min", sub(Q, "thrust_max = 7.4", "thrust_max = -1.0"), "thrust_max")
+robot_file_case("thrust max list too short", sub(Q, "thrust_max = 7.4", "thrust_max = [7.4, 7.4]"),
+                "rotors.thrust_max")
+robot_file_case("thrust min negative", sub(Q, "thrust_min = 0.0", "thrust_min = -1.0"), "rotors.thrust_min = -1")
+robot_file_case("drag ratio nan", sub(Q, "drag_to_thrust = 0.0135", "drag_to_thrust = nan"), "rotors.drag_to_thrust")
+robot_file_case("motor lag negative", sub(Q, "motor_time_constant = 0.025", "motor_time_constant = -0.025"),
+                "rotors.motor_time_constant")
+robot_file_case("thrust coefficient text", sub(Q, "thrust_coefficient = 1.1e-5", 'thrust_coefficient = "k"'),
+                "rotors.thrust_coefficient")
+robot_file_case("thrust max inf", sub(Q, "thrust_max = 7.4", "thrust_max = inf"), "rotors.thrust_max")
+POSE = "[[rotors.pose]]\nposition = {p}\naxis = {a}\n"
+POSES = "".join(POSE.format(p=f"[{x}, {y}, 0.03]", a="[0.0, 0.0, 1.0]")
+                for x, y in ((0.14, 0.14), (-0.14, 0.14), (-0.14, -0.14), (0.14, -0.14)))
+POSED = drop(Q, r"frames = \[[^\]]*\]") + "\n" + POSES
+robot_file_case("pose axis zero", POSED.replace("axis = [0.0, 0.0, 1.0]", "axis = [0.0, 0.0, 0.0]", 1),
+                "rotors.pose[0].axis")
+robot_file_case("pose position two numbers", POSED.replace("position = [0.14, 0.14, 0.03]", "position = [0.14, 0.14]"),
+                "rotors.pose[0].position")
+robot_file_case("pose and frames", Q + "\n" + POSES, "rotors")
+robot_file_case("arm joint missing", sub(Q, 'joints = ["shoulder_pitch"]', 'joints = ["elbow"]'), "arm.joints", "elbow")
+robot_file_case("arm joint fixed", sub(Q, 'joints = ["shoulder_pitch"]', 'joints = ["gripper_mount"]'), "arm.joints",
+                "gripper_mount")
+robot_file_case("arm names too many", sub(Q, 'names = ["shoulder"]', 'names = ["shoulder", "elbow"]'), "arm.names")
+robot_file_case("arm name of a vehicle channel", sub(Q, 'names = ["shoulder"]', 'names = ["yaw"]'), "arm.names",
+                "yaw")
+robot_file_case("limit stiffness negative", sub(Q, "limit_stiffness = 20.0", "limit_stiffness = -20.0"),
+                "arm.limit_stiffness = -20")
+robot_file_case("override unknown joint", Q + "\n[arm.override.elbow]\nlower = -1.0\n", "arm.override", "elbow")
+robot_file_case("override reversed", Q + "\n[arm.override.shoulder_pitch]\nlower = 1.0\nupper = -1.0\n",
+                "arm.override.shoulder_pitch")
+robot_file_case("override effort nan", Q + "\n[arm.override.shoulder_pitch]\neffort = nan\n",
+                "arm.override.shoulder_pitch.effort = nan")
+robot_file_case("override unknown key", Q + "\n[arm.override.shoulder_pitch]\nstiffness = 1.0\n", "stiffness")
+
+# ---- URDFs (through quad_arm1's robot file, and the paper's robot's URDF argument) ----------------------
+U = QUAD_URDF
+GRIPPER = '<mass value="0.08"/>'
+urdf_case("urdf: mass nan", sub(U, GRIPPER, '<mass value="nan"/>'), 1, "quad_arm1.urdf: ", "gripper", "nan")
+urdf_case("urdf: mass inf", sub(U, GRIPPER, '<mass value="inf"/>'), 1, "quad_arm1.urdf: ", "gripper", "inf")
+urdf_case("urdf: mass negative", sub(U, GRIPPER, '<mass value="-0.08"/>'), 1, "quad_arm1.urdf: ", "gripper",
+          "-0.08")
+urdf_case("urdf: mass text", sub(U, GRIPPER, '<mass value="heavy"/>'), 1, "quad_arm1.urdf: ", "gripper", "heavy")
+ZERO = 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"'
+MASSLESS = sub(sub(sub(sub(U, '<mass value="0.22"/>', '<mass value="0"/>'), GRIPPER, '<mass value="0"/>'),
+                   'ixx="0.001064" ixy="0" ixz="0" iyy="0.001064" iyz="0" izz="1.584e-05"', ZERO),
+               'ixx="1.667e-05" ixy="0" ixz="0" iyy="3e-05" iyz="0" izz="3.467e-05"', ZERO)
+urdf_case("urdf: massless arm (singular mass matrix)", MASSLESS, 1, "r.toml: ", "mass matrix", "eigenvalue 0",
+          "shoulder")
+urdf_case("urdf: inertial origin nan", sub(U, '<origin xyz="0 0 -0.015" rpy="0 0 0"/>\n      <mass',
+                                           '<origin xyz="0 nan -0.015" rpy="0 0 0"/>\n      <mass'),
+          1, "quad_arm1.urdf: ", "gripper", "nan")
+urdf_case("urdf: inertial rpy inf", sub(U, '<origin xyz="0 0 -0.015" rpy="0 0 0"/>\n      <mass',
+                                        '<origin xyz="0 0 -0.015" rpy="inf 0 0"/>\n      <mass'),
+          1, "quad_arm1.urdf: ", "gripper", "inf")
+urdf_case("urdf: inertia not positive definite", sub(U, 'ixx="1.667e-05" ixy="0"', 'ixx="1.667e-05" ixy="0.1"'),
+          1, "quad_arm1.urdf: ", "gripper", "positive-definite")
+urdf_case("urdf: inertia nan", sub(U, 'izz="3.467e-05"', 'izz="nan"'), 1, "quad_arm1.urdf: ", "gripper", "nan")
+urdf_case("urdf: inertia negative", sub(U, 'izz="3.467e-05"', 'izz="-3.467e-05"'), 1, "quad_arm1.urdf: ", "gripper")
+urdf_case("urdf: child link missing", sub(U, '<child link="gripper"/>', '<child link="grip"/>'),
+          1, "quad_arm1.urdf: ", "grip")
+urdf_case("urdf: limits reversed", sub(U, 'lower="-0.5" upper="1.8"', 'lower="1.8" upper="-0.5"'),
+          1, "quad_arm1.urdf: ", "shoulder_pitch", "lower")
+urdf_case("urdf: joint origin nan", sub(U, '<origin xyz="0 0 -0.05" rpy="0 0 0"/>', '<origin xyz="0 0 nan" rpy="0 0 0"/>'),
+          1, "quad_arm1.urdf: ", "shoulder_pitch", "nan")
+urdf_case("urdf: joint axis zero", sub(U, '<axis xyz="0 -1 0"/>', '<axis xyz="0 0 0"/>'),
+          1, "quad_arm1.urdf: ", "shoulder_pitch", "axis")
+urdf_case("urdf: effort negative", sub(U, 'effort="3"', 'effort="-3"'), 1, "quad_arm1.urdf: ", "effort")
+urdf_case("urdf: not a robot", "<sdf version='1.6'/>", 1, "quad_arm1.urdf: ", "<robot>")
+urdf_case("urdf: rotor frame dropped", drop(U, r'  <joint name="prop_rear_right_mount".*?</joint>\n'),
+          1, "prop_rear_right")
+PAPER_MASS = re.search(r'<mass value="[^"]+"/>', UAR_URDF).group(0)
+for label, value in (("nan", "nan"), ("negative", "-1.0"), ("inf", "inf")):
+    case(f"paper urdf: mass {label}", ["model", "u.urdf"], {"u.urdf": sub(UAR_URDF, PAPER_MASS, f'<mass value="{value}"/>')},
+         1, "u.urdf: ", "base_link", value)
+case("paper urdf: robot file's urdf used by simulate", ["simulate", "s.toml", "--out", "o", "--robot", "r.toml"],
+     {**S, "r.toml": QUAD_TOML, "quad_arm1.urdf": sub(U, GRIPPER, '<mass value="-0.08"/>')}, 1, "quad_arm1.urdf: ",
+     "gripper")
+case("robot file through codegen", ["codegen", "--embedded", "--out", "o", "--robot", "r.toml"],
+     {"r.toml": sub(Q, "spin = [1, -1, 1, -1]", "spin = [1, -1, 1]"), "quad_arm1.urdf": U}, 1, "r.toml: ", "rotors.spin")
+case("robot file through tune", [*TUNE, "--robot", "r.toml"],
+     {"r.toml": sub(Q, 'hub = "base_link"', 'hub = "chassis"'), "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.hub")
+case("robot file through montecarlo", [*MC, "--robot", "r.toml"],
+     {"r.toml": sub(Q, "gravity = 9.81", "gravity = nan"), "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.gravity")
+case("robot file through bench", ["bench", "--robot", "r.toml"],
+     {"r.toml": sub(Q, "thrust_max = 7.4", "thrust_max = inf"), "quad_arm1.urdf": U}, 1, "r.toml: ", "thrust_max")
+case("robot file through mission", ["mission", "--robot", "r.toml"],
+     {"r.toml": sub(Q, 'end_effector = "ee"', 'end_effector = "hand"'), "quad_arm1.urdf": U}, 1, "r.toml: ",
+     "robot.end_effector")
+case("scenario's robot file bad", ["simulate", "s.toml", "--out", "o"],
+     {"s.toml": sub(SCENARIO, 'file = ""', 'file = "r.toml"'), "r.toml": sub(Q, "gravity = 9.81", "gravity = 0.0"),
+      "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.gravity = 0")
+
+# ---- files read back: tuning checkpoints and Monte-Carlo trials (--resume) -------------------------------
+RESUME_TUNE = [*TUNE, "--resume", "--budget", "40", "--no-progress"]
+for label, content in (("binary", NOT_UTF8), ("truncated", '{"loop": "attitude", "evalu'), ("a list", "[1, 2, 3]\n")):
+    case(f"tuning checkpoint: {label}", RESUME_TUNE, {"o/checkpoint.json": content}, 1, "o/checkpoint.json: ",
+         "not a checkpoint this command wrote")
+case("tuning checkpoint: wrong shape", RESUME_TUNE, {"o/checkpoint.json": '{"loop": "attitude"}\n'}, 1,
+     "o/checkpoint.json: ", "format = None", "expected 'uar-pin tuning checkpoint 1'")
+
+
 # ---- the check every row gets ---------------------------------------------------------------------------
 def _tree(root: Path) -> set[str]:
     return {str(p.relative_to(root)) for p in root.rglob("*")}

@@ -151,6 +151,11 @@ def validate_urdf(text: str, source: str, *, require_uar: bool = True) -> UrdfSu
             if m is None:
                 raise ModelError(f"{source}: {where}<inertial>: no <mass>: expected <mass value=\"kg\"/>")
             mass = _attr_float(m, "value", source, f"{where}<mass>")
+            origin = inertial.find("origin")     # urdfdom drops an inertial it cannot parse, and says "ok"
+            if origin is not None:
+                for attr in ("xyz", "rpy"):
+                    if origin.get(attr) is not None:
+                        _floats(origin.get(attr), 3, source, f"{where}<inertial><origin>", attr)
             if mass < 0.0:
                 raise ModelError(f"{source}: {where}<mass value=\"{m.get('value')}\">: expected a mass >= 0 kg")
             i = inertial.find("inertia")
@@ -567,7 +572,7 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
     if model.frames[hub].parentJoint != first - 1:
         raise ModelError(f"{where}: robot.hub = {spec.hub!r}: expected the URDF's root link or a link fixed to it "
                          f"(it moves with joint {model.names[model.frames[hub].parentJoint]!r})")
-    _frame(model, spec.end_effector, "robot.end_effector", where)
+    end_effector = _frame(model, spec.end_effector, "robot.end_effector", where)
     payload = _frame(model, spec.payload_frame, "robot.payload_frame", where)
     names, geometry = _read_rotor_geometry(model, spec, where)
     rotors = RotorSet.build(names, geometry, spec.rotor_values("drag_to_thrust", len(names)),
@@ -579,9 +584,11 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
         raise ModelError(f"{where}: rotors.motor_time_constant = {lag.tolist()}: expected every rotor with a lag "
                          "(> 0 s) or none (0)")
     joint_names, channel_names, ids = _arm_joints(model, spec, first, where)
-    if ids and model.frames[payload].parentJoint not in ids:
-        raise ModelError(f"{where}: robot.payload_frame = {spec.payload_frame!r}: expected a frame on the arm "
-                         f"(it is on {model.names[model.frames[payload].parentJoint]!r})")
+    for key, frame, name in (("end_effector", end_effector, spec.end_effector),
+                             ("payload_frame", payload, spec.payload_frame)):
+        if ids and model.frames[frame].parentJoint not in ids:
+            raise ModelError(f"{where}: robot.{key} = {name!r}: expected a frame on the arm "
+                             f"(it is on {model.names[model.frames[frame].parentJoint]!r})")
     # the arm's limits as the URDF states them (Pinocchio read them into the model), unless overridden
     iq = [model.joints[i].idx_q for i in ids]
     iv = [model.joints[i].idx_v for i in ids]
