@@ -1,9 +1,23 @@
 """The ``uar`` command.
 
-Every failure the user can cause (a bad file, a bad value: a
-:class:`~uar_pin.core.errors.UarError`) ends in one line on stderr,
-``uar: error: ...``, and exit status 1 -- never a traceback. Any other
-exception is a bug in uar-pin and shows as one, with its traceback.
+Exit status, one rule for every command:
+
+====  =====================================================================
+0     success
+1     user error: a bad file, value or output location (a
+      :class:`~uar_pin.core.errors.UarError`), one line on stderr,
+      ``uar: error: FILE: key = value: expected ...``, before any work
+2     usage error: argparse's usage line and one line naming the missing or
+      bad option (``uar CMD: error: argument --dt: ...``)
+3     ``uar mission``: a success criterion failed; ``uar simulate``: the run
+      lost control (one line naming the time, the channel and the reason)
+130   interrupted (Ctrl-C): resumable state is kept, one line on stderr
+====  =====================================================================
+
+Messages go to stderr, on a line of their own (a progress bar's line is ended
+first), never with a traceback. Any other exception is a bug in uar-pin and
+shows as one, with its traceback. ``tests/test_bad_inputs.py`` holds this
+rule to a table of bad inputs across every command and file format.
 """
 
 from __future__ import annotations
