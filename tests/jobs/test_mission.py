@@ -296,3 +296,11 @@ def test_resume_files_are_checked_and_another_config_is_refused(tmp_path):
     with pytest.raises(McError, match=r"montecarlo.seed = 0 in the campaign being resumed, 7 now"):
         run_campaign(2, out, kinds=("ladrc",), config=cfg, resume=True, progress=False)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before     # nothing rewritten
+
+
+def test_resume_without_a_campaign_is_an_error(tmp_path):
+    from uar_pin.jobs.montecarlo import McError, run_campaign
+
+    with pytest.raises(McError, match=r"trials.jsonl: no campaign to resume \(run without --resume first\)"):
+        run_campaign(2, tmp_path / "none", kinds=("ladrc",), resume=True, progress=False)
+    assert not (tmp_path / "none").exists()
