@@ -304,3 +304,25 @@ def test_ctrl_c_exits_130_and_leaves_resumable_state(command, configs, tmp_path)
 def teardown_module(module):
     for name, c in COUNTS.items():
         print(f"\n{name}: {c}")
+
+
+# ---- a line cut by a kill ------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("cut", ["before its newline", "mid-line"])
+def test_a_trial_appended_after_a_cut_line_starts_a_line_of_its_own(cut, tmp_path):
+    """A kill may cut ``trials.jsonl``'s last line anywhere; the resumed campaign re-runs that trial and
+    the file stays one whole trial per line (before the fix the next trial was appended to the cut line,
+    and the campaign could never be read again; SIGKILL rarely cuts a line -- one trial is one write -- so
+    the cut is made here by hand)."""
+    from uar_pin.jobs.montecarlo import _read, run_campaign
+
+    out = tmp_path / "mc"
+    whole = run_campaign(2, out, kinds=("ladrc",), progress=False)
+    log = out / "trials.jsonl"
+    data = log.read_bytes()
+    log.write_bytes(data[:-1] if cut == "before its newline" else data[:len(data) - 40])
+    assert len(_read(log)) == 1                                          # the cut trial is dropped ...
+    again = run_campaign(2, out, kinds=("ladrc",), resume=True, progress=False)
+    assert sorted(log.read_text().splitlines()) == sorted(data.decode().splitlines())
+    assert [r["trial"] for r in _read(log)] == [0, 1]                    # ... and run again, once
+    assert _without(again, "wall_time_s") == _without(whole, "wall_time_s")

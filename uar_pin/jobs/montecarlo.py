@@ -196,7 +196,8 @@ CAMPAIGN_KEYS = ("mission", "seed", "mass_scale", "inertia_scale", "payload_mass
 
 def _read(path: Path) -> list[dict]:
     """The trials recorded in ``path`` (``trials.jsonl``), each line checked; a last line cut short by an
-    interruption (no newline, not JSON) is dropped, and that trial runs again."""
+    interruption (no newline) is dropped, and that trial runs again (:func:`_drop_cut_line` removes it from the
+    file before more trials are appended)."""
     if not path.exists():
         return []
     try:
@@ -208,11 +209,11 @@ def _read(path: Path) -> list[dict]:
     for n, line in enumerate(lines, start=1):
         if not line.strip():
             continue
+        if n == len(lines):                   # the last line, without its newline: cut by an interruption
+            continue
         try:
             row = json.loads(line)
         except json.JSONDecodeError:
-            if n == len(lines):               # the last line, without its newline: cut by an interruption
-                continue
             raise McError(f"{path}:{n}: not a JSON object: expected one trial per line") from None
         if not isinstance(row, dict):
             raise McError(f"{path}:{n}: {line[:40]!r}: expected a JSON object (one trial)")
@@ -225,6 +226,17 @@ def _read(path: Path) -> list[dict]:
                           "and x, y, z RMSE numbers")
         rows.append(row)
     return rows
+
+
+def _drop_cut_line(path: Path) -> None:
+    """Cut ``path`` back to its last newline: a line a kill cut short (which :func:`_read` dropped) must not have
+    the next trial appended to it, which would make one line of two and the file unreadable."""
+    if not path.exists():
+        return
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with path.open("r+b") as fh:
+            fh.truncate(data.rfind(b"\n") + 1)
 
 
 def _check_campaign(out: Path, cfg: dict, resume: bool) -> None:
@@ -342,6 +354,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         raise McError(f"{log} exists: expected --resume to continue that campaign, or another --out")
     done = {(r["controller"], r["trial"]) for r in _read(log)}
     _check_campaign(out, cfg, resume)
+    _drop_cut_line(log)                                # after every check: a refused resume changes nothing
     todo = [(kind, i) for kind in kinds for i in range(trials) if (kind, i) not in done]
     batches = []
     for kind in kinds:
