@@ -82,8 +82,8 @@ def _stamp(path: Path):
         return None
 
 
-def _run_and_kill(argv, out: Path, log: Path, rule: str, rng, work_s: float, watched: Path) -> tuple[int, bool]:
-    """Run ``argv`` and SIGKILL it by ``rule``; returns (exit status, whether a write was under way)."""
+def _run_and_kill(argv, out: Path, log: Path, rule: str, rng, work_s: float, watched: Path) -> tuple[int, list]:
+    """Run ``argv`` and SIGKILL it by ``rule``; returns (exit status, the temporaries of writes under way)."""
     proc = _start(argv, log)
     extra = float(rng.uniform(0.0, 0.02))
     delay = float(rng.uniform(0.0, work_s))
@@ -119,10 +119,10 @@ def _run_and_kill(argv, out: Path, log: Path, rule: str, rng, work_s: float, wat
         else:
             time.sleep(0.001)
     if proc.poll() is not None:       # it finished before the rule fired
-        return proc.wait(), False
+        return proc.wait(), []
     proc.send_signal(signal.SIGKILL)
     rc = proc.wait()
-    return rc, bool(_temporaries(out))
+    return rc, _temporaries(out)
 
 
 def _check_files(out: Path) -> None:
@@ -146,7 +146,7 @@ def _check_files(out: Path) -> None:
 def _kill_and_resume(name: str, argv_fresh, argv_resume, out: Path, watched: Path, work_s: float, rng,
                      tmp_path: Path) -> dict:
     counts = {"kills": 0, "resumes": 0, "fresh_restarts": 0, "during_write": 0, "finished_before_kill": 0,
-              "rules": {"random": 0, "change": 0, "tmp": 0}}
+              "writes_cut": {}, "rules": {"random": 0, "change": 0, "tmp": 0}}
     rules = ("random", "change", "tmp")
     run = 0
     while counts["kills"] < KILLS[name]:
@@ -159,11 +159,17 @@ def _kill_and_resume(name: str, argv_fresh, argv_resume, out: Path, watched: Pat
         if rc == -signal.SIGKILL:
             counts["kills"] += 1
             counts["rules"][rule] += 1
-            counts["during_write"] += writing
+            counts["during_write"] += bool(writing)
+            for name_ in writing:
+                counts["writes_cut"][name_] = counts["writes_cut"].get(name_, 0) + 1
         else:
             assert rc == 0, (tmp_path / f"{name}-{run - 1}.log").read_text()
             counts["finished_before_kill"] += 1
         _check_files(out)
+    if (out / "checkpoint.json").exists():
+        counts["done_before_final_run"] = json.loads((out / "checkpoint.json").read_text())["history"]["evaluations"][-1]
+    elif (out / "trials.jsonl").exists():
+        counts["done_before_final_run"] = (out / "trials.jsonl").read_text().count("\n")
     log = tmp_path / f"{name}-final.log"
     proc = _start(argv_resume, log)
     assert proc.wait(timeout=120) == 0, log.read_text()

@@ -403,14 +403,46 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+_SIGINT = {"received": False}
+
+
+def _on_sigint(signum, frame):
+    """Python's own Ctrl-C (KeyboardInterrupt), remembered: a library that turns the KeyboardInterrupt into
+    another exception (CasADi's array conversion makes it a TypeError) must not make Ctrl-C a traceback."""
+    _SIGINT["received"] = True
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``uar`` console script; returns the exit status."""
     start = time.perf_counter()
     args = _parser().parse_args(argv)   # before any heavy import: --help and argument errors answer at once
     args.start = start
+    import signal
+    import threading
+
+    previous = signal.getsignal(signal.SIGINT)
+    ours = threading.current_thread() is threading.main_thread() and previous is signal.default_int_handler
+    if ours:
+        signal.signal(signal.SIGINT, _on_sigint)
     try:
-        _check_outputs(args)
-        return args.func(args)
+        return _main(args)
+    finally:
+        if ours:
+            signal.signal(signal.SIGINT, previous)
+            _SIGINT["received"] = False
+
+
+def _main(args) -> int:
+    """Run the command of ``args``; every ending (error, Ctrl-C, closed pipe) as its exit status."""
+    try:
+        try:
+            _check_outputs(args)
+            return args.func(args)
+        except Exception:
+            if _SIGINT["received"]:     # Ctrl-C, whatever a library made of it
+                raise KeyboardInterrupt from None
+            raise
     except UarError as exc:             # the user's to fix; anything else is a bug and keeps its traceback
         _close_progress_bars()
         print(f"uar: error: {exc}", file=sys.stderr)
