@@ -298,9 +298,9 @@ def test_resume_files_are_checked_and_another_config_is_refused(tmp_path):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before     # nothing rewritten
 
 
-def test_resume_without_a_campaign_is_an_error(tmp_path):
-    from uar_pin.jobs.montecarlo import McError, run_campaign
+def test_resume_with_nothing_recorded_starts_the_campaign(tmp_path):
+    """A campaign killed before its first trial is continued by --resume: nothing recorded, so it starts."""
+    from uar_pin.jobs.montecarlo import run_campaign
 
-    with pytest.raises(McError, match=r"trials.jsonl: no campaign to resume \(run without --resume first\)"):
-        run_campaign(2, tmp_path / "none", kinds=("ladrc",), resume=True, progress=False)
-    assert not (tmp_path / "none").exists()
+    summary = run_campaign(1, tmp_path / "fresh", kinds=("ladrc",), resume=True, progress=False)
+    assert summary["ladrc"]["trials"] == 1

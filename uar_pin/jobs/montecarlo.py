@@ -349,9 +349,8 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     client = _connect(scheduler) if scheduler else None    # an unreachable scheduler fails here, before any output
     out = Path(out)
     log = out / "trials.jsonl"
-    if resume and not log.exists():            # as tune --resume without a checkpoint
-        raise McError(f"{log}: no campaign to resume (run without --resume first)")
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)     # --resume with nothing recorded yet starts the campaign (a kill
+                                               # before its first trial leaves nothing to continue from)
     if log.exists() and not resume:
         raise McError(f"{log} exists: expected --resume to continue that campaign, or another --out")
     done = {(r["controller"], r["trial"]) for r in _read(log)}
