@@ -269,7 +269,8 @@ def _montecarlo(args) -> int:
         return 0
     kinds = KIND_NAMES if args.controller == "both" else (args.controller,)
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
-                           scheduler=args.scheduler, workers=args.workers, robot=args.robot)
+                           scheduler=args.scheduler, workers=args.workers, robot=args.robot,
+                           scheduler_timeout=args.scheduler_timeout)
     for kind in kinds:
         s = summary[kind]
         print(f"{kind}: {s['successes']}/{s['trials']} successful = {100 * s['success_rate']:.1f} % "
@@ -411,6 +412,8 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--resume", action="store_true", help="continue the campaign already in --out")
     mc.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches (default: all cores)")
     mc.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler to run on")
+    mc.add_argument("--scheduler-timeout", type=_POSITIVE_S, default=None,
+                    help="seconds the scheduler may take to answer before it is an error (default 10)")
     mc.add_argument("--print-config", action="store_true", help="print the default Monte-Carlo config")
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
     mc.set_defaults(func=_montecarlo)

@@ -261,9 +261,9 @@ def test_monte_carlo_scales_of_zero_and_an_unreachable_scheduler_are_one_line(tm
         load_mc_config(cfg)
     cfg.write_text("[montecarlo]\npayload_mass = [0.0, 0.0]\n")
     assert load_mc_config(cfg)["payload_mass"] == [0.0, 0.0]     # no bottle is a campaign one may run
-    monkeypatch.setattr(montecarlo, "SCHEDULER_TIMEOUT", 1.0)
     with pytest.raises(McError, match=r"^--scheduler = 'tcp://127.0.0.1:9': no Dask scheduler answered within 1 s"):
-        montecarlo.run_campaign(1, tmp_path / "mc", kinds=("ladrc",), scheduler="tcp://127.0.0.1:9", progress=False)
+        montecarlo.run_campaign(1, tmp_path / "mc", kinds=("ladrc",), scheduler="tcp://127.0.0.1:9", progress=False,
+                                scheduler_timeout=1.0)
     assert not (tmp_path / "mc").exists()                   # nothing written for a campaign that did not start
 
 

@@ -99,14 +99,16 @@ def load_mc_config(path: str | Path | None = None) -> dict:
     return out
 
 
-def _connect(scheduler: str):
-    """A Dask client of ``scheduler``, or one line within :data:`SCHEDULER_TIMEOUT` when none answers."""
+def _connect(scheduler: str, timeout: float | None = None):
+    """A Dask client of ``scheduler``, or one line within ``timeout`` s (:data:`SCHEDULER_TIMEOUT`) when none
+    answers."""
     from distributed import Client
 
+    timeout = SCHEDULER_TIMEOUT if timeout is None else float(timeout)
     try:
-        return Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+        return Client(scheduler, timeout=timeout)
     except (OSError, TimeoutError) as exc:
-        raise McError(f"--scheduler = {scheduler!r}: no Dask scheduler answered within {SCHEDULER_TIMEOUT:g} s "
+        raise McError(f"--scheduler = {scheduler!r}: no Dask scheduler answered within {timeout:g} s "
                       f"({type(exc).__name__}): expected the address of a running scheduler") from None
 
 
@@ -278,7 +280,7 @@ def _summary(rows: list[dict], kinds) -> dict:
 
 def _plot(rows, kinds, path: Path) -> None:
     """``distributions.png``: RMSE and maximum-error histograms (cm); no pyplot, no backend switch."""
-    from ..scenario.figures import new_figure
+    from ..scenario.figures import new_figure, save_figure
 
     fig = new_figure(figsize=(11, 6))
     axes = fig.subplots(2, 3)
@@ -294,7 +296,7 @@ def _plot(rows, kinds, path: Path) -> None:
             ax.legend(fontsize=8)
     fig.suptitle("Monte-Carlo: tracking error distributions over the mission")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def _robot_file(robot) -> str:
@@ -311,7 +313,7 @@ def _robot_file(robot) -> str:
 
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
-                 progress: bool = True, robot=None) -> dict:
+                 progress: bool = True, robot=None, scheduler_timeout: float | None = None) -> dict:
     """Run (or resume) a campaign of ``trials`` per controller; return the summary.
 
     Parameters
@@ -329,6 +331,8 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         error (nothing is overwritten).
     scheduler : str, optional
         Address of a Dask distributed scheduler to run the batches on.
+    scheduler_timeout : float, optional
+        s: how long the scheduler may take to answer (default :data:`SCHEDULER_TIMEOUT`, 10 s).
     workers : int, optional
         Threads for the local batches (default: all cores).
     progress : bool
@@ -346,7 +350,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     cfg["robot"] = _robot_file(robot)
     robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
     mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None)
-    client = _connect(scheduler) if scheduler else None    # an unreachable scheduler fails here, before any output
+    client = _connect(scheduler, scheduler_timeout) if scheduler else None   # fails here, before any output
     out = Path(out)
     log = out / "trials.jsonl"
     out.mkdir(parents=True, exist_ok=True)     # --resume with nothing recorded yet starts the campaign (a kill

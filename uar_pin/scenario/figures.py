@@ -16,7 +16,7 @@ from ..control.kinds import controller_kind
 from .metrics import tracked_reference
 from ..sim.plant import Q_INDEX
 
-__all__ = ["new_figure", "scenario_figures", "mission_figures", "replay_gif"]
+__all__ = ["new_figure", "save_figure", "scenario_figures", "mission_figures", "replay_gif"]
 
 POS, ATT = Q_INDEX["position"], Q_INDEX["attitude"]
 
@@ -30,6 +30,21 @@ def new_figure(**kwargs):
     fig = Figure(**kwargs)
     FigureCanvasAgg(fig)
     return fig
+
+def save_figure(fig, path, dpi: int = 110) -> Path:
+    """Write ``fig`` to ``path`` (PNG) whole or not at all: a temporary file beside it, then a rename."""
+    import os
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    try:
+        fig.savefig(tmp, dpi=dpi)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
 
 _UNITS = {"x": "m", "y": "m", "z": "m"}
 
@@ -69,7 +84,7 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
     a2.grid(alpha=0.3)
     fig.suptitle(f"{title}: actuators (saturated {100 * result.saturation_fraction:.1f} % of attitude updates)")
     fig.tight_layout()
-    fig.savefig(out / "actuators.png", dpi=110)
+    save_figure(fig, out / "actuators.png")
     paths.append(out / "actuators.png")
     state = controller_kind(result.loop.kind).disturbance_state
     if state is not None:
@@ -86,7 +101,7 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
             ax.set_xlabel("t [s]")
         fig.suptitle(f"{title}: LESO disturbance estimates z3 (channel accel. units: m/s^2, rad/s^2)")
         fig.tight_layout()
-        fig.savefig(out / "observer.png", dpi=110)
+        save_figure(fig, out / "observer.png")
         paths.append(out / "observer.png")
     return paths
 
@@ -104,7 +119,7 @@ def _series(t, ys, labels, ylabel, title, path, refs=None):
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     return path
 
 
@@ -153,7 +168,7 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
             ax.grid(alpha=0.3)
     fig.suptitle(f"{title}: joints (Fig. 17)")
     fig.tight_layout()
-    fig.savefig(out / "joints.png", dpi=110)
+    save_figure(fig, out / "joints.png")
     paths.append(out / "joints.png")
 
     m = scn.mission
@@ -172,7 +187,7 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
     ax.legend(fontsize=8)
     ax.set_title(f"{title}: 3D path")
     fig.tight_layout()
-    fig.savefig(out / "path3d.png", dpi=110)
+    save_figure(fig, out / "path3d.png")
     paths.append(out / "path3d.png")
     if gif:
         paths.append(replay_gif(robot, t, q, ee, m, out / "replay.gif", title))
@@ -211,5 +226,14 @@ def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60
         ax.set_title(f"{title}  t = {t[i]:.1f} s")
 
     anim = FuncAnimation(fig, draw, frames=frames)
-    anim.save(path, writer=PillowWriter(fps=8))
+    import os
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")      # whole or not at all, as save_figure
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=8))
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return Path(path)

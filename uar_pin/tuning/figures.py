@@ -11,7 +11,7 @@ import math
 from pathlib import Path
 
 from ..control.kinds import controller_kind
-from ..scenario.figures import new_figure
+from ..scenario.figures import new_figure, save_figure
 from ..scenario.metrics import tracked_reference
 from .cost import TuningProblem
 from .result import TuningResult
@@ -39,7 +39,7 @@ def tuning_figures(result: TuningResult, out) -> list[Path]:
     ax.set_title(f"Convergence: {title}", fontsize=10)
     fig.tight_layout()
     paths.append(out / "convergence.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1])
 
     per = result.best_values_per_cycle()
     keys = controller_kind(result.controller).tuned_gains
@@ -58,7 +58,7 @@ def tuning_figures(result: TuningResult, out) -> list[Path]:
     fig.suptitle(f"Best gains per cycle (dashed: default): {title}", fontsize=10)
     fig.tight_layout()
     paths.append(out / "parameters.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1])
 
     paths.append(step_response_figure(problem, {"default": problem.defaults, "tuned": result.gains},
                                       out / "responses.png", title))
@@ -89,5 +89,5 @@ def step_response_figure(problem: TuningProblem, gain_sets: dict, path, title: s
     fig.suptitle(f"Step responses: {title}", fontsize=10)
     fig.tight_layout()
     if own and path is not None:
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path)
     return Path(path) if path is not None else fig
