@@ -302,3 +302,15 @@ def test_a_corrupt_checkpoint_is_one_line(tmp_path, small_config):
             run_tuning("attitude", out=out, resume=True, **kw)
         assert str(err.value).startswith(str(ckpt)) and "\n" not in str(err.value), (what, str(err.value))
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before, what
+
+
+def test_resuming_with_another_config_names_the_difference(tmp_path, small_config):
+    from uar_pin.tuning.config import TuningError, parse_config
+
+    kw = dict(budget=72, seed=1, progress=False, plots=False)
+    run_tuning("attitude", out=tmp_path / "run", max_cycles=1, config=small_config, **kw)
+    other = parse_config(small_config.text.replace("[cost]", "[cost]\n# another run", 1)
+                         if "[cost]" in small_config.text else small_config.text + "\n# another run\n", "other.toml")
+    with pytest.raises(TuningError, match=r"made with another tuning config than other.toml \(line \d+: .* then, "
+                                          r".* now\)"):
+        run_tuning("attitude", out=tmp_path / "run", resume=True, config=other, **kw)

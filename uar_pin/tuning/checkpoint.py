@@ -103,7 +103,12 @@ def read_checkpoint(path: Path | None, expect: dict, config_source: str) -> dict
     for key, want in {"format": CHECKPOINT_FORMAT, **expect}.items():
         if state.get(key) != want:
             if key == "config":
-                raise TuningError(f"{path}: made with another tuning config than {config_source}: expected the "
-                                  f"same config to resume")
+                theirs = str(state.get(key) or "").splitlines()
+                mine = str(want).splitlines()
+                n = next((i for i, (x, y) in enumerate(zip(theirs, mine)) if x != y), min(len(theirs), len(mine)))
+                was = theirs[n].strip() if n < len(theirs) else "(end of file)"
+                now = mine[n].strip() if n < len(mine) else "(end of file)"
+                raise TuningError(f"{path}: made with another tuning config than {config_source} (line {n + 1}: "
+                                  f"{was!r} then, {now!r} now): expected the same config to resume")
             raise TuningError(f"{path}: {key} = {state.get(key)!r}: expected {want!r} to resume this run")
     return state
