@@ -48,9 +48,8 @@ COUNTS: dict[str, dict] = {}                # measured numbers, printed at the e
 
 
 def _env() -> dict:
-    env = dict(os.environ)
-    assert "PYTHONPATH" in env and "UAR_PIN_CACHE" in env, "run with PYTHONPATH and UAR_PIN_CACHE set"
-    return env
+    """The test's own environment: the subprocesses run the same interpreter, package and compile cache."""
+    return dict(os.environ)
 
 
 def _start(argv: list[str], log: Path, **kw) -> subprocess.Popen:
