@@ -70,6 +70,7 @@ from ..scenario.run import run_scenario, write_outputs
 from ..dynamics.twin import frame_functions
 from ..sim.plant import Q_INDEX
 from ..core.files import write_atomic
+from ..robot.model import LOOPS as PAPER_LOOPS
 
 __all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses", "bottle_position",
            "end_effector_positions", "evaluate_mission", "run_mission", "CRITERIA"]
@@ -206,7 +207,7 @@ def _is_paper(robot) -> bool:
 
 def _table4_fits(robot) -> bool:
     """An arm with the paper's channels whose limits hold Table 4's poses: Table 4's knots apply to it."""
-    if robot.joints.coordinates != ("eps1", "eps2"):
+    if robot.joints.coordinates != PAPER_LOOPS["arm"]:      # the paper's arm channels (uar_pin.robot.model)
         return False
     poses = np.radians([TABLE4_GRASP_DEG, (0.0, -30.0)])
     return bool(np.all((poses >= robot.joints.lower) & (poses <= robot.joints.upper)))
