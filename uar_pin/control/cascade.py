@@ -57,7 +57,7 @@ import numpy as np
 
 from .allocation import Allocator, allocator
 from ..dynamics.kinematics import body_rate_matrix, body_rate_matrix_inverse
-from ..dynamics.twin import gravity_torque
+from ..dynamics.twin import Model, crba, gravity_torque
 from ..core.ops import clip
 from .gains import CHANNELS, LOOPS, CascadeGains, GainsError
 from .kinds import N_DER, N_GAIN, N_OBS, controller_kind
@@ -198,13 +198,19 @@ class Cascade:
         I_B = np.linalg.inv(W0).T @ M0[ATT][:, ATT] @ np.linalg.inv(W0)
         D = 1.0 / np.diag(M0[ATT][:, ATT])
         b0_nominal = 1.0 / np.diag(M0)        # for the PID's acceleration feed-forward
-        # the arm's joints decoupled the same way through the arm's nominal inertia, tau = M_arm (D_arm u), when
-        # its joints are coupled at hover (a chain of links usually is; the paper's two joints are not: M_arm is
-        # diagonal there and the torque is the channel's input itself)
+        # the arm's joints decoupled the same way through the arm's nominal inertia at the measured configuration,
+        # tau = M_arm(eps) (D_arm u): the joint-space inertia of a chain changes as it folds and unfolds (a
+        # turret's by orders of magnitude between hanging and stretched out), so each joint's channel sees its
+        # b0 = D_arm wherever the arm is. The hub's pose does not enter M_arm.
         M_arm = M0[np.ix_(ARM, ARM)] if ARM else np.zeros((0, 0))
-        off = M_arm - np.diag(np.diag(M_arm))
-        decouple_arm = bool(ARM) and float(np.abs(off).max()) > 1e-12 * float(np.abs(np.diag(M_arm)).max())
         D_arm = 1.0 / np.diag(M_arm) if ARM else np.zeros(0)
+        decouple_arm = bool(ARM)
+        arm_model = Model(robot.model) if ARM else None
+
+        def arm_inertia(eps):
+            """M_arm at joint angles ``eps`` (hub at rest at the origin), a CasADi expression."""
+            q = ca.vertcat(ca.SX.zeros(robot.model.nq - len(ARM), 1), eps)
+            return crba(arm_model, arm_model.createData(), q)[6:, 6:]
 
         # ---- parameters and initial state ----------------------------------------------
         G = ca.SX.sym("gains", NC, N_GAIN)
@@ -223,10 +229,10 @@ class Cascade:
         for i in ATT + ARM:            # gravity's torques about the hub (zero for a CoM under the hub) and the joints
             hover_u[i] = gravity[i]
         if decouple_arm:               # the channel inputs whose decoupled torques hold the arm against gravity
-            held = np.linalg.inv(M_arm) / D_arm[:, None]
             g_arm = ca.vertcat(*[gravity[i] for i in ARM])
+            held = ca.solve(arm_inertia(y0[ARM[0]:ARM[-1] + 1]), g_arm) / ca.DM(D_arm)
             for k, i in enumerate(ARM):
-                hover_u[i] = ca.mtimes(ca.DM(held[k:k + 1, :]), g_arm)
+                hover_u[i] = held[k]
         obs = []
         for i in range(NC):
             obs += kind.initial(y0[i], hover_u[i], gains[:, i])   # at rest, holding hover_u
@@ -307,16 +313,16 @@ class Cascade:
                 for k, i in enumerate(ARM):
                     new_obs[i], new_cmd[i] = channel(i, r[i], u_app[i], r_dot[i], r_ddot[i])
                 wanted = [new_cmd[i] for i in ARM]
-                if decouple_arm:           # tau = M_arm D u, then limited; the applied input mapped back the same way
-                    wanted = ca.vertsplit(ca.mtimes(ca.DM(M_arm), ca.DM(D_arm) * ca.vertcat(*wanted)))
+                if decouple_arm:           # tau = M_arm(eps) D u, then limited; the applied input mapped back the same way
+                    M_eps = arm_inertia(y[ARM[0]:ARM[-1] + 1])
+                    wanted = ca.vertsplit(ca.mtimes(M_eps, ca.DM(D_arm) * ca.vertcat(*wanted)))
                 for k, i in enumerate(ARM):
                     tau = clip(wanted[k], -effort[k], effort[k])
                     arm_tau.append(tau)
                     arm_sat = ca.logic_or(arm_sat, ca.fabs(wanted[k]) > effort[k])
                 applied_arm = arm_tau
                 if decouple_arm:
-                    applied_arm = ca.vertsplit(ca.mtimes(ca.DM(np.linalg.inv(M_arm)), ca.vertcat(*arm_tau))
-                                               / ca.DM(D_arm))
+                    applied_arm = ca.vertsplit(ca.solve(M_eps, ca.vertcat(*arm_tau)) / ca.DM(D_arm))
                 for k, i in enumerate(ARM):
                     new_app[i] = applied_arm[k]
                 hold = ca.vertcat(f_cmd, *arm_tau)

@@ -74,8 +74,9 @@ class NominalModel:
         Per-rotor thrust that holds the weight, N: the least-norm thrusts whose collective thrust is the
         weight and whose torques vanish (equal shares on a flat, symmetric layout).
     b0 : dict
-        Per channel, the input-to-acceleration gain of Eq. 24 (1/kg or 1/(kg m^2)): ``1 / M_jj`` on the hub's
-        channels, the diagonal of the arm block's inverse on the joints (:func:`_b0`).
+        Per channel, the input-to-acceleration gain of Eq. 24 (1/kg or 1/(kg m^2)): ``1 / M_jj`` (:func:`_b0`).
+    euler_model : pinocchio.Model
+        The Euler-root model it was taken from (:meth:`mass_matrix` at other poses and payloads).
     """
 
     M: np.ndarray = field(repr=False)
@@ -83,6 +84,21 @@ class NominalModel:
     weight: float
     hover_thrust: np.ndarray
     b0: dict
+    euler_model: pin.Model | None = field(default=None, repr=False, compare=False)
+
+    def mass_matrix(self, joints, payload_mass: float = 0.0, payload_frame: str | None = None) -> np.ndarray:
+        """M (nv, nv) on the Euler root with the hub level at the origin, the arm at ``joints`` (rad) and an
+        extra point mass ``payload_mass`` (kg) held at ``payload_frame``."""
+        from .model import payload_inertia
+
+        model = pin.Model(self.euler_model)
+        if payload_mass > 0.0:
+            joint, inertia = payload_inertia(model, payload_frame, payload_mass)
+            model.inertias[joint] = model.inertias[joint] + inertia
+        q = pin.neutral(model)
+        q[6:] = np.asarray(joints, dtype=float)
+        M = pin.crba(model, model.createData(), q)
+        return np.triu(M) + np.triu(M, 1).T
 
 
 def nominal_model(euler_model: pin.Model, channels, weight: float, rotors, source: str = "") -> NominalModel:
@@ -144,17 +160,12 @@ def nominal_model(euler_model: pin.Model, channels, weight: float, rotors, sourc
         raise ModelError(f"{source}: rotor {rotors.names[k]} must make {hover[k]:.3f} N to hover (weight "
                          f"{weight:.2f} N): expected within its limits [{lo[k]:g}, {hi[k]:g}] N")
     return NominalModel(M=M, gravity_torque=G, weight=float(weight), hover_thrust=hover,
-                        b0=_b0(M, channels))
+                        b0=_b0(M, channels), euler_model=euler_model)
 
 
 def _b0(M: np.ndarray, channels) -> dict:
-    """``b0`` per channel (Eq. 24): ``1/M_jj`` on the hub's six; on the arm's joints the diagonal of the inverse of
-    the arm's block of M -- a joint's acceleration per unit torque with the hub held (its loops hold it) and
-    the other joints free to react, which a chain of links coupled to each other needs (on the paper's arm,
-    whose joints are uncoupled at hover, the two are equal)."""
-    arm = list(range(6, len(channels)))
-    out = {c: float(1.0 / M[i, i]) for i, c in enumerate(channels[:6])}
-    if arm:
-        inv = np.linalg.inv(M[np.ix_(arm, arm)])
-        out.update({channels[i]: float(inv[k, k]) for k, i in enumerate(arm)})
-    return out
+    """``b0`` per channel (Eq. 24): ``1/M_jj``, the acceleration a unit input on coordinate ``j`` makes with the
+    others held. The cascade makes it exact on the attitude and arm channels: it turns the accelerations the
+    channels ask for (``b0 u``) into torques through the nominal inertia of hub and arm together
+    (:mod:`uar_pin.control.cascade`), so each of those channels sees ``b0`` whatever its coupling to the others."""
+    return {c: float(1.0 / M[i, i]) for i, c in enumerate(channels)}
