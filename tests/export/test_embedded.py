@@ -367,7 +367,10 @@ def test_host_float_within_the_derived_bound(emb, kind):
         ERRORS[f"embedded {kind} host float {g}: C vs Python"] = e
         assert e <= b["bound"], (f"{kind} float {g}: relative error {e:.3e} above the derived bound {b['bound']:.3e} "
                                  f"(uncorrelated ensemble {b['uncorrelated_min']:.2e}..{b['uncorrelated_max']:.2e})")
-        assert e >= 0.1 * b["uncorrelated_min"], f"{kind} float {g}: error {e:.1e}: is this build really float?"
+        # a float build is off the double reference by at least one float ulp somewhere (the double build: by
+        # exactly 0, test_host_double_equals_the_python_controller); the ensemble's minimum is no lower bound --
+        # well-damped loops average rounding out (PID thrust: 1.1e-5 measured against an ensemble minimum of 4e-4)
+        assert e >= np.finfo(np.float32).eps, f"{kind} float {g}: error {e:.1e}: is this build really float?"
     mismatch = int(np.sum(((status & STATUS_BITS["SATURATED"]) > 0) != (s["reference"][:, 0] > 0.5)))
     REPORT[f"host-{kind}-float"] = {
         "max_rel_error": errs, "bound": {g: model[g]["bound"] for g in GROUPS}, "model": model,

@@ -162,15 +162,9 @@ def test_campaign_worker_count_goes_with_the_call(tmp_path):
 from conftest import REPO  # noqa: E402
 
 EXAMPLES = ("quad_arm1", "hex_tilt_arm2", "cad_arm", "x8_arm3")
-# measured with today's default LADRC gains (uar_pin.control.gains): the 0.3 kg bottle on hex_tilt_arm2's arm
-# tilts it past 30 deg after the grasp (it succeeds without the bottle, and with PID); x8_arm3 saturates for most
-# of the flight even with its arm held still and no bottle (the default gains, not the mission). When the gains
-# are fixed this test fails: take the robot out of this dict.
-KNOWN_LADRC_FAILURES = {"hex_tilt_arm2": "attitude > 30 deg after the grasp",
-                        "x8_arm3": "saturated most of the flight, climbs or falls",
-                        # grasp, release, landing and tilt pass; the lost-control rule (scenario.health) catches
-                        # yaw 0.351 rad off its reference at the grasp (bound 0.35 rad)
-                        "cad_arm": "in_control: yaw tracking error past its bound at the grasp"}
+# every example robot flies the mission with its default LADRC gains (uar_pin.control.gains: bandwidths from its
+# authority and motor lag, b0 spanning the empty and the loaded robot); a robot that cannot goes in this dict
+KNOWN_LADRC_FAILURES: dict[str, str] = {}
 WALL: dict[str, float] = {}
 
 

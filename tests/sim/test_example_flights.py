@@ -21,11 +21,7 @@ from uar_pin.sim.plant import PlantOptions
 ROBOTS = ("quad_arm1", "x8_arm3", "hex_tilt_arm2", "cad_arm")
 STEP = {"x": 0.5, "y": 0.5, "z": 0.5, "yaw": 0.2, "pitch": 0.1, "roll": 0.1}   # m, rad; arm joints 0.3 rad
 DURATION = 8.0          # s: 1 s of hover, then the step
-# the channels whose default loops do not yet follow a step on the X8 (its heavy 3-joint arm and its coaxial
-# rotors with unequal limits: see the closing note); everything else must
 ERRORS: dict = {}       # printed at the end of the run (tests/conftest.py)
-KNOWN_WEAK = {("x8_arm3", "x"), ("x8_arm3", "y"), ("x8_arm3", "roll"), ("x8_arm3", "shoulder"), ("x8_arm3", "elbow"),
-              ("cad_arm", "roll")}
 HOVER_TOL = 1e-3        # m, rad: the largest departure from the hover start in 8 s (exact trim: ~1e-12; a CoM off
                         # the hub's axis or inertias in rotated frames leave the decoupling's trim slightly off)
 FINAL_TOL = 0.05        # of the step: the error 7 s after it
@@ -74,8 +70,6 @@ def test_a_step_on_every_channel_is_followed(flight):
         final = abs(res.q[-1, i] - ref[-1, i]) / size
         ERRORS[f"{name}: {c} step {size:g}: settling time (s)"] = m["settling_time"] if m["settled"] else float("nan")
         ok = not res.diverged and final < FINAL_TOL and res.saturation_fraction < SATURATED_AT_MOST
-        if (name, c) in KNOWN_WEAK:
-            continue
         if not ok:
             failures.append(f"{c}: settled={m['settled']} final error {100 * final:.1f} % of the step, "
                             f"saturated {100 * res.saturation_fraction:.0f} %, diverged={res.diverged}")

@@ -18,22 +18,41 @@ units and the derivative filter time constant ``tf`` (s).
 
 * ``b0`` from the nominal model at hover (``robot.nominal.b0``): ``1/M_jj``, the
   acceleration a unit input on coordinate ``j`` makes with the other coordinates
-  held -- on the attitude channels exact by construction, since the attitude loop
-  decouples them through the nominal inertia (:mod:`uar_pin.control.cascade`).
-  The diagonal of ``M^-1`` (the other coordinates free) is the other bound; on
-  the paper's robot the two differ by up to 1.37x (arm), which the observers
-  absorb; ``1/M_jj`` is kept, as the paper robot's verified results (the embedded
-  float build's rounding ensemble among them) are calibrated on it.
+  held -- on the attitude and arm channels exact by construction, since the
+  cascade decouples them through the nominal inertia: the hub's through its
+  rotational inertia, the arm's through the arm's inertia at the measured joint
+  angles (:mod:`uar_pin.control.cascade`). The diagonal of ``M^-1`` (the other
+  coordinates free) is the other bound (1.37x away on the paper's robot, which
+  the observers absorb). A job that grasps a payload (a scenario or mission with
+  a ``[payload]`` grasp) takes ``b0 = sqrt(b_empty b_loaded)`` per channel
+  (:func:`payload_b0`): ``b_loaded`` is what the channel sees with the payload
+  held at the arm's grasp pose, and the geometric mean keeps the ratio of true to
+  nominal gain within ``[1/sqrt(r), sqrt(r)]`` over the flight (``r`` the
+  loaded/empty ratio: 4-6.5 on the arm of the CAD-style example, whose 0.3 kg
+  bottle is heavy for it; its arm oscillates after the grasp with the empty
+  ``b0`` and flies the mission with this one).
 * ``wc`` per channel: the paper robot's choice per loop (position 2.5, altitude 3,
   yaw 5, roll/pitch 10, arm 15 rad/s: each loop at least ~4x slower than the one
-  it commands), lowered where the robot lacks the authority for it: a reference
-  step of :data:`DEFAULT_STEP` (0.5 m, 0.2 rad, 0.3 rad) asks a PD loop of
-  bandwidth ``wc`` for an acceleration ``wc^2 x step`` at its start, which must
-  not exceed what the actuators give from hover -- ``g tan(max_tilt)`` sideways,
-  ``(F_max - weight)/m`` up, the torque the rotors have left around their hover
-  thrusts times ``b0`` on each attitude axis, ``(effort - |gravity torque|) b0``
-  on each joint -- so ``wc = min(paper's wc, sqrt(a_max / step))``. The paper's
-  robot keeps every one of its bandwidths (its authority is 1.3-3x what they need).
+  it commands), then, for another robot:
+
+  - **slower motors, slower hub**: every hub channel's (not the arm's) is scaled
+    by ``min(1, 0.03 s / tau)``, ``tau`` the slowest rotor's time constant and
+    0.03 s the paper's (:data:`PAPER_MOTOR_TIME_CONSTANT`) -- the loop bandwidth
+    times the motor lag stays at most the paper's 0.3, at which the attitude
+    observer already rings (the 50 ms motors of the X8 example make its roll
+    loop diverge at the paper's 10 rad/s);
+  - **authority**: a reference step of :data:`DEFAULT_STEP` (0.5 m, 0.2 rad,
+    0.3 rad) asks a PD loop of bandwidth ``wc`` for an acceleration
+    ``wc^2 x step`` at its start, which must not exceed what the actuators give
+    from hover -- ``g tan(max_tilt)`` sideways, ``(F_max - weight)/m`` up, the
+    torque the rotors have left around their hover thrusts times ``b0`` on each
+    attitude axis, ``(effort - |gravity torque|) b0`` on each joint -- so
+    ``wc = min(that, sqrt(a_max / step))``;
+  - **separation**: x and y at most pitch's and roll's over
+    :data:`POSITION_SEPARATION` (4, the paper's 10/2.5), since they command the tilt.
+
+  The paper's robot keeps every one of its bandwidths (its authority is 1.3-3x
+  what they need, its motors are the reference).
 * ``wo = 10 wc`` for attitude and arm, ``wo = 5 wc`` for position.
 The ratio is a trade-off, measured (``notebooks/03_ladrc_vs_pid``,
 ``tests/test_paper.py``): under a 0.5 N m roll torque step the roll error's peak
@@ -64,12 +83,14 @@ from .ladrc import LadrcGains
 from .pid import PID_FILTER_RATIO, PidGains
 
 __all__ = ["CHANNELS", "LOOPS", "GainsError", "LadrcGains", "PidGains", "CascadeGains", "default_gains",
-           "load_gains", "nominal_b0", "default_bandwidths", "DEFAULT_WC", "DEFAULT_WO_RATIO", "DEFAULT_STEP"]
+           "load_gains", "nominal_b0", "payload_b0", "default_bandwidths", "DEFAULT_WC", "DEFAULT_WO_RATIO", "DEFAULT_STEP"]
 
 # the paper robot's bandwidths (rad/s): hub channels by name, every arm joint the same; capped per robot by authority
 DEFAULT_WC = {"x": 2.5, "y": 2.5, "z": 3.0, "yaw": 5.0, "pitch": 10.0, "roll": 10.0, "arm": 15.0}
 DEFAULT_STEP = {"position": 0.5, "attitude": 0.2, "arm": 0.3}   # m, rad, rad: the step a default loop must not saturate on
 DEFAULT_WO_RATIO = {"position": 5.0, "attitude": 10.0, "arm": 10.0}
+PAPER_MOTOR_TIME_CONSTANT = 0.03   # s: the paper robot's motor lag, at which DEFAULT_WC was chosen
+POSITION_SEPARATION = 4.0          # x, y at least this many times slower than pitch and roll (the paper's 10/2.5)
 @dataclass(frozen=True)
 class CascadeGains:
     """Gains of the whole cascade: a controller ``kind`` (:mod:`uar_pin.control.kinds`) and one gain set per
@@ -138,24 +159,53 @@ def default_bandwidths(robot, max_tilt: float = 0.5) -> dict[str, float]:
     b0 = nominal_b0(robot)
     a_max = _authority(robot, b0, max_tilt)
     loop_of = {c: loop for loop, chans in robot.loops.items() for c in chans}
+    # the hub's loops act through the rotors: slower motors, proportionally slower loops
+    lag = min(1.0, PAPER_MOTOR_TIME_CONSTANT / float(np.max(robot.rotors.motor_time_constant)))
     out = {}
     for c in robot.channels:
         paper = DEFAULT_WC[c] if c in DEFAULT_WC else DEFAULT_WC[loop_of[c]]
+        if loop_of[c] != "arm":
+            paper = paper * lag
         out[c] = float(min(paper, np.sqrt(a_max[c] / DEFAULT_STEP[loop_of[c]])))
+    # x and y command the tilt: at least POSITION_SEPARATION times slower than the pitch and roll loops
+    tilt = min(out[c] for c in robot.loops["attitude"][1:])
+    for c in robot.loops["position"][:2]:
+        out[c] = min(out[c], tilt / POSITION_SEPARATION)
+    for c in robot.channels:
         if not out[c] > 0.0:
             raise GainsError(f"{robot.spec.source}: channel {c} has no control authority at hover "
                              f"({a_max[c]:.3g} per unit input): expected actuators that can move it")
     return out
 
 
-def default_gains(robot, kind: str = "ladrc", wo_ratio: float | dict | None = None) -> CascadeGains:
+def payload_b0(robot, mass: float, joints) -> dict[str, float]:
+    """``b0`` per channel for a job that flies ``robot`` both empty and holding ``mass`` kg at its payload frame
+    with the arm at ``joints`` (rad): the geometric mean ``sqrt(b_empty b_loaded)`` of what each channel sees
+    empty at hover and loaded at that pose (module docstring). The hub's channels see ``1/M_jj``; the arm's
+    see their hover ``b0`` scaled by how much the payload adds to the joint's inertia at that pose (the
+    cascade already follows the arm's own inertia as it moves: :mod:`uar_pin.control.cascade`)."""
+    empty = nominal_b0(robot)
+    loaded = robot.nominal.mass_matrix(joints, mass, robot.payload_frame)
+    unloaded = robot.nominal.mass_matrix(joints)
+    arm = set(robot.loops["arm"])
+    out = {}
+    for i, c in enumerate(robot.channels):
+        b_loaded = empty[c] * unloaded[i, i] / loaded[i, i] if c in arm else 1.0 / loaded[i, i]
+        out[c] = float(np.sqrt(empty[c] * b_loaded))
+    return out
+
+
+def default_gains(robot, kind: str = "ladrc", wo_ratio: float | dict | None = None,
+                  payload: tuple | None = None) -> CascadeGains:
     """The built-in gains (module docstring) for ``robot`` and a controller ``kind`` (LADRC, the
     bandwidth-matched PID, or any registered kind: its ``default(wc, wo_ratio, b0)``).
 
     ``wo_ratio``: ``wo / wc``, one number for every loop or a dict by loop
     (``"position"``, ``"attitude"``, ``"arm"``); :data:`DEFAULT_WO_RATIO` by default.
+    ``payload``: ``(mass kg, arm joints rad)`` of a payload the job grasps: ``b0`` then spans the empty and the
+    loaded robot (:func:`payload_b0`); the bandwidths stay the empty robot's.
     """
-    b0 = nominal_b0(robot)
+    b0 = nominal_b0(robot) if payload is None or not payload[0] > 0.0 else payload_b0(robot, *payload)
     wc = default_bandwidths(robot)
     ratios = dict(DEFAULT_WO_RATIO)
     if isinstance(wo_ratio, dict):

@@ -247,22 +247,13 @@ def mission_config(robot=None) -> str:
                         "end effector at the pick point with the arm at the grasp pose\n")
 
 
-def _grasp_joints(scn: Scenario) -> np.ndarray:
-    """The arm's pose at the grasp, rad: ``[mission] grasp_joints_deg``, or the knots' at the grasp time."""
-    given = scn.mission.get("grasp_joints_deg")
-    if given is not None:
-        return np.radians(np.asarray(given, dtype=float))
-    ref, _, _ = reference_signals(scn, np.array([scn.grasp_time]))
-    return ref[0, 6:]
-
-
 def bottle_position(scn: Scenario, robot) -> np.ndarray:
     """Where the end effector is at the grasp, m (3,): the hub at its reference at ``scn.grasp_time`` (the pick
     point), level, the arm at the grasp pose (``[mission] grasp_joints_deg`` or the knots')."""
     ref, _, _ = reference_signals(scn, np.array([scn.grasp_time]))
     q = ref[0].copy()
     q[4:6] = 0.0                                    # level (pitch, roll)
-    q[6:] = _grasp_joints(scn)
+    q[6:] = scn.grasp_joints()
     return end_effector_positions(robot, q[None, :])[0]
 
 
@@ -278,7 +269,7 @@ def mission_scenario(path: str | Path | None = None, kind: str | None = None, ro
         raise ScenarioError(f"{scn.source}: no [mission] section: expected the mission's success criteria "
                             "(see `uar mission --print-config`)")
     mission = dict(scn.mission)
-    mission["grasp_joints_deg"] = [float(a) for a in np.degrees(_grasp_joints(scn))]
+    mission["grasp_joints_deg"] = [float(a) for a in np.degrees(scn.grasp_joints())]
     if mission["bottle"] is None:
         mission["bottle"] = tuple(float(x) for x in bottle_position(scn, robot or scn.robot()))
     import dataclasses

@@ -192,10 +192,28 @@ class Scenario:
             q[self.channels.index(k)] = v
         return q
 
+    def grasp_joints(self) -> np.ndarray:
+        """The arm's pose at the grasp, rad: ``[mission] grasp_joints_deg``, or the joint reference at the grasp
+        time."""
+        given = self.mission.get("grasp_joints_deg") if self.mission else None
+        if given is not None:
+            return np.radians(np.asarray(given, dtype=float))
+        from .inputs import reference_signals
+
+        ref, _, _ = reference_signals(self, np.array([self.grasp_time]))
+        return ref[0, 6:]
+
+    def grasped_payload(self) -> tuple | None:
+        """``(mass kg, arm joints rad)`` of the payload grasped during the run (the mass of ``[payload]``, the
+        arm at :meth:`grasp_joints`), or None when nothing is grasped."""
+        if not (self.payload_mass > 0.0 and np.isfinite(self.grasp_time) and self.grasp_time < self.duration):
+            return None
+        return self.payload_mass, self.grasp_joints()
+
     def gains(self, robot) -> CascadeGains:
         """The gains file's gains (validated), or the built-in defaults for this controller."""
         if not self.gains_path:
-            return default_gains(robot, self.kind)
+            return default_gains(robot, self.kind, payload=self.grasped_payload())
         path = Path(self.gains_path)
         if not path.is_absolute() and self.source and Path(self.source).parent.exists():
             path = Path(self.source).parent / path
