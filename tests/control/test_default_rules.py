@@ -56,10 +56,10 @@ def test_payload_b0_is_the_geometric_mean_of_empty_and_loaded():
     for i, c in enumerate(robot.channels):
         if c in robot.loops["arm"]:        # the arm's own inertia change is followed by the cascade
             b_loaded = empty[c] * unloaded[i, i] / loaded[i, i]
-        else:
-            b_loaded = 1.0 / loaded[i, i]
-        assert b[c] == pytest.approx(np.sqrt(empty[c] * b_loaded), rel=1e-12), c
-        assert b_loaded <= b[c] <= empty[c] * (1 + 1e-12), c
+            assert b[c] == pytest.approx(np.sqrt(empty[c] * b_loaded), rel=1e-12), c
+            assert b_loaded < b[c] < empty[c], c
+        else:                              # the hub's channels: the empty robot's, the largest gain they see
+            assert b[c] == empty[c], c
     assert b["elbow"] < 0.5 * empty["elbow"]           # the bottle is heavy for this arm
     # zero payload: the nominal b0 itself
     assert default_gains(robot, payload=(0.0, joints)) == default_gains(robot)

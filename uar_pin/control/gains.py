@@ -24,13 +24,17 @@ units and the derivative filter time constant ``tf`` (s).
   angles (:mod:`uar_pin.control.cascade`). The diagonal of ``M^-1`` (the other
   coordinates free) is the other bound (1.37x away on the paper's robot, which
   the observers absorb). A job that grasps a payload (a scenario or mission with
-  a ``[payload]`` grasp) takes ``b0 = sqrt(b_empty b_loaded)`` per channel
-  (:func:`payload_b0`): ``b_loaded`` is what the channel sees with the payload
-  held at the arm's grasp pose, and the geometric mean keeps the ratio of true to
-  nominal gain within ``[1/sqrt(r), sqrt(r)]`` over the flight (``r`` the
-  loaded/empty ratio: 4-6.5 on the arm of the CAD-style example, whose 0.3 kg
-  bottle is heavy for it; its arm oscillates after the grasp with the empty
-  ``b0`` and flies the mission with this one).
+  a ``[payload]`` grasp) takes, on each arm joint, ``b0 = sqrt(b_empty b_loaded)``
+  (:func:`payload_b0`), ``b_loaded`` what the joint's channel sees with the payload
+  held at the grasp pose: the ratio of true to nominal gain then stays within
+  ``[1/sqrt(r), sqrt(r)]`` over the flight (``r`` the loaded/empty ratio: 4 and
+  6.5 on the CAD-style example's shoulder and elbow, whose arm oscillates after
+  grasping the 0.3 kg bottle with the empty ``b0`` and flies the mission with
+  this one). The hub's channels keep the empty robot's ``b0``, the largest gain
+  they see: they act through the lagging rotors, where a nominal gain below the
+  true one eats the lag margin (measured on the same robot: its roll loop stops
+  settling when ``b0`` is 1.43x below the true gain, while the arm's joints
+  tolerate 2.5x either way).
 * ``wc`` per channel: the paper robot's choice per loop (position 2.5, altitude 3,
   yaw 5, roll/pitch 10, arm 15 rad/s: each loop at least ~4x slower than the one
   it commands), then, for another robot:
@@ -180,18 +184,17 @@ def default_bandwidths(robot, max_tilt: float = 0.5) -> dict[str, float]:
 
 def payload_b0(robot, mass: float, joints) -> dict[str, float]:
     """``b0`` per channel for a job that flies ``robot`` both empty and holding ``mass`` kg at its payload frame
-    with the arm at ``joints`` (rad): the geometric mean ``sqrt(b_empty b_loaded)`` of what each channel sees
-    empty at hover and loaded at that pose (module docstring). The hub's channels see ``1/M_jj``; the arm's
-    see their hover ``b0`` scaled by how much the payload adds to the joint's inertia at that pose (the
-    cascade already follows the arm's own inertia as it moves: :mod:`uar_pin.control.cascade`)."""
-    empty = nominal_b0(robot)
+    with the arm at ``joints`` (rad) (module docstring): on the arm's joints the geometric mean
+    ``sqrt(b_empty b_loaded)`` of what the joint's channel sees empty and with the payload held (the cascade
+    already follows the arm's own inertia as it moves, :mod:`uar_pin.control.cascade`, so ``b_loaded`` is the
+    hover ``b0`` scaled by how much the payload adds to the joint's inertia at that pose); on the hub's
+    channels the empty robot's ``b0``, the largest they see."""
+    out = nominal_b0(robot)
     loaded = robot.nominal.mass_matrix(joints, mass, robot.payload_frame)
     unloaded = robot.nominal.mass_matrix(joints)
-    arm = set(robot.loops["arm"])
-    out = {}
-    for i, c in enumerate(robot.channels):
-        b_loaded = empty[c] * unloaded[i, i] / loaded[i, i] if c in arm else 1.0 / loaded[i, i]
-        out[c] = float(np.sqrt(empty[c] * b_loaded))
+    for c in robot.loops["arm"]:
+        i = robot.channels.index(c)
+        out[c] = float(out[c] * np.sqrt(unloaded[i, i] / loaded[i, i]))
     return out
 
 
