@@ -181,6 +181,8 @@ scenario_case("seed negative", sub(SCENARIO, "seed = 0 ", "seed = -3 "), "sim.se
 scenario_case("controller kind", sub(SCENARIO, 'kind = "ladrc"', 'kind = "mpc"'), "controller.kind", "mpc")
 scenario_case("position_hold", sub(SCENARIO, 'position_hold = "xyz"', 'position_hold = "xy"'),
               "controller.position_hold")
+scenario_case("observer_lag", sub(SCENARIO, 'observer_lag = false', 'observer_lag = "yes"'),
+              "controller.observer_lag")
 scenario_case("gains missing", sub(SCENARIO, 'gains = ""', 'gains = "g.toml"'), "g.toml")
 scenario_case("gains bad", sub(SCENARIO, 'gains = ""', 'gains = "g.toml"'), "g.toml", "wc = -1",
               extra={"g.toml": 'kind = "ladrc"\n[x]\nwc = -1.0\n'})

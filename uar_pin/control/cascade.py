@@ -39,6 +39,23 @@ actually make is mapped back to each channel's input and fed to its observer
 (or to the PID's anti-windup), so nothing winds up. Arm torques are limited
 to the joints' effort.
 
+**Observers that know the actuator** (``CascadeOptions.observer_lag``). The
+rotors answer a thrust command through a first-order lag (``tau`` per rotor,
+30 ms on the paper's robot) that Eq. 24's channel model lacks: the paper's
+observers, told the command, lump the lag into ``f`` and the attitude loop
+rings at ~5 Hz under a torque step. With the option, the controller runs the
+lag's exact discretisation per rotor -- over an attitude period ``h`` with
+the command ``f`` held, the thrust goes from ``f0`` to ``f + (f0 - f) a``,
+``a = exp(-h/tau)``, averaging ``f + (f0 - f)(tau/h)(1 - a)`` -- and feeds the
+observers the wrench of that average (state ``rotor_model``). Analysis with
+the lag: :func:`uar_pin.control.stability.lag_discrete_matrix`. Measured on the
+paper's robot (0.5 N m roll torque step, default gains): the 5.3 Hz ringing
+goes (the loop's slowest pole pair moves from 5.3 Hz with damping 0.04 to
+3.5 Hz with 0.59), and the peak roll error grows from 0.67 to 0.91 deg, since
+the observer no longer over-reacts with the lag lumped into ``f``; with wc and
+wo raised 1.3x and 1.5x the lag-aware loop gives 0.59 deg without ringing.
+PID has no observer and is unchanged by the option.
+
 **State** of the controller (flat vector, :attr:`Cascade.index`): per channel
 three observer states (LADRC ``z = [y, y', f]``; PID ``[integral, filtered
 derivative, last measurement]``), the commanded and the applied input per
@@ -88,6 +105,12 @@ class CascadeOptions:
         Attitude/arm and position loops run every that many plant steps.
     max_tilt : float
         Limit on the pitch and roll references of the position loop, rad.
+    observer_lag : bool
+        Tell the observers the thrust the rotors make, not the one commanded: a model of each rotor's
+        first-order lag (``robot.rotors.motor_time_constant``) runs in the controller, and the wrench it
+        predicts over each attitude period is the input the hub channels' observers are fed (module
+        docstring, "Observers that know the actuator"). Off: the paper's observers, told the command. Only for
+        kinds with an observer (LADRC); a kind without one (PID) is unchanged by it.
     """
 
     kind: str = "ladrc"
@@ -95,6 +118,7 @@ class CascadeOptions:
     attitude_divider: int = 2
     position_divider: int = 10
     max_tilt: float = 0.5
+    observer_lag: bool = False
 
     def __post_init__(self):
         controller_kind(self.kind)
@@ -114,11 +138,13 @@ class CascadeOptions:
         return self.h_position if channel in LOOPS["position"] else self.h_attitude
 
 
-def _layout(NC: int, N_ROTORS: int, N_JOINTS: int) -> dict[str, slice]:  # noqa: N803
+def _layout(NC: int, N_ROTORS: int, N_JOINTS: int, n_rotor_model: int = 0) -> dict[str, slice]:  # noqa: N803
     """The controller state: per channel the kind's states, commanded and applied inputs; the attitude
-    references; the held actuator commands; the step counter."""
+    references; the held actuator commands; the rotor-lag model's thrusts (``n_rotor_model``: the rotors with
+    :attr:`CascadeOptions.observer_lag`, else none) and the inputs the observers are then told per channel
+    (``u_app`` stays what the allocation lets through); the step counter."""
     sizes = [("obs", NC * N_OBS), ("u_cmd", NC), ("u_app", NC), ("ref_att", 2), ("hold", N_ROTORS + N_JOINTS),
-             ("counter", 1)]
+             ("rotor_model", n_rotor_model), ("u_obs", NC if n_rotor_model else 0), ("counter", 1)]
     out, k = {}, 0
     for name, n in sizes:
         out[name] = slice(k, k + n)
@@ -185,7 +211,16 @@ class Cascade:
         NC, N_ROTORS, N_JOINTS = len(channels), robot.rotors.count, robot.joints.count   # noqa: N806
         POS, ATT, ARM = ([channels.index(c) for c in loops[k]] for k in ("position", "attitude", "arm"))  # noqa: N806
         N_PARAM = n_param(NC)                                                             # noqa: N806
-        idx = _layout(NC, N_ROTORS, N_JOINTS)
+        # the rotor-lag model feeds observers; a kind without one (PID: its anti-windup is told the command) has none
+        rotor_model_on = options.observer_lag and kind.disturbance_state is not None
+        idx = _layout(NC, N_ROTORS, N_JOINTS, N_ROTORS if rotor_model_on else 0)
+        # the rotor-lag model (observer_lag): over an attitude period h with the command f held, a first-order
+        # lag of time constant tau goes from f0 to f + (f0 - f) a, a = exp(-h/tau), and makes on average
+        # f + (f0 - f) c, c = (tau/h)(1 - a) -- the input the observers' ZOH model holds over the period
+        tau = np.asarray(robot.rotors.motor_time_constant, dtype=float)
+        h_att = options.h_attitude
+        lag_a = np.exp(-h_att / np.maximum(tau, 1e-300))
+        lag_c = np.where(tau > 0.0, tau / h_att * (1.0 - lag_a), 0.0)
         nominal = robot.nominal
         weight = nominal.weight
         effort = robot.joints.effort
@@ -241,6 +276,9 @@ class Cascade:
         xc[idx["u_cmd"]] = ca.vertcat(*hover_u)
         xc[idx["u_app"]] = ca.vertcat(*hover_u)
         xc[idx["hold"]] = ca.vertcat(*nominal.hover_thrust, *[hover_u[i] for i in ARM])
+        if rotor_model_on:
+            xc[idx["rotor_model"]] = ca.DM(nominal.hover_thrust)
+            xc[idx["u_obs"]] = ca.vertcat(*hover_u)
         init = ca.Function("cascade_init", [y0, p], [xc], ["y0", "p"], ["xc0"])
 
         # ---- step -------------------------------------------------------------------------
@@ -268,8 +306,12 @@ class Cascade:
             new_obs = [obs[:, i] for i in range(NC)]
             new_cmd = [u_cmd[i] for i in range(NC)]
             new_app = [u_app[i] for i in range(NC)]
+            # what the observers are told was applied: u_app, or with the rotor-lag model its own record
+            u_in = x[idx["u_obs"]] if rotor_model_on else u_app
+            new_in = [u_in[i] for i in range(NC)]
             ref_att = x[idx["ref_att"]]                 # pitch, roll references held from the last position update
             hold = x[idx["hold"]]
+            rotor_model = x[idx["rotor_model"]]
             saturated = ca.SX(0.0)
             ix, iy, iz = POS
 
@@ -277,13 +319,13 @@ class Cascade:
                 # inputs applied over the last period: the thrust the rotors made and, for x and y, the forces it
                 # makes at the measured attitude (Eq. 22) -- the attitude loop's lag is then plant to the
                 # observer, not an error in what it is told was applied
-                F_app = u_app[iz]
+                F_app = u_in[iz]
                 applied = {ix: F_app * (theta * cps + phi * sps), iy: F_app * (theta * sps - phi * cps), iz: F_app}
                 u_pos = {}
                 for i in POS:
                     new_obs[i], u_pos[i] = channel(i, r[i], applied[i], r_dot[i], r_ddot[i])
                     new_cmd[i] = u_pos[i]
-                    new_app[i] = applied[i]
+                    new_app[i] = new_in[i] = applied[i]
                 F_safe = clip(u_pos[iz], 0.1 * weight, f_total_max)
                 theta_d = clip((u_pos[ix] * cps + u_pos[iy] * sps) / F_safe, -options.max_tilt, options.max_tilt)
                 phi_d = clip((u_pos[ix] * sps - u_pos[iy] * cps) / F_safe, -options.max_tilt, options.max_tilt)
@@ -295,7 +337,7 @@ class Cascade:
                 refs = {iyaw: r[iyaw], ipitch: ref_att[0] + r[ipitch], iroll: ref_att[1] + r[iroll]}
                 u_att = []
                 for i in ATT:
-                    new_obs[i], new_cmd[i] = channel(i, refs[i], u_app[i], r_dot[i], r_ddot[i])
+                    new_obs[i], new_cmd[i] = channel(i, refs[i], u_in[i], r_dot[i], r_ddot[i])
                     u_att.append(new_cmd[i])
                 # decoupled through the nominal inertia: tau_B = I_B W D u (module docstring)
                 W = body_rate_matrix(psi, theta, phi)
@@ -308,10 +350,19 @@ class Cascade:
                 for k, i in enumerate(ATT):
                     new_app[i] = u_made[k]
                 new_app[iz] = made[0]
+                if rotor_model_on:     # the observers are told the wrench the lagging rotors make, modelled
+                    f_lagged = f_cmd + (rotor_model - f_cmd) * ca.DM(lag_c)      # the average over the period
+                    rotor_model = ca.DM(lag_a) * rotor_model + (1.0 - ca.DM(lag_a)) * f_cmd   # at its end
+                    made_lagged = ca.mtimes(ca.DM(alloc.B), f_lagged)
+                    u_lagged = ca.mtimes(body_rate_matrix_inverse(psi, theta, phi),
+                                         ca.mtimes(ca.DM(np.linalg.inv(I_B)), made_lagged[1:4])) / ca.DM(D)
+                    for k, i in enumerate(ATT):
+                        new_in[i] = u_lagged[k]
+                    new_in[iz] = made_lagged[0]
                 # arm
                 arm_tau, arm_sat = [], 0
                 for k, i in enumerate(ARM):
-                    new_obs[i], new_cmd[i] = channel(i, r[i], u_app[i], r_dot[i], r_ddot[i])
+                    new_obs[i], new_cmd[i] = channel(i, r[i], u_in[i], r_dot[i], r_ddot[i])
                 wanted = [new_cmd[i] for i in ARM]
                 if decouple_arm:           # tau = M_arm(eps) D u, then limited; the applied input mapped back the same way
                     M_eps = arm_inertia(y[ARM[0]:ARM[-1] + 1])
@@ -324,7 +375,7 @@ class Cascade:
                 if decouple_arm:
                     applied_arm = ca.vertsplit(ca.solve(M_eps, ca.vertcat(*arm_tau)) / ca.DM(D_arm))
                 for k, i in enumerate(ARM):
-                    new_app[i] = applied_arm[k]
+                    new_app[i] = new_in[i] = applied_arm[k]
                 hold = ca.vertcat(f_cmd, *arm_tau)
                 tilt_sat = ca.logic_or(ca.fabs(ref_att[0]) >= options.max_tilt - 1e-12,
                                        ca.fabs(ref_att[1]) >= options.max_tilt - 1e-12)
@@ -333,6 +384,7 @@ class Cascade:
                                                    ca.logic_or(tilt_sat, thrust_sat)), 1.0, 0.0)
 
             x_next = ca.vertcat(ca.vertcat(*new_obs), ca.vertcat(*new_cmd), ca.vertcat(*new_app), ref_att, hold,
+                                rotor_model, ca.vertcat(*new_in) if rotor_model_on else ca.SX(0, 1),
                                 ca.fmod(x[idx["counter"]] + 1, options.position_divider))
             return ca.Function(name, [x, y, r_all, horizontal, p], [x_next, hold[0:N_ROTORS], hold[N_ROTORS:], saturated],
                                ["xc", "y", "r", "horizontal", "p"],

@@ -157,7 +157,7 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     robot = _campaign_robot(cfg)
     base = mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None)
     gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt)        # shared by the process: the worker count goes with the call
+    loop = closed_loop(robot, kind, base.dt, base.observer_lag)        # shared by the process: the worker count goes with the call
     scns, draws, X0, Ws = [], [], [], []
     for i in indices:
         scn, d = trial_scenario(base, cfg, i)

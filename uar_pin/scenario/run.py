@@ -9,6 +9,7 @@ import numpy as np
 
 from ..sim.closedloop import ClosedLoop, ClosedLoopResult
 from .metrics import scenario_metrics, tracked_reference
+from ..control.cascade import CascadeOptions
 from ..sim.plant import PlantOptions
 from .inputs import build_inputs
 from .spec import Scenario, check_gains
@@ -22,11 +23,13 @@ __all__ = ["run_scenario", "write_outputs", "check_scenario_memory"]
 _LOOPS: dict = {}
 
 
-def closed_loop(robot, kind: str, dt: float) -> ClosedLoop:
-    """The compiled closed loop for this robot, controller and step (built once per process)."""
-    key = (robot.urdf_text, repr(robot.spec), robot.params, robot.root, robot.payload_mass, kind, dt)  # all it depends on
+def closed_loop(robot, kind: str, dt: float, observer_lag: bool = False) -> ClosedLoop:
+    """The compiled closed loop for this robot, controller and step (built once per process);
+    ``observer_lag``: :attr:`~uar_pin.control.cascade.CascadeOptions.observer_lag`."""
+    key = (robot.urdf_text, repr(robot.spec), robot.params, robot.root, robot.payload_mass, kind, dt,
+           observer_lag)                                                            # all it depends on
     if key not in _LOOPS:
-        _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt))
+        _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt), CascadeOptions(kind=kind, observer_lag=observer_lag))
     return _LOOPS[key]
 
 
@@ -45,7 +48,7 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     robot = robot or scn.robot()
     check_scenario_memory(scn, robot)          # before the gains, the compile and the inputs
     gains = check_gains(scn, robot)
-    loop = closed_loop(robot, scn.kind, scn.dt)
+    loop = closed_loop(robot, scn.kind, scn.dt, scn.observer_lag)
     _, W = build_inputs(scn, loop)
     x0 = loop.initial_state(gains, scn.q0(), payload_mass=scn.payload_mass if scn.grasp_time <= 0 else 0.0,
                             mass_scale=scn.mass_scale)

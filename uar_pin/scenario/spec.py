@@ -58,6 +58,7 @@ seed = 0                 # seed of the noise sequences
 kind = "ladrc"           # "ladrc" or "pid" (the PID's poles are placed at the same bandwidth)
 gains = ""               # gains TOML (as written by `uar tune`); "" = built-in defaults; relative to this file
 position_hold = "xyz"    # "xyz": hold x, y, z (pitch/roll references are offsets); "z": altitude only (Fig. 7)
+observer_lag = false     # true: the observers are told the thrust a model of the rotors' lag says they make
 
 [initial]                # any of the robot's channels (x y z yaw pitch roll eps1 eps2 for the paper's; m, rad)
 # z = 1.0                # (level, arm at zero, z = 1 m: uar_pin.sim.plant.HOVER_HEIGHT)
@@ -174,6 +175,7 @@ class Scenario:
     mission: dict | None = None
     robot_file: str = ""
     channels: tuple = CHANNELS
+    observer_lag: bool = False   # [controller] observer_lag (uar_pin.control.cascade.CascadeOptions)
 
     def robot(self):
         """The scenario's robot (the robot file's, or the paper's), loaded once per process."""
@@ -227,7 +229,7 @@ class Scenario:
 _SCHEMA = {
     "robot": {"file": "str"},
     "sim": {"duration": "positive", "dt": "positive", "seed": "int"},
-    "controller": {"kind": "controller kind", "gains": "str", "position_hold": ("xyz", "z")},
+    "controller": {"kind": "controller kind", "gains": "str", "position_hold": ("xyz", "z"), "observer_lag": "bool"},
     "initial": {},                                  # the robot's channels: checked against them
     "vehicle": {"mass_scale": "positive", "inertia_scale": "positive"},
     "payload": {"mass": "nonneg", "grasp_time": "time", "release_time": "time"},
@@ -250,6 +252,8 @@ def _value(chk: Checker, raw, kind, key: str):
         return chk.string(key, raw)
     if isinstance(kind, tuple):
         return chk.choice(key, raw, kind)
+    if kind == "bool":
+        return chk.boolean(key, raw)
     if kind == "controller kind":
         return chk.choice(key, raw, kind_names())
     if kind == "int":
@@ -371,7 +375,8 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
     return Scenario(
         source=source, duration=values["sim.duration"], dt=values["sim.dt"], seed=values["sim.seed"],
         kind=values["controller.kind"], gains_path=values["controller.gains"],
-        position_hold=values["controller.position_hold"], initial=initial,
+        position_hold=values["controller.position_hold"], observer_lag=values["controller.observer_lag"],
+        initial=initial,
         mass_scale=values["vehicle.mass_scale"], inertia_scale=values["vehicle.inertia_scale"],
         payload_mass=values["payload.mass"], grasp_time=values["payload.grasp_time"],
         release_time=values["payload.release_time"], input_variance=values["noise.input_variance"],

@@ -164,10 +164,7 @@ class ClosedLoop:
             raise ValueError(f"cascade_options.kind = {cascade_options.kind!r} but kind = {kind!r}: expected the same")
         self.plant = Plant.build(robot, plant_options)
         base = cascade_options or CascadeOptions(kind=kind)
-        self.cascade = Cascade.build(controller_robot(robot), CascadeOptions(kind=kind, dt=self.plant.options.dt,
-                                                           attitude_divider=base.attitude_divider,
-                                                           position_divider=base.position_divider,
-                                                           max_tilt=base.max_tilt))
+        self.cascade = Cascade.build(controller_robot(robot), replace(base, kind=kind, dt=self.plant.options.dt))
         self.kind = kind
         self.dt = self.plant.options.dt
         nc = self.cascade.n_state
