@@ -38,6 +38,7 @@ __all__ = ["main"]
 # where each command writes: checked before any work (uar_pin.core.files), so a bad location costs no compile
 _OUTPUTS = {"simulate": (("out", "dir"),), "mission": (("out", "dir"),), "montecarlo": (("out", "dir"),),
             "tune": (("out", "dir"),), "codegen": (("out", "dir"),), "bench": (("json", "file"),),
+            "analyze": (("out", "dir"),),
             "model": (("write_urdf", "file"), ("write_robot", "file"))}
 
 
@@ -222,6 +223,26 @@ def _bench(args) -> int:
     return 0
 
 
+def _analyze(args) -> int:
+    from .control.gains import load_gains
+    from .control.kinds import GainsError, kind_names
+    from .jobs.analyze import run_analysis
+
+    robot = _load_robot(args)
+    kinds = kind_names() if args.kind == "all" else (args.kind,)
+    gains = load_gains(args.gains, robot) if args.gains else None
+    if gains is not None and gains.kind not in kinds:
+        raise GainsError(f"{args.gains}: kind = {gains.kind!r}: expected {args.kind!r} (--kind {args.kind}), or "
+                         "--kind all")
+    res = run_analysis(args.out, robot, kinds=kinds, gains=gains, gains_source=args.gains)
+    for path in res["paths"]:
+        print(f"wrote {path}")
+    unstable = [f"{r['kind']} {r['channel']}" for r in res["rows"] if not r["stable"]]
+    if unstable:
+        print(f"uar analyze: unstable sampled loops: {', '.join(unstable)}", file=sys.stderr)
+    return 0
+
+
 def _simulate(args) -> int:
     from .scenario.spec import DEFAULT_CONFIG, load_scenario
 
@@ -374,6 +395,15 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--repeats", type=_POSITIVE_INT, default=7, help="interleaved repeats; medians are reported (default 7)")
     _robot_option(b, "the robot whose plant is timed")
     b.set_defaults(func=_bench)
+    an = sub.add_parser("analyze", help="loop margins of every channel (gain, phase, delay margin, Ms, bandwidth), "
+                        "Bode and Nyquist plots")
+    an.add_argument("--out", required=True, help="output folder: margins.json, margins.md, bode_*.png, nyquist_*.png")
+    an.add_argument("--kind", choices=(*KIND_NAMES, "all"), default="all",
+                    help="controller kind to analyse (default: all)")
+    an.add_argument("--gains", default=None,
+                    help="gains TOML analysed for its own kind (default: the built-in gains; other kinds keep theirs)")
+    _robot_option(an, "the robot whose loops are analysed")
+    an.set_defaults(func=_analyze)
     s = sub.add_parser("simulate", help="run a scenario file on the compiled closed loop")
     s.add_argument("config", nargs="?", help="scenario TOML (see --print-config)")
     s.add_argument("--out", help="output folder: metrics.json, trajectory.npz, PNG plots")
