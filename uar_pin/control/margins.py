@@ -252,14 +252,15 @@ def response(sys, omega) -> np.ndarray:
 
 
 def _bandwidth(T, h: float, grid: np.ndarray) -> float:
-    """First frequency (rad/s) at which ``|T(e^{j w h})|`` is 3 dB below ``|T(1)|``; inf if it never is.
+    """First frequency (rad/s) at which ``|T(e^{j w h})|`` is 3 dB below its low-frequency gain (at ``grid[0]``,
+    1e-3 rad/s: a kind may keep a state it never moves, a pole at exactly ``z = 1``); inf if it never is.
 
     (python-control 0.10's ``bandwidth`` evaluates a discrete system at ``z = j w`` rather than on the unit
     circle, so it is bracketed on the grid and bisected here.)
     """
     from scipy.optimize import brentq
 
-    level = abs(complex(response(T, [0.0])[0])) * 10 ** (-3 / 20)
+    level = abs(complex(response(T, grid[:1])[0])) * 10 ** (-3 / 20)
     gap = lambda w: abs(complex(response(T, [w])[0])) - level   # noqa: E731
     mag = np.abs(response(T, grid))
     below = np.flatnonzero(mag < level)
