@@ -109,6 +109,9 @@ case("bench steps exponent", ["bench", "--steps", "1e3"], {}, 2, "--steps", "'1e
 case("bench repeats 0", ["bench", "--repeats", "0"], {}, 2, "--repeats", "an integer >= 1")
 case("bench repeats nan", ["bench", "--repeats", "nan"], {}, 2, "--repeats", "'nan'")
 case("bench robot without value", ["bench", "--robot"], {}, 2, "--robot", "expected one argument")
+case("analyze no out", ["analyze"], {}, 2, "required", "--out")
+case("analyze unknown kind", ["analyze", "--out", "o", "--kind", "mpc"], {}, 2, "--kind", "invalid choice", "mpc")
+case("analyze gains without value", ["analyze", "--out", "o", "--gains"], {}, 2, "--gains", "expected one argument")
 
 # ---- output locations (exit 1, before any work) ---------------------------------------------------------
 LONG = "n" * 300
@@ -125,6 +128,8 @@ case("montecarlo out is a file", ["montecarlo", "--out", "f"], F, 1, "--out = 'f
 case("montecarlo out under a file", ["montecarlo", "--out", "f/o"], F, 1, "--out", "f is a file")
 case("codegen out is a file", ["codegen", "--out", "f"], F, 1, "--out = 'f'", "expected a folder")
 case("embedded out under a file", ["codegen", "--embedded", "--out", "f/o"], F, 1, "--out", "f is a file")
+case("analyze out is a file", ["analyze", "--out", "f"], F, 1, "--out = 'f'", "expected a folder")
+case("analyze out under a file", ["analyze", "--out", "f/o"], F, 1, "--out", "f is a file")
 case("bench json is a folder", ["bench", "--json", "d"], {"d": DIR}, 1, "--json = 'd'", "expected a file")
 case("bench json under a file", ["bench", "--json", "f/b.json"], F, 1, "--json", "f is a file")
 case("bench json empty", ["bench", "--json", ""], {}, 1, "--json = ''", "expected a file name")
@@ -140,6 +145,7 @@ READERS = {   # format: (argv with FILE where the file goes, the words of its ki
     "tuning config": ([*TUNE, "--config", "FILE"], "tuning config"),
     "Monte-Carlo config": ([*MC, "--config", "FILE"], "Monte-Carlo config"),
     "gains": ([*EMB, "--gains", "FILE"], "gains file"),
+    "gains (analyze)": (["analyze", "--out", "o", "--gains", "FILE"], "gains file"),
     "parameters": (["model", "--params", "FILE"], "parameter"),
     "robot file": (["model", "--robot", "FILE"], "robot file"),
     "URDF": (["model", "FILE"], "URDF"),
@@ -154,7 +160,8 @@ for fmt, (argv, what) in READERS.items():
         case(f"{fmt}: not XML", at("b.urdf"), {"b.urdf": "<robot><link name='a'>"}, 1, "b.urdf: ", "XML")
     else:
         case(f"{fmt}: invalid TOML", at("b.toml"), {"b.toml": "[sim\nx = = 1\n"}, 1, "b.toml: ", "not valid TOML")
-for cmd in (["simulate", "s.toml", "--out", "o"], ["mission"], [*TUNE], [*MC], ["codegen", "--out", "o"], ["bench"]):
+for cmd in (["simulate", "s.toml", "--out", "o"], ["mission"], [*TUNE], [*MC], ["codegen", "--out", "o"], ["bench"],
+            ["analyze", "--out", "o"]):
     case(f"{cmd[0]} robot file missing", [*cmd, "--robot", "nope.toml"], S, 1, "nope.toml", "robot file")
 
 
@@ -342,6 +349,10 @@ gains_case("b0 text", 'kind = "ladrc"\n[z]\nb0 = "big"\n', "[z] b0")
 gains_case("channel not a table", 'kind = "ladrc"\nx = 3.0\n', "x")
 gains_case("pid tf inf", 'kind = "pid"\n[roll]\ntf = inf\n', "[roll] tf = inf", kind="pid")
 gains_case("pid kd 0", 'kind = "pid"\n[pitch]\nkd = 0.0\n', "[pitch] kd = 0", kind="pid")
+case("gains: analyze, kind not asked for", ["analyze", "--out", "o", "--kind", "pid", "--gains", "g.toml"],
+     {"g.toml": 'kind = "ladrc"\n[x]\nwc = 2.0\n'}, 1, "g.toml: ", "kind = 'ladrc'", "--kind pid")
+case("gains: analyze, wo negative", ["analyze", "--out", "o", "--gains", "g.toml"],
+     {"g.toml": 'kind = "ladrc"\n[roll]\nwo = -100.0\n'}, 1, "g.toml: ", "[roll] wo = -100")
 
 # ---- vehicle parameter files (uar model --params) --------------------------------------------------------
 def params_case(name, text, *words):
@@ -480,6 +491,8 @@ case("robot file through tune", [*TUNE, "--robot", "r.toml"],
      {"r.toml": sub(Q, 'hub = "base_link"', 'hub = "chassis"'), "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.hub")
 case("robot file through montecarlo", [*MC, "--robot", "r.toml"],
      {"r.toml": sub(Q, "gravity = 9.81", "gravity = nan"), "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.gravity")
+case("robot file through analyze", ["analyze", "--out", "o", "--robot", "r.toml"],
+     {"r.toml": sub(Q, "gravity = 9.81", "gravity = -1.0"), "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.gravity")
 case("robot file through bench", ["bench", "--robot", "r.toml"],
      {"r.toml": sub(Q, "thrust_max = 7.4", "thrust_max = inf"), "quad_arm1.urdf": U}, 1, "r.toml: ", "thrust_max")
 case("robot file through mission", ["mission", "--robot", "r.toml"],

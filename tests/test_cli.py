@@ -189,7 +189,7 @@ HEX = str(EXAMPLES / "hex_tilt_arm2.toml")
 @pytest.mark.parametrize("argv", [
     ["model", "--check"], ["simulate", "s.toml", "--out", "o"], ["mission"], ["montecarlo", "--out", "o"],
     ["tune", "--loop", "attitude", "--out", "o"], ["codegen", "--out", "o"], ["codegen", "--embedded", "--out", "o"],
-    ["bench"]])
+    ["bench"], ["analyze", "--out", "o"]])
 def test_every_command_takes_a_robot(argv):
     from uar_pin.cli import _parser
 

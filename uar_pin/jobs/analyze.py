@@ -92,6 +92,8 @@ def _markdown(robot, rows: list[dict], gains: dict, loops: dict) -> str:
 
 def _bode(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
     fig = new_figure(figsize=(11, 2.6 * len(channels) + 0.6))
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.5 / (2.6 * len(channels) + 0.6) + 0.04,
+                        top=1 - 0.45 / (2.6 * len(channels) + 0.6), hspace=0.3, wspace=0.22)
     axes = np.atleast_2d(fig.subplots(len(channels), 2, squeeze=False))
     for row, c in enumerate(channels):
         a_mag, a_ph = axes[row]
@@ -116,17 +118,17 @@ def _bode(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
         a_ph.set_ylabel(f"{c}: phase of L (deg)")
         a_ph.set_ylim(-360, 0)
         for a in (a_mag, a_ph):
-            a.grid(alpha=0.3, which="both")
+            a.grid(alpha=0.3)
             a.legend(fontsize=7, loc="lower left")
     for a in axes[-1]:
         a.set_xlabel("frequency (rad/s), up to the loop's Nyquist frequency")
     fig.suptitle(f"{loop_name} loop: loop gain L, sensitivity S (Bode)", fontsize=11)
-    fig.tight_layout()
     return save_figure(fig, path)
 
 
 def _nyquist(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
     fig = new_figure(figsize=(4.2 * len(channels), 4.4))
+    fig.subplots_adjust(left=0.35 / len(channels), right=0.99, bottom=0.12, top=0.88, wspace=0.25)
     axes = np.atleast_1d(fig.subplots(1, len(channels), squeeze=False)[0])
     circle = np.exp(1j * np.linspace(0, 2 * np.pi, 300))
     for ax, c in zip(axes, channels):
@@ -150,7 +152,6 @@ def _nyquist(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
         ax.legend(fontsize=7, loc="lower right")
     axes[0].set_ylabel("Im L")
     fig.suptitle(f"{loop_name} loop: Nyquist, L(e^(j w h)) for w up to pi/h (dotted: negative w)", fontsize=11)
-    fig.tight_layout()
     return save_figure(fig, path)
 
 
