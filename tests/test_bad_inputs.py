@@ -112,6 +112,8 @@ case("bench robot without value", ["bench", "--robot"], {}, 2, "--robot", "expec
 case("analyze no out", ["analyze"], {}, 2, "required", "--out")
 case("analyze unknown kind", ["analyze", "--out", "o", "--kind", "mpc"], {}, 2, "--kind", "invalid choice", "mpc")
 case("analyze gains without value", ["analyze", "--out", "o", "--gains"], {}, 2, "--gains", "expected one argument")
+case("analyze delay negative", ["analyze", "--out", "o", "--delay", "-1"], {}, 2, "--delay", "an integer >= 0")
+case("analyze delay fractional", ["analyze", "--out", "o", "--delay", "0.5"], {}, 2, "--delay", "'0.5'")
 
 # ---- output locations (exit 1, before any work) ---------------------------------------------------------
 LONG = "n" * 300

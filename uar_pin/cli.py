@@ -234,7 +234,7 @@ def _analyze(args) -> int:
     if gains is not None and gains.kind not in kinds:
         raise GainsError(f"{args.gains}: kind = {gains.kind!r}: expected {args.kind!r} (--kind {args.kind}), or "
                          "--kind all")
-    res = run_analysis(args.out, robot, kinds=kinds, gains=gains, gains_source=args.gains)
+    res = run_analysis(args.out, robot, kinds=kinds, gains=gains, gains_source=args.gains, delay=args.delay)
     for path in res["paths"]:
         print(f"wrote {path}")
     unstable = [f"{r['kind']} {r['channel']}" for r in res["rows"] if not r["stable"]]
@@ -402,6 +402,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="controller kind to analyse (default: all)")
     an.add_argument("--gains", default=None,
                     help="gains TOML analysed for its own kind (default: the built-in gains; other kinds keep theirs)")
+    an.add_argument("--delay", type=_COUNT, default=0, metavar="SAMPLES",
+                    help="samples between a measurement and the command it gives (default 0: the compiled loop "
+                    "applies a command in the step it was computed; a flight controller that applies it at its "
+                    "next tick has 1)")
     _robot_option(an, "the robot whose loops are analysed")
     an.set_defaults(func=_analyze)
     s = sub.add_parser("simulate", help="run a scenario file on the compiled closed loop")

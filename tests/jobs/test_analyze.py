@@ -45,20 +45,42 @@ def test_analyze_writes_the_margins_of_every_channel_and_kind(robot_file, tmp_pa
     assert "smallest phase margin" in capsys.readouterr().out
 
 
-def test_analyze_takes_a_gains_file_for_its_kind(tmp_path):
+def test_analyze_takes_a_gains_file_for_its_kind_and_names_the_loops_it_destabilises(tmp_path, capsys):
+    """A roll b0 a third of the plant's triples the loop gain, beyond the 2.3 dB the default roll loop can take:
+    the file's roll loop is analysed, the table says it is unstable, stderr names it; the others keep theirs."""
     robot = uar_pin.load_robot()
     g = default_gains(robot, "ladrc")
     roll = g.channels["roll"]
-    slower = g.with_channels(roll=type(roll)(wo=roll.wo / 2, wc=roll.wc, b0=roll.b0))
-    (tmp_path / "g.toml").write_text(slower.to_toml())
+    weak = g.with_channels(roll=type(roll)(wo=roll.wo, wc=roll.wc, b0=roll.b0 / 3))
+    (tmp_path / "g.toml").write_text(weak.to_toml())
     out = tmp_path / "an"
     assert main(["analyze", "--kind", "ladrc", "--gains", str(tmp_path / "g.toml"), "--out", str(out)]) == 0
     doc = json.loads((out / "margins.json").read_text())
     rows = {r["channel"]: r for r in doc["channels"]}
     assert {r["kind"] for r in doc["channels"]} == {"ladrc"}
     assert doc["gains"] == {"ladrc": str(tmp_path / "g.toml")}
-    assert rows["roll"]["phase_margin_deg"] == pytest.approx(
-        channel_margins(channel_loop(robot, slower, "roll"))["phase_margin_deg"], rel=1e-12)
-    assert rows["roll"]["phase_margin_deg"] != pytest.approx(rows["pitch"]["phase_margin_deg"], rel=1e-3)
+    assert not rows["roll"]["stable"] and all(r["stable"] for c, r in rows.items() if c != "roll")
+    assert rows["roll"]["max_pole_modulus"] == pytest.approx(
+        channel_margins(channel_loop(robot, weak, "roll"))["max_pole_modulus"], rel=1e-12)
     assert rows["pitch"]["phase_margin_deg"] == pytest.approx(
         channel_margins(channel_loop(robot, g, "pitch"))["phase_margin_deg"], rel=1e-12)
+    assert "| roll | ladrc |" in (out / "margins.md").read_text() and "| NO |" in (out / "margins.md").read_text()
+    assert "unstable sampled loops: ladrc roll" in capsys.readouterr().err
+
+
+def test_analyze_delay_reaches_the_loops(tmp_path, monkeypatch):
+    """``--delay`` is handed to the job, and a sample of delay costs phase on every channel."""
+    import uar_pin.jobs.analyze as analyze
+
+    seen = {}
+    monkeypatch.setattr(analyze, "run_analysis", lambda *a, **kw: seen.update(kw) or {"rows": [], "paths": []})
+    assert main(["analyze", "--kind", "pid", "--delay", "2", "--out", str(tmp_path / "o")]) == 0
+    assert seen["delay"] == 2 and seen["kinds"] == ("pid",)
+    monkeypatch.undo()
+    robot = uar_pin.load_robot()
+    res = analyze.run_analysis(tmp_path / "late", robot, kinds=("ladrc",), delay=1, plots=False, progress=None)
+    assert json.loads((tmp_path / "late" / "margins.json").read_text())["delay_samples"] == 1
+    g = default_gains(robot, "ladrc")
+    for r in res["rows"]:
+        assert r["delay_samples"] == 1
+        assert r["phase_margin_deg"] < channel_margins(channel_loop(robot, g, r["channel"]))["phase_margin_deg"]

@@ -47,6 +47,7 @@ __all__ = ["COMPUTATION_DELAY", "ChannelLoop", "controller_system", "plant_syste
            "channel_margins", "loop_margins", "frequency_grid", "response", "plant_gain", "motor_lag"]
 
 COMPUTATION_DELAY = 0   # samples between a measurement and the command it gives (module docstring)
+MARGIN_RANGE = 1e4      # |L| below which the margins are sought (channel_margins)
 
 
 def controller_system(kind: str, gains_row, h: float, b0_nominal: float):
@@ -293,8 +294,13 @@ def channel_margins(loop: ChannelLoop) -> dict:
     grid = frequency_grid(loop)
     # on the loop's exact frequency response (python-control's FRD of L on the unit circle): its "poly" method
     # goes through a transfer function whose triple pole at z = 1 loses crossings (no gain crossover found on
-    # the paper's yaw loop)
-    fr = control.frd(response(L, grid), grid, smooth=True)
+    # the paper's yaw loop). The FRD starts where |L| < MARGIN_RANGE: every margin lies above (a phase crossing
+    # there is a gain margin of at most -80 dB), and the spline through the integrators' huge |L| below it only
+    # adds spurious minima of |1 + L| for python-control to polish.
+    Lw = response(L, grid)
+    start = int(np.argmax(np.abs(Lw) < MARGIN_RANGE)) if np.any(np.abs(Lw) < MARGIN_RANGE) else 0
+    band = np.logspace(np.log10(grid[max(0, start - 1)]), np.log10(grid[-1]), len(grid))
+    fr = control.frd(response(L, band), band, smooth=True)
     gm, pm, sm, w_180, w_c, w_s = control.stability_margins(fr, returnall=True, method="frd")
     gm, pm, sm = np.atleast_1d(gm), np.atleast_1d(pm), np.atleast_1d(sm)
     w_180, w_c, w_s = np.atleast_1d(w_180), np.atleast_1d(w_c), np.atleast_1d(w_s)

@@ -73,16 +73,16 @@ def margins_table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _markdown(robot, rows: list[dict], gains: dict, loops: dict) -> str:
+def _markdown(robot, rows: list[dict], gains: dict, loops: dict, delay: int) -> str:
     lags = {r["channel"]: r["lag_s"] for r in rows if r["lag_s"] > 0}
     lag_text = (f"the rotors' first-order lag ({max(lags.values()) * 1e3:g} ms) on {', '.join(lags)}" if lags
                 else "no actuator lag (the plant has none)")
     head = [f"# Loop margins: {robot.spec.source}", "",
             "Each channel's sampled loop (`uar_pin.control.margins`): the controller's own update law linearised "
             "at rest (a discrete system at the loop's rate), the plant channel `b / s^2` with `b = 1 / M_jj` of the "
-            f"nominal model at hover, {lag_text}, ZOH, and {COMPUTATION_DELAY} samples of delay (the compiled loop "
-            "applies a command in the step it was computed). x and y take the attitude loop as ideal; the arm's "
-            "torques act at once. GM down: the gain *reduction* that destabilises (the observer's and the "
+            f"nominal model at hover, {lag_text}, ZOH, and {delay} samples of delay (the compiled loop has "
+            f"{COMPUTATION_DELAY}: it applies a command in the step it was computed). x and y take the attitude "
+            "loop as ideal; the arm's torques act at once. GM down: the gain *reduction* that destabilises (the observer's and the "
             "integrator's phase lag make these loops conditionally stable). Delay margin: the smallest "
             "PM / crossover frequency. Bandwidth: -3 dB of T = L / (1 + L).", "",
             "Gains: " + ", ".join(f"{kind}: {src}" for kind, src in gains.items()), "",
@@ -118,6 +118,7 @@ def _bode(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
         a_ph.set_ylabel(f"{c}: phase of L (deg)")
         a_ph.set_ylim(-360, 0)
         for a in (a_mag, a_ph):
+            a.minorticks_off()       # (matplotlib makes minor ticks of a log axis one by one: most of the time)
             a.grid(alpha=0.3)
             a.legend(fontsize=7, loc="lower left")
     for a in axes[-1]:
@@ -134,7 +135,7 @@ def _nyquist(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
     for ax, c in zip(axes, channels):
         for k, (kind, by_channel) in enumerate(loops_by_kind.items()):
             lp, m = by_channel[c]
-            w = np.logspace(-2, np.log10(np.pi / lp.period * (1 - 1e-6)), 3000)
+            w = np.logspace(-2, np.log10(np.pi / lp.period * (1 - 1e-6)), 1500)
             L = response(lp.loop_gain(), w)
             colour = _COLOURS[k % len(_COLOURS)]
             ax.plot(L.real, L.imag, color=colour, lw=1.4, label=f"{kind}")
@@ -156,7 +157,8 @@ def _nyquist(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
 
 
 def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeGains | None = None,
-                 gains_source: str | None = None, plots: bool = True, progress=print) -> dict:
+                 gains_source: str | None = None, delay: int = COMPUTATION_DELAY, plots: bool = True,
+                 progress=print) -> dict:
     """Margins of every channel of ``robot`` for each of ``kinds``; writes the files of the module docstring.
 
     Parameters
@@ -170,6 +172,9 @@ def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeG
         Analysed for its own kind (the others take the defaults).
     gains_source : str, optional
         Where ``gains`` came from (for the report).
+    delay : int
+        Samples of delay between a measurement and its command (default: the compiled loop's,
+        :data:`~uar_pin.control.margins.COMPUTATION_DELAY`).
     plots : bool
         Write the Bode and Nyquist figures.
     progress : callable or None
@@ -187,7 +192,7 @@ def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeG
         options = CascadeOptions(kind=kind)
         loops_by_kind[kind] = {}
         for c in robot.channels:
-            lp = channel_loop(robot, g, c, options)
+            lp = channel_loop(robot, g, c, options, delay=delay)
             m = channel_margins(lp)
             rows.append(m)
             loops_by_kind[kind][c] = (lp, m)
@@ -199,12 +204,12 @@ def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeG
     sources = {kind: gains_source if gains is not None and gains.kind == kind and gains_source else "defaults"
                for kind in sets}
     out.mkdir(parents=True, exist_ok=True)
-    doc = {"robot": robot.spec.source, "computation_delay_samples": COMPUTATION_DELAY, "gains": sources,
+    doc = {"robot": robot.spec.source, "delay_samples": delay, "gains": sources,
            "loop_rates_hz": rates, "gain_sets": {kind: {c: vars(gs) for c, gs in g.channels.items()}
                                                   for kind, g in sets.items()},
            "channels": [{k: _finite(v) for k, v in r.items()} for r in rows]}
     paths = [write_atomic(out / "margins.json", json.dumps(doc, indent=2, allow_nan=False) + "\n"),
-             write_atomic(out / "margins.md", _markdown(robot, rows, sources, rates))]
+             write_atomic(out / "margins.md", _markdown(robot, rows, sources, rates, delay))]
     if plots:
         for loop, chans in robot.loops.items():
             if chans:
