@@ -319,8 +319,11 @@ def channel_margins(loop: ChannelLoop) -> dict:
     else:
         out["phase_margin_deg"], out["gain_crossover_rad_s"], out["delay_margin_s"] = (float("inf"), float("nan"),
                                                                                         float("inf"))
-    k = int(np.argmin(sm))
-    out["sensitivity_peak"], out["sensitivity_peak_rad_s"] = float(1.0 / sm[k]), float(w_s[k])
+    # python-control's polished minima of |1 + L|, and the grid's own (a peak at the end of the band has none)
+    dist = np.concatenate([sm, np.abs(1.0 + Lw)])
+    at = np.concatenate([w_s, grid])
+    k = int(np.argmin(dist))
+    out["sensitivity_peak"], out["sensitivity_peak_rad_s"] = float(1.0 / dist[k]), float(at[k])
     bw = _bandwidth(loop.complementary(), h, grid)
     out["bandwidth_rad_s"], out["bandwidth_hz"] = bw, bw / (2 * np.pi)
     return out
