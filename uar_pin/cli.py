@@ -234,7 +234,8 @@ def _analyze(args) -> int:
     if gains is not None and gains.kind not in kinds:
         raise GainsError(f"{args.gains}: kind = {gains.kind!r}: expected {args.kind!r} (--kind {args.kind}), or "
                          "--kind all")
-    res = run_analysis(args.out, robot, kinds=kinds, gains=gains, gains_source=args.gains, delay=args.delay)
+    res = run_analysis(args.out, robot, kinds=kinds, gains=gains, gains_source=args.gains, delay=args.delay,
+                       observer_lag=args.observer_lag)
     for path in res["paths"]:
         print(f"wrote {path}")
     unstable = [f"{r['kind']} {r['channel']}" for r in res["rows"] if not r["stable"]]
@@ -406,6 +407,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="samples between a measurement and the command it gives (default 0: the compiled loop "
                     "applies a command in the step it was computed; a flight controller that applies it at its "
                     "next tick has 1)")
+    an.add_argument("--observer-lag", action="store_true",
+                    help="observers told the thrust a model of the rotors' lag says they make ([controller] "
+                    "observer_lag; LADRC only)")
     _robot_option(an, "the robot whose loops are analysed")
     an.set_defaults(func=_analyze)
     s = sub.add_parser("simulate", help="run a scenario file on the compiled closed loop")

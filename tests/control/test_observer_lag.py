@@ -86,3 +86,19 @@ def test_the_ringing_under_a_torque_step_goes(paper):
     f_before, f_after = _dominant_hz(before, roll), _dominant_hz(after, roll)
     assert abs(f_before - predicted[0]) < 0.3          # the simulated ringing is the analysis' mode
     assert f_after < 2.0                               # what is left is the slow recovery, as without any lag
+
+
+def test_the_margin_analysis_of_the_lag_aware_loop_has_the_stability_analysis_poles(paper):
+    from uar_pin.control.margins import channel_loop, channel_margins
+
+    g = default_gains(paper)
+    aware = channel_loop(paper, g, "roll", CascadeOptions(observer_lag=True), delay=0)
+    r = g.channels["roll"]
+    expected = lag_discrete_poles(r.wo, r.wc, r.b0, H, TAU, b=aware.b, observer_tau=TAU)
+    got = aware.poles()
+    # the same closed loop: every pole of the hand-built 7-state map (two of them at 0) among python-control's
+    for p in expected[np.abs(expected) > 1e-9]:
+        assert np.min(np.abs(got - p)) < 1e-7 * max(1.0, abs(p)), (p, got)
+    unaware = channel_margins(channel_loop(paper, g, "roll", CascadeOptions(), delay=0))
+    better = channel_margins(aware)
+    assert better["phase_margin_deg"] > 3 * unaware["phase_margin_deg"]     # measured: 3.9 deg without

@@ -84,3 +84,18 @@ def test_analyze_delay_reaches_the_loops(tmp_path, monkeypatch):
     for r in res["rows"]:
         assert r["delay_samples"] == 1
         assert r["phase_margin_deg"] < channel_margins(channel_loop(robot, g, r["channel"]))["phase_margin_deg"]
+
+
+def test_the_lag_aware_observers_margins(tmp_path):
+    from uar_pin.jobs.analyze import run_analysis
+
+    robot = uar_pin.load_robot()
+    plain = run_analysis(tmp_path / "plain", robot, kinds=("ladrc",), plots=False, progress=None)
+    aware = run_analysis(tmp_path / "aware", robot, kinds=("ladrc",), plots=False, progress=None, observer_lag=True)
+    pm = {name: {r["channel"]: r["phase_margin_deg"] for r in res["rows"]} for name, res in
+          (("plain", plain), ("aware", aware))}
+    for c in ("z", "yaw", "pitch", "roll"):          # the rotor-driven channels gain margin ...
+        assert pm["aware"][c] > pm["plain"][c] + 5.0, c
+    for c in ("x", "y", *robot.loops["arm"]):          # ... the others are the same loops
+        assert pm["aware"][c] == pm["plain"][c], c
+    assert "observer_lag" in (tmp_path / "aware" / "margins.md").read_text()

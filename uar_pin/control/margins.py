@@ -42,6 +42,7 @@ import numpy as np
 from .cascade import CascadeOptions
 from .gains import CascadeGains, GainsError
 from .kinds import N_GAIN, N_OBS, controller_kind
+from .stability import lag_model
 
 __all__ = ["COMPUTATION_DELAY", "ChannelLoop", "controller_system", "plant_system", "channel_loop",
            "channel_margins", "loop_margins", "frequency_grid", "response", "plant_gain", "motor_lag"]
@@ -50,7 +51,7 @@ COMPUTATION_DELAY = 0   # samples between a measurement and the command it gives
 MARGIN_RANGE = 1e4      # |L| below which the margins are sought (channel_margins)
 
 
-def controller_system(kind: str, gains_row, h: float, b0_nominal: float):
+def controller_system(kind: str, gains_row, h: float, b0_nominal: float, observer_lag: float = 0.0):
     """The channel controller of ``kind`` as a discrete state space at period ``h``, from its update law.
 
     Parameters
@@ -63,6 +64,10 @@ def controller_system(kind: str, gains_row, h: float, b0_nominal: float):
         The channel's loop period, s.
     b0_nominal : float
         The nominal ``b0`` the kind's feed-forward divides by (``1 / M_jj``; it multiplies ``r''``, zero here).
+    observer_lag : float
+        With ``CascadeOptions.observer_lag`` on a rotor-driven channel, the rotors' time constant (s): the kind is
+        then told, as the input held over the last period, the period average of the cascade's lag model
+        (an extra state ``w_hat``; :func:`uar_pin.control.stability.lag_model`). 0: told the command.
 
     Returns
     -------
@@ -80,11 +85,17 @@ def controller_system(kind: str, gains_row, h: float, b0_nominal: float):
     s_next, u = law.update(s, y, u_prev, r, 0.0, 0.0, g, d, h, u_prev, b0_nominal)
     state, inputs = ca.vertcat(s, u_prev), ca.vertcat(r, y)
     step = ca.vertcat(ca.vertcat(s_next), u)
+    names = [f"s{k}" for k in range(N_OBS)] + ["u_held"]
+    if observer_lag > 0.0:         # u_held: the lag model's average over the period; w_hat: its thrust at the end
+        a, c = lag_model(observer_lag, h)
+        w_hat = ca.SX.sym("w_hat")
+        state = ca.vertcat(state, w_hat)
+        step = ca.vertcat(ca.vertcat(s_next), u + (w_hat - u) * c, a * w_hat + (1.0 - a) * u)
+        names.append("w_hat")
     jac = ca.Function("lin", [state, inputs], [ca.jacobian(step, state), ca.jacobian(step, inputs),
                                               ca.jacobian(u, state), ca.jacobian(u, inputs)])
-    A, B, C, D = (np.asarray(m, dtype=float) for m in jac(np.zeros(N_OBS + 1), np.zeros(2)))
-    return control.ss(A, B, C, D, h, inputs=["r", "y"], outputs=["u"],
-                      states=[f"s{k}" for k in range(N_OBS)] + ["u_held"], name=f"{kind} controller")
+    A, B, C, D = (np.asarray(m, dtype=float) for m in jac(np.zeros(len(names)), np.zeros(2)))
+    return control.ss(A, B, C, D, h, inputs=["r", "y"], outputs=["u"], states=names, name=f"{kind} controller")
 
 
 def plant_system(b: float, h: float, lag: float = 0.0, delay: int = 0):
@@ -231,8 +242,9 @@ def channel_loop(robot, gains: CascadeGains, channel: str, options: CascadeOptio
     b = plant_gain(robot, channel)
     tau = motor_lag(robot, channel) if lag else 0.0
     row = gains.matrix(robot.channels)[robot.channels.index(channel)]
+    told = tau if options.observer_lag and controller_kind(gains.kind).disturbance_state is not None else 0.0
     return ChannelLoop(channel=channel, kind=gains.kind, period=h, b=b, lag=tau, delay=int(delay),
-                       controller=controller_system(gains.kind, row, h, b),
+                       controller=controller_system(gains.kind, row, h, b, told),
                        plant=plant_system(b, h, tau, int(delay)))
 
 

@@ -73,7 +73,7 @@ def margins_table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _markdown(robot, rows: list[dict], gains: dict, loops: dict, delay: int) -> str:
+def _markdown(robot, rows: list[dict], gains: dict, loops: dict, delay: int, observer_lag: bool = False) -> str:
     lags = {r["channel"]: r["lag_s"] for r in rows if r["lag_s"] > 0}
     lag_text = (f"the rotors' first-order lag ({max(lags.values()) * 1e3:g} ms) on {', '.join(lags)}" if lags
                 else "no actuator lag (the plant has none)")
@@ -86,7 +86,9 @@ def _markdown(robot, rows: list[dict], gains: dict, loops: dict, delay: int) -> 
             "integrator's phase lag make these loops conditionally stable). Delay margin: the smallest "
             "PM / crossover frequency. Bandwidth: -3 dB of T = L / (1 + L).", "",
             "Gains: " + ", ".join(f"{kind}: {src}" for kind, src in gains.items()), "",
-            "Loop rates: " + ", ".join(f"{loop} {rate:g} Hz" for loop, rate in loops.items()), "", ""]
+            "Loop rates: " + ", ".join(f"{loop} {rate:g} Hz" for loop, rate in loops.items()), "",
+            "Observers: " + ("told the thrust a model of the rotors' lag says they make (`observer_lag`)"
+                             if observer_lag else "told the command (the paper's)"), "", ""]
     return "\n".join(head) + margins_table(rows)
 
 
@@ -158,7 +160,7 @@ def _nyquist(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
 
 def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeGains | None = None,
                  gains_source: str | None = None, delay: int = COMPUTATION_DELAY, plots: bool = True,
-                 progress=print) -> dict:
+                 progress=print, observer_lag: bool = False) -> dict:
     """Margins of every channel of ``robot`` for each of ``kinds``; writes the files of the module docstring.
 
     Parameters
@@ -179,6 +181,8 @@ def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeG
         Write the Bode and Nyquist figures.
     progress : callable or None
         Called with one line per kind analysed.
+    observer_lag : bool
+        Analyse the loops with ``CascadeOptions.observer_lag`` (observers told the rotors' modelled thrust).
 
     Returns
     -------
@@ -189,7 +193,7 @@ def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeG
     sets = analysis_gains(robot, tuple(kinds), gains)
     rows, loops_by_kind = [], {}
     for kind, g in sets.items():
-        options = CascadeOptions(kind=kind)
+        options = CascadeOptions(kind=kind, observer_lag=observer_lag)
         loops_by_kind[kind] = {}
         for c in robot.channels:
             lp = channel_loop(robot, g, c, options, delay=delay)
@@ -209,7 +213,7 @@ def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeG
                                                   for kind, g in sets.items()},
            "channels": [{k: _finite(v) for k, v in r.items()} for r in rows]}
     paths = [write_atomic(out / "margins.json", json.dumps(doc, indent=2, allow_nan=False) + "\n"),
-             write_atomic(out / "margins.md", _markdown(robot, rows, sources, rates, delay))]
+             write_atomic(out / "margins.md", _markdown(robot, rows, sources, rates, delay, observer_lag))]
     if plots:
         for loop, chans in robot.loops.items():
             if chans:
