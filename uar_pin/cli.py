@@ -233,7 +233,8 @@ def _simulate(args) -> int:
     robot = _load_robot(args) if args.robot else None     # --robot wins over the scenario's [robot] file
     scn = load_scenario(args.config, robot=robot)
     result, metrics = run_scenario(scn, robot)
-    paths = write_outputs(result, metrics, args.out, title=f"{Path(args.config).stem} ({scn.kind})")
+    paths = write_outputs(result, metrics, args.out, title=f"{Path(args.config).stem} ({scn.kind})",
+                          replay=args.replay, scn=scn, report=True)
     worst = max(metrics["channels"].items(), key=lambda kv: kv[1]["max_error"])
     print(f"simulated {metrics['duration']:.2f} s with {scn.kind}: largest error {worst[1]['max_error']:.4g} on "
           f"{worst[0]}, saturated {100 * metrics['saturation_fraction']:.1f} %")
@@ -247,6 +248,18 @@ def _simulate(args) -> int:
     return 3
 
 
+_REPLAYS = ("html", "gif", "both", "none")     # uar_pin.scenario.replay3d.REPLAY_CHOICES (not imported: parsing stays light)
+
+
+def _replay(args) -> str:
+    """``--replay``, with the deprecated ``--no-gif`` (mission) meaning "no GIF": html stays, both -> html, gif -> none."""
+    replay = args.replay
+    if getattr(args, "no_gif", False):
+        print("uar: warning: --no-gif is deprecated: --replay html (the default) writes no GIF", file=sys.stderr)
+        replay = {"both": "html", "gif": "none"}.get(replay, replay)
+    return replay
+
+
 def _mission(args) -> int:
     if args.print_config:
         from .jobs.mission import mission_config
@@ -256,7 +269,7 @@ def _mission(args) -> int:
     from .jobs.mission import run_mission
 
     kinds = KIND_NAMES if args.compare else (args.controller,)
-    runs = run_mission(args.config, kinds=kinds, out=args.out, gif=not args.no_gif,
+    runs = run_mission(args.config, kinds=kinds, out=args.out, replay=_replay(args),
                        robot=_load_robot(args) if args.robot else None)
     return 0 if all(r["success"] for r in runs.values()) else 3
 
@@ -270,7 +283,7 @@ def _montecarlo(args) -> int:
     kinds = KIND_NAMES if args.controller == "both" else (args.controller,)
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
                            scheduler=args.scheduler, workers=args.workers, robot=args.robot,
-                           scheduler_timeout=args.scheduler_timeout)
+                           scheduler_timeout=args.scheduler_timeout, replay_trial=args.replay_trial)
     for kind in kinds:
         s = summary[kind]
         print(f"{kind}: {s['successes']}/{s['trials']} successful = {100 * s['success_rate']:.1f} % "
@@ -339,6 +352,12 @@ def _robot_option(parser: argparse.ArgumentParser, what: str, beats: str | None 
                         "(default: the paper's hexarotor)")
 
 
+def _replay_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--replay", choices=_REPLAYS, default="html",
+                        help="the 3D replay: replay.html, a self-contained page (MeshCat, opens offline; default), "
+                        "replay.gif (matplotlib, slower), both, or none")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="uar", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=argparse.ArgumentParser)
@@ -378,6 +397,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("config", nargs="?", help="scenario TOML (see --print-config)")
     s.add_argument("--out", help="output folder: metrics.json, trajectory.npz, PNG plots")
     s.add_argument("--print-config", action="store_true", help="print a complete default scenario with comments")
+    _replay_option(s)
     _robot_option(s, "the robot to fly", "the scenario's [robot] file")
     s.set_defaults(func=_simulate)
     t = sub.add_parser("tune", help="tune one loop's gains (ABC or CMA-ES) on the IITAE cost of Eq. 41")
@@ -398,7 +418,9 @@ def _parser() -> argparse.ArgumentParser:
     mi.add_argument("--controller", choices=KIND_NAMES, default="ladrc", help="controller (default ladrc)")
     mi.add_argument("--compare", action="store_true", help="fly it with LADRC and with PID, side by side")
     mi.add_argument("--out", default="mission_out", help="output folder (default mission_out)")
-    mi.add_argument("--no-gif", action="store_true", help="skip the animated 3D replay")
+    _replay_option(mi)
+    mi.add_argument("--no-gif", action="store_true", help="deprecated: write no GIF (--replay html, the default, "
+                    "writes none)")
     mi.add_argument("--print-config", action="store_true",
                     help="print the built-in mission config (for --robot's robot, if given)")
     _robot_option(mi, "the robot to fly (the built-in mission is derived from its arm's reach)",
@@ -415,6 +437,8 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--scheduler-timeout", type=_POSITIVE_S, default=None,
                     help="seconds the scheduler may take to answer before it is an error (default 10)")
     mc.add_argument("--print-config", action="store_true", help="print the default Monte-Carlo config")
+    mc.add_argument("--replay-trial", type=_COUNT, default=None, metavar="N",
+                    help="also fly trial N again from its seed and write its 3D replay (replay_trialN_KIND.html)")
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
     mc.set_defaults(func=_montecarlo)
     return parser

@@ -342,43 +342,61 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
     return out
 
 
+_FIGURES = (("path3d.png", "3D path"), ("position.png", "positions (Fig. 13)"), ("attitude.png", "attitude (Fig. 14)"),
+            ("velocity.png", "linear velocities (Fig. 15)"), ("angular_velocity.png", "angular velocities (Fig. 16)"),
+            ("joints.png", "joint angles and torques (Fig. 17)"), ("actuators.png", "rotors"),
+            ("replay.gif", "3D replay (GIF)"))
+
+
 def _report(out: Path, runs: dict, wall: float) -> Path:
-    """Write report.md: metrics table (Table 3's RMSE and max error), criteria, and links to the figures."""
-    lines = ["# uar-pin pick-and-place mission", "",
-             f"Simulated 50 s of the paper's Section 5 experiment; wall time {wall:.1f} s.", ""]
+    """Write report.md and report.html (:mod:`uar_pin.scenario.report`): the metrics (Table 3's RMSE and maximum
+    error), the criteria with their numbers, the figures and the 3D replay of each controller."""
+    from ..scenario.report import Report, Verdict, fmt
+
+    rep = Report("uar-pin pick-and-place mission", out)
+    rep.text(f"Simulated 50 s of the paper's Section 5 experiment; wall time {wall:.1f} s.")
     kinds = list(runs)
-    lines += ["| metric | " + " | ".join(kinds) + " |", "| --- |" + " --- |" * len(kinds)]
+    rows = []
     for c in ("x", "y", "z"):
-        for key, unit in (("rmse", "m"), ("max_error", "m")):
-            lines.append(f"| {c} {key.replace('_', ' ')} ({unit}) | " +
-                         " | ".join(f"{runs[k]['tracking'][c][key]:.4f}" for k in kinds) + " |")
+        for key in ("rmse", "max_error"):
+            rows.append([f"{c} {key.replace('_', ' ')} (m)"] + [f"{runs[k]['tracking'][c][key]:.4f}" for k in kinds])
     for c in list(runs[kinds[0]]["tracking"])[3:]:
-        lines.append(f"| {c} rmse (deg) | " + " | ".join(
-            f"{math.degrees(runs[k]['tracking'][c]['rmse']):.3f}" for k in kinds) + " |")
-    lines.append("| saturation (% of attitude updates) | " + " | ".join(
-        f"{100 * runs[k]['saturation_fraction']:.1f}" for k in kinds) + " |")
+        rows.append([f"{c} rmse (deg)"] + [f"{math.degrees(runs[k]['tracking'][c]['rmse']):.3f}" for k in kinds])
+    rows.append(["saturation (% of attitude updates)"] + [f"{100 * runs[k]['saturation_fraction']:.1f}" for k in kinds])
     for crit in CRITERIA:
-        lines.append(f"| {crit} | " + " | ".join("ok" if runs[k]["criteria"][crit]["ok"] else "**failed**"
-                                                  for k in kinds) + " |")
-    lines.append("| **success** | " + " | ".join("**yes**" if runs[k]["success"] else "**no**" for k in kinds) + " |")
-    lines += ["", "The paper's Table 3 is not a reference: its RMSE exceeds its maximum error on every axis "
-              "(x 10.155 > 3.778 m, y 1.575 > 0.243 m, z 2.471 > 0.277 m), which is impossible.", ""]
+        rows.append([crit] + [Verdict("ok" if runs[k]["criteria"][crit]["ok"] else "failed",
+                                      runs[k]["criteria"][crit]["ok"]) for k in kinds])
+    rows.append(["success"] + [Verdict("yes" if runs[k]["success"] else "no", runs[k]["success"]) for k in kinds])
+    rep.table(["metric", *kinds], rows)
+    rep.text("The paper's Table 3 is not a reference: its RMSE exceeds its maximum error on every axis "
+             "(x 10.155 > 3.778 m, y 1.575 > 0.243 m, z 2.471 > 0.277 m), which is impossible.")
     for k in kinds:
-        lines += [f"## {k}", ""]
-        for name, caption in (("replay.gif", "3D replay"), ("path3d.png", "3D path"),
-                              ("position.png", "positions (Fig. 13)"), ("attitude.png", "attitude (Fig. 14)"),
-                              ("velocity.png", "linear velocities (Fig. 15)"),
-                              ("angular_velocity.png", "angular velocities (Fig. 16)"),
-                              ("joints.png", "joint angles and torques (Fig. 17)"), ("actuators.png", "rotors")):
-            lines.append(f"![{caption}]({k}/{name})")
-        lines.append("")
-    path = out / "report.md"
-    write_atomic(path, "\n".join(lines))
-    return path
+        rep.heading(k)
+        crit = runs[k]["criteria"]
+        rep.table(["criterion", "value", "bound", "verdict"], [
+            ["grasp: end effector to bottle (m)", fmt(crit["grasp"]["distance_m"]), fmt(crit["grasp"]["tolerance_m"]),
+             Verdict("ok" if crit["grasp"]["ok"] else "failed", crit["grasp"]["ok"])],
+            ["release: bottle to drop centre (m)", fmt(crit["release"]["distance_m"]), fmt(crit["release"]["radius_m"]),
+             Verdict("ok" if crit["release"]["ok"] else "failed", crit["release"]["ok"])],
+            ["landed: height error (m), speed (m/s)",
+             f"{fmt(crit['landed']['height_error_m'])}, {fmt(crit['landed']['speed_m_s'])}", "",
+             Verdict("ok" if crit["landed"]["ok"] else "failed", crit["landed"]["ok"])],
+            ["attitude: largest roll/pitch (deg)", fmt(crit["attitude"]["max_tilt_deg"]),
+             fmt(crit["attitude"]["limit_deg"]), Verdict("ok" if crit["attitude"]["ok"] else "failed",
+                                                         crit["attitude"]["ok"])],
+            ["in control", "" if crit["in_control"]["failure"] is None else str(crit["in_control"]["failure"]), "",
+             Verdict("ok" if crit["in_control"]["ok"] else "failed", crit["in_control"]["ok"])]])
+        rep.table(["channel (m or rad)", "rmse", "max error", "ITAE (s^2 m or s^2 rad)"],
+                  [[c, fmt(m["rmse"]), fmt(m["max_error"]), fmt(m["itae"])] for c, m in runs[k]["tracking"].items()])
+        rep.replay(f"{k}/replay.html", f"3D replay ({k})")
+        for name, caption in _FIGURES:
+            rep.figure(f"{k}/{name}", caption)
+    md, _ = rep.write()
+    return md
 
 
 def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
-                gif: bool = True, progress=print, robot=None) -> dict:
+                gif: bool | None = None, progress=print, robot=None, replay: str = "html") -> dict:
     """Fly the mission with each controller in ``kinds``; write metrics, trajectories, figures and report.md.
 
     Parameters
@@ -389,8 +407,11 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         Controller kinds, flown one after the other.
     out : path
         Output folder.
-    gif : bool
-        Write the animated 3D replay.
+    gif : bool, optional
+        Deprecated (``uar mission --no-gif``): False drops the GIF from ``replay``, True adds it.
+    replay : {"html", "gif", "both", "none"}
+        The 3D replay to write per controller: ``replay.html`` (:mod:`uar_pin.scenario.replay3d`, the
+        default), the matplotlib ``replay.gif``, both or none.
     progress : callable
         Receives one line per stage.
     robot : Robot, optional
@@ -403,7 +424,11 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         Per controller: the success criteria, tracking metrics and saturation.
     """
     from ..scenario.figures import mission_figures
+    from ..scenario.replay3d import replay_kinds, write_run_replay
 
+    wanted = replay_kinds(replay)
+    if gif is not None:
+        wanted = wanted | {"gif"} if gif else wanted - {"gif"}
     start = time.perf_counter()
     out = Path(out)
     runs = {}
@@ -417,7 +442,11 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         metrics["mission"] = mission
         folder = out / kind
         write_outputs(result, metrics, folder, title=f"mission ({kind})")
-        mission_figures(result, scn, flown, ee, folder, title=f"mission ({kind})", gif=gif)
+        mission_figures(result, scn, flown, ee, folder, title=f"mission ({kind})", gif="gif" in wanted)
+        if "html" in wanted:
+            info = write_run_replay(folder / "replay.html", result, flown, scn, ee, title=f"mission ({kind})")
+            progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at {info.fps:g} fps, "
+                     f"written in {info.seconds:.1f} s)")
         runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
         verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
         progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(

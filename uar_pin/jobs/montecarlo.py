@@ -42,7 +42,8 @@ from ..scenario.inputs import build_inputs
 from ..scenario.spec import Gust, check_gains
 from ..core.files import write_atomic
 
-__all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "run_campaign", "wilson"]
+__all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "replay_one_trial", "run_campaign",
+           "wilson"]
 
 MC_CONFIG = '''\
 # uar-pin Monte-Carlo campaign over the mission (uar montecarlo --config THIS.toml). SI units.
@@ -160,25 +161,52 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     loop = closed_loop(robot, kind, base.dt)        # shared by the process: the worker count goes with the call
     scns, draws, X0, Ws = [], [], [], []
     for i in indices:
-        scn, d = trial_scenario(base, cfg, i)
-        _, W = build_inputs(scn, loop)
+        scn, d, x0, W = _trial_start(base, cfg, i, loop, gains)
         scns.append(scn)
         draws.append(d)
         Ws.append(W)
-        X0.append(loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale))
+        X0.append(x0)
     P = np.tile(loop.parameters(gains), (len(scns), 1))
     results = loop.run_batch(np.array(X0), np.array(Ws), P, workers=cfg.get("workers") or None)
-    out = []
-    for i, scn, d, res in zip(indices, scns, draws, results):
-        ev = evaluate_mission(res, scn, robot)
-        out.append({"controller": kind, "trial": int(i), "draws": d, "success": ev["success"],
-                    "failed": ev["failed"],
-                    "rmse": {c: ev["tracking"][c]["rmse"] for c in ("x", "y", "z")},
-                    "max_error": {c: ev["tracking"][c]["max_error"] for c in ("x", "y", "z")},
-                    "max_tilt_deg": ev["criteria"]["attitude"]["max_tilt_deg"],
-                    "grasp_distance_m": ev["criteria"]["grasp"]["distance_m"],
-                    "saturation_fraction": res.saturation_fraction, "diverged_at": res.divergence_time})
-    return out
+    return [_trial_row(kind, i, d, res, evaluate_mission(res, scn, robot))
+            for i, scn, d, res in zip(indices, scns, draws, results)]
+
+
+def _trial_start(base, cfg: dict, index: int, loop, gains):
+    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them)."""
+    scn, d = trial_scenario(base, cfg, index)
+    _, W = build_inputs(scn, loop)
+    return scn, d, loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale), W
+
+
+def _trial_row(kind: str, index: int, draws: dict, res, ev: dict) -> dict:
+    """The line of ``trials.jsonl`` for one trial: its draws, verdict and errors."""
+    return {"controller": kind, "trial": int(index), "draws": draws, "success": ev["success"],
+            "failed": ev["failed"],
+            "rmse": {c: ev["tracking"][c]["rmse"] for c in ("x", "y", "z")},
+            "max_error": {c: ev["tracking"][c]["max_error"] for c in ("x", "y", "z")},
+            "max_tilt_deg": ev["criteria"]["attitude"]["max_tilt_deg"],
+            "grasp_distance_m": ev["criteria"]["grasp"]["distance_m"],
+            "saturation_fraction": res.saturation_fraction, "diverged_at": res.divergence_time}
+
+
+def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, object]:
+    """Fly trial ``index`` of controller ``kind`` again, alone, from its seed (the same draws, inputs and compiled
+    loop as its batch, so the same flight), and write its 3D replay (:mod:`uar_pin.scenario.replay3d`) to
+    ``path``. Returns the trial's row (as in ``trials.jsonl``) and the replay's :class:`ReplayInfo`."""
+    from ..scenario.replay3d import write_run_replay
+    from ..scenario.run import closed_loop
+
+    robot = _campaign_robot(cfg)
+    base = mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None)
+    gains = check_gains(base, robot)
+    loop = closed_loop(robot, kind, base.dt)
+    scn, d, x0, W = _trial_start(base, cfg, index, loop, gains)
+    res = loop.run(x0, W, gains)
+    ev = evaluate_mission(res, scn, robot)
+    info = write_run_replay(path, res, robot, scn, ev["ee_path"],
+                            title=f"Monte-Carlo trial {index} ({kind}): {'success' if ev['success'] else 'FAILED'}")
+    return _trial_row(kind, index, d, res, ev), info
 
 
 def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -313,7 +341,8 @@ def _robot_file(robot) -> str:
 
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
-                 progress: bool = True, robot=None, scheduler_timeout: float | None = None) -> dict:
+                 progress: bool = True, robot=None, scheduler_timeout: float | None = None,
+                 replay_trial: int | None = None) -> dict:
     """Run (or resume) a campaign of ``trials`` per controller; return the summary.
 
     Parameters
@@ -337,6 +366,9 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         Threads for the local batches (default: all cores).
     progress : bool
         A ``tqdm`` bar of the trials.
+    replay_trial : int, optional
+        Also fly trial ``replay_trial`` (0 <= it < ``trials``) of each controller again from its seed and write
+        its 3D replay, ``replay_trial<N>_<kind>.html`` (:func:`replay_one_trial`), embedded in ``report.html``.
     robot : str, Path or Robot, optional
         The robot to fly: a robot file, or a Robot read from one (its file is what every trial loads, so that
         trials run on Dask workers too); it wins over the mission file's ``[robot] file``. Default: the
@@ -346,6 +378,9 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
 
     if trials < 1:
         raise McError(f"trials = {trials}: expected at least 1")
+    if replay_trial is not None and not (isinstance(replay_trial, int) and 0 <= replay_trial < trials):
+        raise McError(f"--replay-trial = {replay_trial!r}: expected a trial index from 0 to {trials - 1} "
+                      f"(--trials {trials})")
     cfg = load_mc_config(config)
     cfg["robot"] = _robot_file(robot)
     robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
@@ -392,4 +427,46 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     summary["config"] = {k: v for k, v in cfg.items()}
     write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=float))
     _plot(rows, kinds, out / "distributions.png")
+    replays = {}
+    if replay_trial is not None:
+        for kind in kinds:
+            row, info = replay_one_trial(kind, replay_trial, cfg, out / f"replay_trial{replay_trial}_{kind}.html")
+            recorded = next(r for r in rows if r["controller"] == kind and r["trial"] == replay_trial)
+            replays[kind] = (info.path.name, row["success"] == recorded["success"] and row["rmse"] == recorded["rmse"])
+    _report(out, summary, kinds, replay_trial, replays)
     return summary
+
+
+def _report(out: Path, summary: dict, kinds, index: int | None, replays: dict) -> None:
+    """report.md and report.html of a campaign (:mod:`uar_pin.scenario.report`): the success rate with its 95 %
+    Wilson interval beside the paper's real flights, failures per criterion, median errors, the distributions
+    and the replayed trial."""
+    from ..scenario.report import Report, Verdict, fmt
+
+    rep = Report("uar-pin Monte-Carlo campaign over the mission", out)
+    cfg = summary["config"]
+    rep.text(f"Each trial flies the mission with its own draws (seed {cfg['seed']}): true mass x "
+             f"{cfg['mass_scale'][0]:g}-{cfg['mass_scale'][1]:g}, inertia x {cfg['inertia_scale'][0]:g}-"
+             f"{cfg['inertia_scale'][1]:g}, bottle {cfg['payload_mass'][0]:g}-{cfg['payload_mass'][1]:g} kg, "
+             f"{cfg['gusts']} gusts up to {cfg['gust_force']:g} N; wall time {summary['wall_time_s']:.1f} s.")
+    paper = summary["paper_real_flights"]
+    rows = [[k, summary[k]["trials"], summary[k]["successes"],
+             Verdict(f"{100 * summary[k]['success_rate']:.1f} %", summary[k]["successes"] == summary[k]["trials"]),
+             f"{100 * summary[k]['ci95'][0]:.1f}-{100 * summary[k]['ci95'][1]:.1f} %"] for k in kinds]
+    rows.append(["the paper's real flights", paper["trials"], paper["successes"],
+                 f"{100 * paper['success_rate']:.1f} %", f"{100 * paper['ci95'][0]:.1f}-{100 * paper['ci95'][1]:.1f} %"])
+    rep.table(["controller", "trials", "successes", "success rate", "95 % interval (Wilson)"], rows)
+    crit = list(summary[kinds[0]]["failures_by_criterion"])
+    rep.table(["failed criterion (trials)", *kinds],
+              [[c, *(Verdict(str(summary[k]["failures_by_criterion"][c]), summary[k]["failures_by_criterion"][c] == 0)
+                     for k in kinds)] for c in crit])
+    rep.table(["median error (m)", *kinds],
+              [[f"{c} {key.replace('_median', '').replace('_', ' ')}", *(fmt(summary[k][key][c]) for k in kinds)]
+               for key in ("rmse_median", "max_error_median") for c in ("x", "y", "z")])
+    rep.figure("distributions.png", "RMSE and maximum-error distributions over the trials")
+    for kind, (name, same) in replays.items():
+        rep.heading(f"trial {index} ({kind})")
+        rep.text(f"Trial {index} flown again from its seed: " + ("the same result as in trials.jsonl." if same else
+                 "NOT the result recorded in trials.jsonl (a campaign resumed with other settings?)."))
+        rep.replay(name, f"3D replay of trial {index} ({kind})")
+    rep.write()

@@ -56,10 +56,18 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     return result, metrics
 
 
-def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "") -> list[Path]:
-    """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths."""
-    from .figures import scenario_figures
+def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "", replay: str = "none",
+                  scn: Scenario | None = None, report: bool = False) -> list[Path]:
+    """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths.
 
+    ``replay`` (``uar simulate --replay``): also ``replay.html`` (:mod:`uar_pin.scenario.replay3d`), ``replay.gif``,
+    both or none; ``report``: also ``report.md`` and ``report.html`` (:func:`write_report`); ``scn``: the scenario
+    run (its source and controller name the report).
+    """
+    from .figures import replay_gif, scenario_figures
+    from .replay3d import replay_kinds, write_run_replay
+
+    wanted = replay_kinds(replay)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False, default=float))
@@ -69,4 +77,41 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
         rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
         observer=result.observer, inputs=result.W[:max(n - 1, 0)],
         channels=np.array(result.loop.channels))
-    return [out / "metrics.json", out / "trajectory.npz"] + scenario_figures(result, out, title)
+    paths = [out / "metrics.json", out / "trajectory.npz"] + scenario_figures(result, out, title)
+    robot = result.loop.plant.robot
+    if "html" in wanted:
+        paths.append(write_run_replay(out / "replay.html", result, robot, scn, title=title).path)
+    if "gif" in wanted:          # the hub's path bounds the view (the GIF draws the arm from the model)
+        paths.append(replay_gif(robot, result.t, result.q, result.q[:, :3], None, out / "replay.gif", title))
+    if report:
+        paths += list(write_report(metrics, out, title))
+    return paths
+
+
+_SCENARIO_FIGURES = (("position.png", "position"), ("attitude.png", "attitude"), ("arm.png", "arm joints"),
+                     ("actuators.png", "actuators"), ("observer.png", "LESO disturbance estimates"),
+                     ("replay.gif", "3D replay (GIF)"))
+
+
+def write_report(metrics: dict, out: str | Path, title: str = "") -> tuple[Path, Path]:
+    """``report.md`` and ``report.html`` of a scenario run (:mod:`uar_pin.scenario.report`): whether it stayed in
+    control, the metrics of ``metrics.json`` per channel, the figures and the 3D replay found in ``out``."""
+    from .report import Report, Verdict, fmt
+
+    rep = Report(f"uar-pin scenario: {title}" if title else "uar-pin scenario", Path(out))
+    failure = metrics["failure"]
+    rep.text(f"Scenario {metrics['scenario']}, controller {metrics['controller']}: {metrics['duration']:.2f} s "
+             "simulated.")
+    rep.table(["check", "value", "verdict"], [
+        ["in control", "" if failure is None else f"failed at t = {failure['time']:.3f} s on {failure['channel']}: "
+         f"{failure['reason']} ({failure['detail']})", Verdict("ok" if failure is None else "failed", failure is None)],
+        ["diverged", fmt(metrics["diverged_at"]) if metrics["diverged"] else "no",
+         Verdict("no" if not metrics["diverged"] else "yes", not metrics["diverged"])],
+        ["saturation (fraction of attitude updates)", fmt(metrics["saturation_fraction"]), ""]])
+    keys = ("rmse", "max_error", "itae", "settling_time", "overshoot")
+    rep.table(["channel (m or rad)", *(k.replace("_", " ") for k in keys)],
+              [[c, *(fmt(m.get(k)) for k in keys)] for c, m in metrics["channels"].items()])
+    rep.replay("replay.html", "3D replay")
+    for name, caption in _SCENARIO_FIGURES:
+        rep.figure(name, caption)
+    return rep.write()
