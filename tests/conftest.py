@@ -60,6 +60,56 @@ def erd_urdf(relative: str) -> Path:
     return path
 
 
+def assert_self_contained(page: str) -> None:
+    """``page`` (an HTML report or replay) is well-formed -- every element it opens is closed, in order -- and
+    self-contained: no ``src``/``href`` but ``data:`` URIs, no ``http:``, ``https:`` or ``file:`` in an attribute
+    or a CSS ``url()``, at any depth of ``<iframe srcdoc>``."""
+    import re
+    from html.parser import HTMLParser
+
+    void = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source", "track", "wbr"}
+
+    class Check(HTMLParser):
+        def __init__(self):
+            super().__init__(convert_charrefs=True)
+            self.open, self.bad, self.inner = [], [], []
+
+        def handle_starttag(self, tag, attrs):
+            if tag not in void:
+                self.open.append(tag)
+            for key, value in attrs:
+                value = value or ""
+                if key in ("src", "href", "action", "poster", "data") and not value.startswith("data:"):
+                    self.bad.append(f"<{tag} {key}={value[:60]!r}>")
+                if key == "srcdoc":
+                    self.inner.append(value)
+                elif re.match(r"\s*(https?|file):", value, re.I):
+                    self.bad.append(f"<{tag} {key}={value[:60]!r}>")
+
+        def handle_endtag(self, tag):
+            if tag in void:
+                return
+            assert self.open and self.open[-1] == tag, f"</{tag}> closes <{self.open[-1] if self.open else None}>"
+            self.open.pop()
+
+        def handle_data(self, data):
+            if self.open and self.open[-1] == "style" and re.search(r"url\(\s*['\"]?(https?|file):", data, re.I):
+                self.bad.append("a CSS url() from elsewhere")
+
+    check = Check()
+    check.feed(page)
+    check.close()
+    assert not check.open, f"unclosed elements: {check.open}"
+    assert not check.bad, f"references outside the page: {check.bad[:5]}"
+    for inner in check.inner:
+        assert_self_contained(inner)
+
+
+def metric_numbers(channels: dict, keys) -> list:
+    """The numbers ``keys`` of every channel of a metrics.json's ``channels`` (or ``tracking``) that are not None."""
+    return [m[k] for m in channels.values() for k in keys if m.get(k) is not None]
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)

@@ -77,7 +77,7 @@ def test_readme_states_the_two_setup_commands():
     # the mission as a user installs it: not editable
     assert mission == "python3 -m venv .venv && .venv/bin/pip install . && .venv/bin/uar mission"
     # the tests install what they need (cross toolchain and QEMU, then the venv), then run
-    assert tests == ("bash codegen/embedded/install-toolchain.sh && python3 -m venv .venv && "
+    assert tests == ("bash .ci/install-debian-packages.sh && python3 -m venv .venv && "
                      ".venv/bin/pip install -e '.[test]' && .venv/bin/python -m pytest")
     assert "python3 .ci/readme_command.py \"Run the tests\"" in (REPO / ".ci" / "run").read_text()
 

@@ -65,7 +65,7 @@ GROUPS = {"thrust": slice(0, 6), "torque": slice(6, 8), "observer": slice(8, 32)
 MACHINES = {"cortex-m7": ("mps2-an500", "double"), "cortex-m4f": ("mps2-an386", "float")}
 QEMU_TIMEOUT = 120
 FAULT_MASK = 0xFF
-HINT = "install it with `bash codegen/embedded/install-toolchain.sh` (apt-get, as CI does)"
+HINT = "install it with `bash .ci/install-debian-packages.sh` (apt-get, as CI does)"
 
 
 def _run(cmd, timeout=300, **kw):

@@ -70,16 +70,48 @@ def test_failed_criteria_are_named(robot):
 
 
 def test_uar_mission_writes_the_report(tmp_path, capsys):
+    """The default replay is replay.html (no GIF); report.md and report.html hold the metrics.json numbers."""
+    from conftest import assert_self_contained, metric_numbers
+
     out = tmp_path / "m"
     assert main(["mission", "--out", str(out)]) == 0
     metrics = json.loads((out / "ladrc" / "metrics.json").read_text())
     assert metrics["mission"]["success"] and set(metrics["mission"]["criteria"]) == set(CRITERIA)
     for name in ("position.png", "attitude.png", "velocity.png", "angular_velocity.png", "joints.png",
-                 "path3d.png", "replay.gif", "trajectory.npz"):
+                 "path3d.png", "replay.html", "trajectory.npz"):
         assert (out / "ladrc" / name).stat().st_size > 5_000, name
+    assert not (out / "ladrc" / "replay.gif").exists()
     report = (out / "report.md").read_text()
-    assert "| x rmse (m) |" in report and "**success** | **yes**" in report
-    assert "report:" in capsys.readouterr().out
+    assert "| x rmse (m) |" in report and "| success | yes |" in report and "(ladrc/replay.html)" in report
+    page = (out / "report.html").read_text()
+    assert_self_contained(page)
+    assert 'class="pass">yes<' in page and "uarReplay" in page
+    mission = metrics["mission"]
+    numbers = metric_numbers(mission["tracking"], ("rmse", "max_error", "itae"))
+    numbers += [mission["criteria"]["grasp"]["distance_m"], mission["criteria"]["release"]["distance_m"],
+                mission["criteria"]["attitude"]["max_tilt_deg"]]
+    from uar_pin.scenario.report import fmt
+    missing = [x for x in numbers if fmt(x) not in page]
+    assert not missing, f"numbers of metrics.json not in report.html: {missing}"
+    printed = capsys.readouterr().out
+    assert "report:" in printed and re.search(r"replay: .*replay.html \(\d+\.\d MB, 1251 frames at 25 fps", printed)
+
+
+def test_replay_option_and_the_deprecated_no_gif(monkeypatch, capsys):
+    """`--replay` reaches the mission as given (html by default); `--no-gif` still works, with a warning, and means
+    "no GIF": html stays html, both becomes html, gif becomes none."""
+    import uar_pin.jobs.mission as mission
+
+    seen = []
+    monkeypatch.setattr(mission, "run_mission", lambda *a, **k: seen.append(k["replay"]) or {})
+    for argv in ([], ["--replay", "gif"], ["--replay", "none"], ["--no-gif"], ["--replay", "both", "--no-gif"],
+                 ["--replay", "gif", "--no-gif"]):
+        assert main(["mission", *argv]) == 0
+    assert seen == ["html", "gif", "none", "html", "html", "none"]
+    assert capsys.readouterr().err.count("--no-gif is deprecated") == 3
+    with pytest.raises(SystemExit):
+        main(["mission", "--replay", "mp4"])
+    assert "invalid choice: 'mp4'" in capsys.readouterr().err
 
 
 def test_mission_without_mission_section_is_an_error(tmp_path, capsys):
@@ -235,7 +267,9 @@ def test_mission_on_every_example_robot(tmp_path, capsys):
         outcome[name] = summary["success"]
         assert code == (0 if summary["success"] else 3)
         assert (tmp_path / name / "report.md").exists() and (tmp_path / name / "ladrc" / "joints.png").exists()
-    capsys.readouterr()
+        assert (tmp_path / name / "ladrc" / "replay.html").exists() and (tmp_path / name / "report.html").exists()
+    err = capsys.readouterr().err
+    assert err.count("not found: the replay draws its inertia box") == 4      # cad_arm's four missing meshes
     expected = {name: name not in KNOWN_LADRC_FAILURES for name in EXAMPLES}
     assert outcome == expected, f"mission successes {outcome}, expected {expected}; wall times {WALL} s"
 
@@ -304,3 +338,28 @@ def test_resume_with_nothing_recorded_starts_the_campaign(tmp_path):
 
     summary = run_campaign(1, tmp_path / "fresh", kinds=("ladrc",), resume=True, progress=False)
     assert summary["ladrc"]["trials"] == 1
+
+
+def test_campaign_report_and_the_replay_of_a_trial(tmp_path, capsys):
+    """report.md/.html of a campaign: the success rate and its Wilson interval, failures per criterion, median
+    errors, the distributions; --replay-trial 1 flies trial 1 again from its seed -- the same flight as in its
+    batch -- and embeds its replay."""
+    from conftest import assert_self_contained
+
+    out = tmp_path / "mc"
+    assert main(["montecarlo", "--trials", "2", "--controller", "ladrc", "--out", str(out), "--replay-trial", "1"]) == 0
+    summary = json.loads((out / "summary.json").read_text())["ladrc"]
+    page, md = (out / "report.html").read_text(), (out / "report.md").read_text()
+    assert_self_contained(page)
+    assert (out / "replay_trial1_ladrc.html").stat().st_size > 500_000 and "uarReplay" in page
+    assert "Trial 1 flown again from its seed: the same result as in trials.jsonl." in md
+    lo, hi = summary["ci95"]
+    assert f"{100 * lo:.1f}-{100 * hi:.1f} %" in page and f"{100 * summary['success_rate']:.1f} %" in page
+    assert "31.2 %" in page and "distributions.png" in md and page.count("<img ") == 1
+    from uar_pin.scenario.report import fmt
+    assert all(fmt(summary["rmse_median"][c]) in page for c in ("x", "y", "z"))
+    capsys.readouterr()
+    assert main(["montecarlo", "--trials", "2", "--out", str(tmp_path / "bad"), "--replay-trial", "2"]) == 1
+    err = capsys.readouterr().err
+    assert err.strip() == ("uar: error: --replay-trial = 2: expected a trial index from 0 to 1 (--trials 2)")
+    assert not (tmp_path / "bad").exists()

@@ -42,3 +42,19 @@ def test_figures_neither_switch_the_backend_nor_use_pyplot(tmp_path):
     for path in seen["pngs"] + [str(tmp_path / "distributions.png")]:
         with open(path, "rb") as fh:
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n", path
+
+
+def test_the_gif_replay_of_a_plain_scenario(tmp_path):
+    """`uar simulate --replay gif`: the GIF of a run without a mission (no bottle), written whole."""
+    import numpy as np
+    from PIL import Image
+
+    import uar_pin
+    from uar_pin.scenario.figures import replay_gif
+
+    robot = uar_pin.load_robot()
+    t = np.linspace(0.0, 1.0, 101)
+    q = np.zeros((101, 8))
+    q[:, 0], q[:, 2] = t, 1.0
+    path = replay_gif(robot, t, q, q[:, :3], None, tmp_path / "replay.gif", "plain", frames=4)
+    assert Image.open(path).n_frames == 4 and list(tmp_path.iterdir()) == [path]
