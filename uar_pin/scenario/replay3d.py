@@ -303,14 +303,13 @@ class _AnimationFrame:
         return clips[self.path]
 
     def set_transform(self, matrix) -> None:
-        import pinocchio as pin
+        from pinocchio import Quaternion
 
-        R = np.asarray(matrix[:3, :3], float)
-        R = R / np.linalg.norm(R, axis=0)
-        x, y, z, w = pin.Quaternion(R).coeffs()
+        R = matrix[:3, :3]
         clip = self._clip()
-        clip.set_property(self.frame, "position", "vector3", [float(v) for v in matrix[:3, 3]])
-        clip.set_property(self.frame, "quaternion", "quaternion", [float(x), float(y), float(z), float(w)])
+        clip.set_property(self.frame, "position", "vector3", matrix[:3, 3].tolist())
+        clip.set_property(self.frame, "quaternion", "quaternion",
+                          Quaternion(R / np.sqrt(np.einsum("ij,ij->j", R, R))).coeffs().tolist())   # x, y, z, w
 
     def set_property(self, prop: str, jstype: str, value) -> None:
         self._clip().set_property(self.frame, prop, jstype, value)
@@ -496,10 +495,11 @@ def replay_html(robot, t, q, scene: ReplayScene | None = None, title: str = "", 
     picks : ndarray of int, optional
         The samples of ``t`` to animate, with ``fps`` their rate (as :func:`sample_frames` returns them).
     """
-    import meshcat
-    import meshcat.animation
-    import pinocchio as pin
-    from pinocchio.visualize import MeshcatVisualizer
+    with warnings.catch_warnings():     # meshcat imports its server's zmq event loop, deprecated by pyzmq
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
+        import meshcat.animation
+        from pinocchio.visualize import MeshcatVisualizer
 
     t = np.asarray(t, float)
     q = np.asarray(q, float)
