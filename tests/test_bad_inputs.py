@@ -94,6 +94,11 @@ case("montecarlo workers 0", [*MC, "--workers", "0"], {}, 2, "--workers", "an in
 case("montecarlo bad controller", [*MC, "--controller", "all"], {}, 2, "--controller", "all")
 case("mission bad controller", ["mission", "--controller", "lqr"], {}, 2, "--controller", "lqr")
 case("mission unknown option", ["mission", "--gif"], {}, 2, "unrecognized arguments", "--gif")
+case("mission bad replay", ["mission", "--replay", "mp4"], {}, 2, "--replay", "mp4")
+case("simulate bad replay", ["simulate", "s.toml", "--out", "o", "--replay", "video"], S, 2, "--replay", "video")
+case("montecarlo replay trial negative", [*MC, "--replay-trial", "-1"], {}, 2, "--replay-trial", "an integer >= 0")
+case("montecarlo replay trial past the trials", [*MC, "--trials", "2", "--replay-trial", "2"], {}, 1,
+     "--replay-trial = 2", "from 0 to 1")
 case("codegen no out", ["codegen"], {}, 2, "required", "--out")
 case("codegen dt negative", ["codegen", "--out", "o", "--dt", "-0.001"], {}, 2, "--dt", "a finite time > 0 s")
 case("embedded dt negative", [*EMB, "--dt", "-0.001"], {}, 2, "--dt", "a finite time > 0 s")
