@@ -1,6 +1,8 @@
 """Scenarios: the scenario file and its validation (``spec``), its closed-loop inputs (``inputs``),
 reference trajectories (``trajectory``: Table 4 cubics, minimum-jerk moves), running one on the
-closed loop (``run``), metrics (``metrics``: RMSE, ITAE, settling, overshoot) and figures (``figures``).
+closed loop (``run``), metrics (``metrics``: RMSE, ITAE, settling, overshoot), figures (``figures``), the 3D
+replay page (``replay3d``: Pinocchio's MeshCat visualizer, one self-contained HTML file) and the run's report
+(``report``: report.md and a self-contained report.html).
 
 May import: ``uar_pin.sim`` and everything below it.
 """
@@ -10,4 +12,5 @@ from ..core.lazy import lazy_exports
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "Scenario": ".spec", "load_scenario": ".spec", "parse_scenario": ".spec", "ScenarioError": ".spec",
     "run_scenario": ".run", "write_outputs": ".run", "scenario_metrics": ".metrics",
+    "write_replay": ".replay3d", "write_run_replay": ".replay3d", "Report": ".report",
 })
