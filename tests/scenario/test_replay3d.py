@@ -222,3 +222,24 @@ def test_bad_configurations_are_one_line(paper):
     q[3, 0] = np.nan
     with pytest.raises(ReplayError, match="expected finite"):
         replay_html(paper, t, q)
+
+
+def test_the_free_flyer_root_draws_the_same_flight(rng):
+    """The run's Euler configurations shown on a free-flyer robot (quaternion root): the same keyframes as on the
+    Euler root (single precision)."""
+    euler, ff = uar_pin.load_robot(), uar_pin.load_robot(root="freeflyer")
+    t, q = _run(euler, rng, 1.0)
+
+    def keys(robot):
+        anim = next(c for c in _commands(replay_html(robot, t, q)[0]) if c["type"] == "set_animation")
+        return {(a["path"], tr["name"]): np.array([k["value"] for k in tr["keys"]])
+                for a in anim["animations"] for tr in a["clip"]["tracks"]}
+
+    a, b = keys(euler), keys(ff)
+    assert a.keys() == b.keys() and len(a) > 20
+    for (path, name), pa in a.items():
+        pb = b[path, name]
+        if name == ".quaternion":        # q and -q are one rotation
+            assert np.all(np.abs(np.abs(np.sum(pa * pb, axis=1)) - 1.0) < 1e-6), path
+        else:
+            assert_rel(pb, pa, F32 * 10, f"{path} {name}")
