@@ -289,7 +289,10 @@ def _montecarlo(args) -> int:
         print(f"{kind}: {s['successes']}/{s['trials']} successful = {100 * s['success_rate']:.1f} % "
               f"(95 % CI {100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} %); median x/y/z RMSE "
               + ", ".join(f"{100 * s['rmse_median'][c]:.2f}" for c in ("x", "y", "z")) + " cm")
-    print(f"the paper's real flights: 5/16 = 31.2 %; results in {args.out}")
+    print(f"the paper's real flights: 5/16 = 31.2 %; results in {args.out} (report.html)")
+    if args.replay_trial is not None:
+        print("replay of trial " + str(args.replay_trial) + ": " + ", ".join(
+            str(Path(args.out) / f"replay_trial{args.replay_trial}_{kind}.html") for kind in kinds))
     return 0
 
 

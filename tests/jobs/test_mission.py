@@ -353,6 +353,7 @@ def test_campaign_report_and_the_replay_of_a_trial(tmp_path, capsys):
     assert_self_contained(page)
     assert (out / "replay_trial1_ladrc.html").stat().st_size > 500_000 and "uarReplay" in page
     assert "Trial 1 flown again from its seed: the same result as in trials.jsonl." in md
+    assert f"replay of trial 1: {out / 'replay_trial1_ladrc.html'}" in capsys.readouterr().out
     lo, hi = summary["ci95"]
     assert f"{100 * lo:.1f}-{100 * hi:.1f} %" in page and f"{100 * summary['success_rate']:.1f} %" in page
     assert "31.2 %" in page and "distributions.png" in md and page.count("<img ") == 1
