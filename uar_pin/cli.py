@@ -248,11 +248,13 @@ def _simulate(args) -> int:
     return 3
 
 
-_REPLAYS = ("html", "gif", "both", "none")     # uar_pin.scenario.replay3d.REPLAY_CHOICES (not imported: parsing stays light)
+# uar_pin.scenario.replay3d.REPLAY_CHOICES, not imported so that parsing stays light (a test holds them equal)
+_REPLAYS = ("html", "gif", "both", "none")
 
 
 def _replay(args) -> str:
-    """``--replay``, with the deprecated ``--no-gif`` (mission) meaning "no GIF": html stays, both -> html, gif -> none."""
+    """``--replay``, with the deprecated ``--no-gif`` (mission) meaning "no GIF": html stays html, both becomes
+    html, gif becomes none."""
     replay = args.replay
     if getattr(args, "no_gif", False):
         print("uar: warning: --no-gif is deprecated: --replay html (the default) writes no GIF", file=sys.stderr)

@@ -243,3 +243,13 @@ def test_the_free_flyer_root_draws_the_same_flight(rng):
             assert np.all(np.abs(np.abs(np.sum(pa * pb, axis=1)) - 1.0) < 1e-6), path
         else:
             assert_rel(pb, pa, F32 * 10, f"{path} {name}")
+
+
+def test_the_command_line_offers_the_replays_there_are():
+    from uar_pin import cli
+    from uar_pin.scenario.replay3d import REPLAY_CHOICES, replay_kinds
+
+    assert cli._REPLAYS == REPLAY_CHOICES
+    assert [sorted(replay_kinds(r)) for r in REPLAY_CHOICES] == [["html"], ["gif"], ["gif", "html"], []]
+    with pytest.raises(ReplayError, match="replay = 'mp4': expected one of html, gif, both, none"):
+        replay_kinds("mp4")

@@ -51,8 +51,9 @@ from ..core.errors import UarError
 from ..core.files import write_atomic
 from ..robot.meshes import resolve_mesh
 
-__all__ = ["ReplayError", "ReplayScene", "ReplayInfo", "CommandRecorder", "visual_model", "mission_scene",
-           "replay_html", "write_replay", "write_run_replay", "sample_frames", "REPLAY_CHOICES", "replay_kinds", "DEFAULT_FPS", "MAX_FRAMES", "DISC_FILL"]
+__all__ = ["ReplayError", "ReplayScene", "ReplayInfo", "CommandRecorder", "visual_model", "display_model",
+           "mission_scene", "replay_html", "write_replay", "write_run_replay", "sample_frames", "REPLAY_CHOICES",
+           "replay_kinds", "DEFAULT_FPS", "MAX_FRAMES", "DISC_FILL"]
 
 DEFAULT_FPS = 25.0          # frames per second of simulated time
 MAX_FRAMES = 1500           # at most this many frames (a 60 s run at 25 fps); longer runs are sampled sparser
@@ -343,7 +344,7 @@ def _robot_radius(robot, geom, data, gdata) -> float:
     return radius
 
 
-def _scene_commands(vis, scene: ReplayScene, robot) -> None:
+def _scene_commands(vis, scene: ReplayScene) -> None:
     """Draw ``scene``'s static props into ``vis`` (paths, drop area, bottle)."""
     import meshcat.geometry as mg
 
@@ -523,7 +524,7 @@ def replay_html(robot, t, q, scene: ReplayScene | None = None, title: str = "", 
     notes += [f"{robot.urdf_source}: {w.message}" for w in caught if "get_image" not in str(w.message)]
     vis["/Background"].set_property("top_color", [0.97, 0.97, 0.98])
     vis["/Background"].set_property("bottom_color", [0.72, 0.76, 0.82])
-    _scene_commands(vis, scene, robot)
+    _scene_commands(vis, scene)
     data = model.createData()
     radius = _robot_radius(robot, geom, data, geom.createData())
     direction = np.asarray(CAMERA_DIRECTION, float)
@@ -550,10 +551,10 @@ def replay_html(robot, t, q, scene: ReplayScene | None = None, title: str = "", 
             legend += ' &middot; <span style="color:#2ca02c">&#9679;</span> bottle'
         if scene.drop_center is not None:
             legend += ' &middot; <span style="color:#d62728">&#9679;</span> drop area'
-    page = _PAGE.format(title=html.escape(title or "uar-pin replay"), duration=duration, offset=[float(offset[0]), float(offset[2]), float(-offset[1])],   # world -> three.js: (x, z, -y)
-                        frames=len(picks), fps=fps,
-                        legend=legend, viewer_js=_viewer_js(), commands="[\n" + ",\n".join(
-                            f'"{c}"' for c in _pack(recorder.commands)) + "]")
+    three = [float(offset[0]), float(offset[2]), float(-offset[1])]          # world (x, y, z) -> three.js (x, z, -y)
+    commands = "[\n" + ",\n".join(f'"{c}"' for c in _pack(recorder.commands)) + "]"
+    page = _PAGE.format(title=html.escape(title or "uar-pin replay"), duration=duration, offset=three,
+                        frames=len(picks), fps=fps, legend=legend, viewer_js=_viewer_js(), commands=commands)
     return page, {"frames": len(picks), "fps": fps, "duration": duration, "warnings": tuple(notes)}
 
 
