@@ -85,7 +85,7 @@ def test_robots_with_equal_ids_do_not_share_a_loop(monkeypatch):
     built = []
 
     class Recorder:                  # stands in for the compiled loop: records what it was built for
-        def __init__(self, robot, kind, options):
+        def __init__(self, robot, kind, options, cascade_options=None):
             built.append((robot.payload_mass, kind, options.dt))
 
     a = uar_pin.load_robot()
