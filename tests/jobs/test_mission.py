@@ -75,7 +75,7 @@ def test_uar_mission_writes_the_report(tmp_path, capsys):
     metrics = json.loads((out / "ladrc" / "metrics.json").read_text())
     assert metrics["mission"]["success"] and set(metrics["mission"]["criteria"]) == set(CRITERIA)
     for name in ("position.png", "attitude.png", "velocity.png", "angular_velocity.png", "joints.png",
-                 "path3d.png", "replay.gif", "trajectory.npz"):
+                 "path3d.png", "replay.gif", "trajectory.npz", "arm.png", "actuators.png", "observer.png"):
         assert (out / "ladrc" / name).stat().st_size > 5_000, name
     report = (out / "report.md").read_text()
     assert "| x rmse (m) |" in report and "**success** | **yes**" in report

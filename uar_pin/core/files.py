@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .errors import UarError
 
-__all__ = ["OutputError", "check_output_dir", "check_output_file", "write_atomic"]
+__all__ = ["OutputError", "check_output_dir", "check_output_file", "write_atomic", "savez_atomic"]
 
 
 class OutputError(UarError):
@@ -85,14 +85,14 @@ def check_output_file(path, option: str) -> Path:
     return p
 
 
-def write_atomic(path, text: str) -> Path:
-    """Write ``text`` to ``path`` whole or not at all: a temporary file in the same folder, synced, then renamed
-    over ``path`` -- a crash or a kill never leaves a half-written file. Returns the path."""
+def _replace_atomic(path, write, mode: str) -> Path:
+    """Call ``write(fh)`` on a temporary file beside ``path`` (opened with ``mode``), sync it, rename it over
+    ``path``: a crash or a kill never leaves a half-written file. Returns the path."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
     try:
-        with open(tmp, "w") as fh:
-            fh.write(text)
+        with open(tmp, mode) as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -100,3 +100,20 @@ def write_atomic(path, text: str) -> Path:
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+def write_atomic(path, text: str) -> Path:
+    """Write ``text`` to ``path`` whole or not at all: a temporary file in the same folder, synced, then renamed
+    over ``path`` -- a crash or a kill never leaves a half-written file. Returns the path."""
+    return _replace_atomic(path, lambda fh: fh.write(text), "w")
+
+
+def savez_atomic(path, **arrays) -> Path:
+    """``numpy.savez_compressed(path, **arrays)`` whole or not at all (as :func:`write_atomic`). Returns the path.
+
+    The compression runs in zlib, which lets other Python threads run meanwhile (the mission draws its
+    figures while its trajectory is written).
+    """
+    import numpy as np
+
+    return _replace_atomic(path, lambda fh: np.savez_compressed(fh, **arrays), "wb")

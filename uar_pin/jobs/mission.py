@@ -70,6 +70,7 @@ from ..scenario.run import run_scenario, write_outputs
 from ..dynamics.twin import frame_functions
 from ..sim.plant import Q_INDEX
 from ..core.files import write_atomic
+from ..core.forked import alongside
 from ..robot.model import LOOPS as PAPER_LOOPS
 
 __all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses", "bottle_position",
@@ -402,7 +403,7 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     dict
         Per controller: the success criteria, tracking metrics and saturation.
     """
-    from ..scenario.figures import mission_figures
+    from ..scenario.figures import import_matplotlib, mission_figures
 
     start = time.perf_counter()
     out = Path(out)
@@ -416,8 +417,12 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         ee = mission.pop("ee_path")
         metrics["mission"] = mission
         folder = out / kind
-        write_outputs(result, metrics, folder, title=f"mission ({kind})")
-        mission_figures(result, scn, flown, ee, folder, title=f"mission ({kind})", gif=gif)
+        folder.mkdir(parents=True, exist_ok=True)
+        import_matplotlib()
+        with alongside(lambda: mission_figures(result, scn, flown, ee, folder, title=f"mission ({kind})", gif=gif),
+                       "drawing the mission figures"):    # on the other core, while this one writes the rest
+            write_outputs(result, metrics, folder, title=f"mission ({kind})",
+                          skip_figures=("position.png", "attitude.png"))    # mission_figures draws Figs. 13, 14
         runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
         verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
         progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(

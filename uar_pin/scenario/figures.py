@@ -16,9 +16,46 @@ from ..control.kinds import controller_kind
 from .metrics import tracked_reference
 from ..sim.plant import Q_INDEX
 
-__all__ = ["new_figure", "save_figure", "scenario_figures", "mission_figures", "replay_gif"]
+__all__ = ["import_matplotlib", "new_figure", "fixed_layout", "save_figure", "envelope", "envelope_index", "scenario_figures", "mission_figures", "replay_gif"]
 
 POS, ATT = Q_INDEX["position"], Q_INDEX["attitude"]
+PLOT_POINTS = 2000      # samples drawn per line at most (:func:`envelope`): about two per pixel column at 110 dpi
+
+
+def envelope_index(y: np.ndarray, points: int = PLOT_POINTS) -> np.ndarray:
+    """Sorted sample indices of ``y`` (n,) or (n, k) that draw the same line(s) at a figure's resolution.
+
+    The samples are cut into ``points // 2`` consecutive buckets (each narrower than a pixel column of a
+    figure 8 in wide at 110 dpi); each bucket keeps, for every column of ``y``, the sample of its smallest
+    and of its largest value, and the first and last samples are kept: every peak, every step and the
+    whole range are drawn, while matplotlib no longer walks 50,000 vertices per line (drawing, legend
+    placement, layout). A NaN (a diverged run) is its bucket's extreme, so the gap it makes stays.
+    At most ``points`` indices per column (plus the ends); a series of at most ``points`` samples keeps all.
+    """
+    y = np.asarray(y)
+    n = len(y)
+    if n <= points:
+        return np.arange(n)
+    width = -(-n // (points // 2))                 # samples per bucket (ceiling division)
+    full = n // width * width
+    buckets = y[:full].reshape(full // width, width, -1)
+    base = np.arange(0, full, width)[:, None]
+    keep = np.concatenate([[0, n - 1], (base + buckets.argmin(axis=1)).ravel(),
+                           (base + buckets.argmax(axis=1)).ravel(), np.arange(full, n)])
+    return np.unique(keep)                          # sorted: time order
+
+
+def envelope(t: np.ndarray, y: np.ndarray, points: int = PLOT_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` at the samples :func:`envelope_index` keeps: the line ``plot(t, y)`` draws, in fewer vertices."""
+    keep = envelope_index(y, points)
+    return t[keep], y[keep]
+
+
+def import_matplotlib() -> None:
+    """Import the part of matplotlib every figure needs (Agg canvas, Figure): called before a fork, the child
+    and the parent share it instead of each importing it."""
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
 
 
 def new_figure(**kwargs):
@@ -30,6 +67,22 @@ def new_figure(**kwargs):
     fig = Figure(**kwargs)
     FigureCanvasAgg(fig)
     return fig
+
+def fixed_layout(fig, left: float = 0.85, right: float = 0.2, top: float = 0.5, bottom: float = 0.5,
+                 hgap: float = 0.3, wgap: float = 0.95) -> None:
+    """Place ``fig``'s subplots with fixed margins, in inches (``hgap``/``wgap``: between rows/columns).
+
+    What ``tight_layout`` would find for these figures (a tick label of a few digits and a one-line axis
+    label at the left, the x labels at the bottom, a one-line title on top), without the trial draw of
+    every text and line it does to measure them -- half of the time a figure took.
+    """
+    w, h = fig.get_size_inches()
+    rows, cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
+    axes_h = (h - top - bottom - (rows - 1) * hgap) / rows
+    axes_w = (w - left - right - (cols - 1) * wgap) / cols
+    fig.subplots_adjust(left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h,
+                        hspace=hgap / axes_h, wspace=wgap / axes_w)
+
 
 def save_figure(fig, path, dpi: int = 110) -> Path:
     """Write ``fig`` to ``path`` (PNG) whole or not at all: a temporary file beside it, then a rename."""
@@ -57,33 +110,35 @@ def _grid(result, channels, ref, title, path, degrees):
     return _series(result.t, result.q[:, idx].T * scale, channels, unit, title, path, ref[:, idx].T * scale)
 
 
-def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
-    """Write position, attitude, arm, actuator and observer figures of ``result`` into ``out``; return the paths."""
+def scenario_figures(result, out: str | Path, title: str = "", skip=()) -> list[Path]:
+    """Write position, attitude, arm, actuator and observer figures of ``result`` into ``out``; return the paths.
+
+    ``skip``: file names not to draw (the mission draws its own ``position.png`` and ``attitude.png``).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ref = tracked_reference(result)
-    paths = [
-        _grid(result, ("x", "y", "z"), ref, f"{title}: position", out / "position.png", False),
-        _grid(result, ("yaw", "pitch", "roll"), ref, f"{title}: attitude", out / "attitude.png", True),
-    ]
     arm = tuple(result.loop.plant.robot.loops["arm"])
-    if arm:
-        paths.append(_grid(result, arm, ref, f"{title}: arm joints", out / "arm.png", True))
+    paths = [_grid(result, channels, ref, f"{title}: {what}", out / name, degrees)
+             for channels, what, name, degrees in ((("x", "y", "z"), "position", "position.png", False),
+                                                   (("yaw", "pitch", "roll"), "attitude", "attitude.png", True),
+                                                   (arm, "arm joints", "arm.png", True))
+             if channels and name not in skip]
     fig = new_figure(figsize=(8, 5))
     a1, a2 = fig.subplots(2, 1, sharex=True)
     for k, name in enumerate(result.loop.plant.robot.rotors.names):
-        a1.plot(result.t, result.thrust[:, k], lw=1, label=name)
+        a1.plot(*envelope(result.t, result.thrust[:, k]), lw=1, label=name)
     a1.set_ylabel("rotor thrust [N]")
     a1.legend(ncol=3, fontsize=8)
     a1.grid(alpha=0.3)
     for k, c in enumerate(arm):
-        a2.plot(result.t, result.arm_torque[:, k], lw=1, label=f"{c} torque")
+        a2.plot(*envelope(result.t, result.arm_torque[:, k]), lw=1, label=f"{c} torque")
     a2.set_ylabel("joint torque [N m]")
     a2.set_xlabel("t [s]")
     a2.legend(fontsize=8)
     a2.grid(alpha=0.3)
     fig.suptitle(f"{title}: actuators (saturated {100 * result.saturation_fraction:.1f} % of attitude updates)")
-    fig.tight_layout()
+    fixed_layout(fig)
     save_figure(fig, out / "actuators.png")
     paths.append(out / "actuators.png")
     state = controller_kind(result.loop.kind).disturbance_state
@@ -94,13 +149,13 @@ def scenario_figures(result, out: str | Path, title: str = "") -> list[Path]:
         fig = new_figure(figsize=(9, 2 * rows))
         axes = fig.subplots(rows, 2, sharex=True, squeeze=False)
         for ax, (i, c) in zip(axes.T.ravel(), enumerate(channels)):
-            ax.plot(result.t, z[:, i, state], lw=1)
+            ax.plot(*envelope(result.t, z[:, i, state]), lw=1)
             ax.set_ylabel(f"z3 {c}")
             ax.grid(alpha=0.3)
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
         fig.suptitle(f"{title}: LESO disturbance estimates z3 (channel accel. units: m/s^2, rad/s^2)")
-        fig.tight_layout()
+        fixed_layout(fig)
         save_figure(fig, out / "observer.png")
         paths.append(out / "observer.png")
     return paths
@@ -111,14 +166,14 @@ def _series(t, ys, labels, ylabel, title, path, refs=None):
     axes = fig.subplots(len(ys), 1, sharex=True, squeeze=False)
     for k, (ax, y, label) in enumerate(zip(axes[:, 0], ys, labels)):
         if refs is not None:
-            ax.plot(t, refs[k], "k--", lw=1, label="reference")
-        ax.plot(t, y, lw=1.2, label=label)
+            ax.plot(*envelope(t, refs[k]), "k--", lw=1, label="reference")
+        ax.plot(*envelope(t, y), lw=1.2, label=label)
         ax.set_ylabel(f"{label} [{ylabel}]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="best")
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(title)
-    fig.tight_layout()
+    fixed_layout(fig)
     save_figure(fig, path)
     return path
 
@@ -157,26 +212,26 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
     axes = fig.subplots(2, max(1, len(arm)), sharex=True, squeeze=False)
     first = len(robot.channels) - len(arm)
     for k, c in enumerate(arm):
-        axes[0, k].plot(t, ref[:, first + k] * deg, "k--", lw=1, label="reference (the knots)")
-        axes[0, k].plot(t, q[:, first + k] * deg, lw=1.2, label=c)
+        axes[0, k].plot(*envelope(t, ref[:, first + k] * deg), "k--", lw=1, label="reference (the knots)")
+        axes[0, k].plot(*envelope(t, q[:, first + k] * deg), lw=1.2, label=c)
         axes[0, k].set_ylabel(f"{c} [deg]")
         axes[0, k].legend(fontsize=8)
-        axes[1, k].plot(t, result.arm_torque[:, k], lw=1)
+        axes[1, k].plot(*envelope(t, result.arm_torque[:, k]), lw=1)
         axes[1, k].set_ylabel(f"{c} torque [N m]")
         axes[1, k].set_xlabel("t [s]")
         for ax in axes[:, k]:
             ax.grid(alpha=0.3)
     fig.suptitle(f"{title}: joints (Fig. 17)")
-    fig.tight_layout()
+    fixed_layout(fig)
     save_figure(fig, out / "joints.png")
     paths.append(out / "joints.png")
 
     m = scn.mission
     fig = new_figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(*q[:, POS].T, lw=1.5, label="hub")
-    ax.plot(*ee.T, lw=1, label="end effector")
-    ax.plot(*ref[:, POS].T, "k--", lw=0.8, label="reference")
+    ax.plot(*q[envelope_index(q[:, POS]), POS].T, lw=1.5, label="hub")
+    ax.plot(*ee[envelope_index(ee)].T, lw=1, label="end effector")
+    ax.plot(*ref[envelope_index(ref[:, POS]), POS].T, "k--", lw=0.8, label="reference")
     ax.scatter(*m["bottle"], color="tab:green", s=40, label="bottle")
     a = np.linspace(0, 2 * np.pi, 60)
     ax.plot(m["drop_center"][0] + m["drop_radius"] * np.cos(a), m["drop_center"][1] + m["drop_radius"] * np.sin(a),

@@ -12,7 +12,7 @@ from .metrics import scenario_metrics, tracked_reference
 from ..sim.plant import PlantOptions
 from .inputs import build_inputs
 from .spec import Scenario, check_gains
-from ..core.files import write_atomic
+from ..core.files import savez_atomic, write_atomic
 from ..core.resources import check_memory
 from ..sim.closedloop import input_layout
 from ..sim.plant import PlantLayout
@@ -56,17 +56,25 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     return result, metrics
 
 
-def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "") -> list[Path]:
-    """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths."""
+def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "",
+                  skip_figures=()) -> list[Path]:
+    """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths.
+
+    ``skip_figures``: figure file names left to the caller (:func:`uar_pin.scenario.figures.scenario_figures`).
+    """
     from .figures import scenario_figures
+
+    from concurrent.futures import ThreadPoolExecutor
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False, default=float))
     n = len(result.t)
-    np.savez_compressed(
-        out / "trajectory.npz", t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),
-        rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
-        observer=result.observer, inputs=result.W[:max(n - 1, 0)],
-        channels=np.array(result.loop.channels))
-    return [out / "metrics.json", out / "trajectory.npz"] + scenario_figures(result, out, title)
+    arrays = dict(t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),
+                  rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
+                  observer=result.observer, inputs=result.W[:max(n - 1, 0)], channels=np.array(result.loop.channels))
+    with ThreadPoolExecutor(1) as pool:        # the trajectory compresses (zlib, GIL released) while figures draw
+        npz = pool.submit(savez_atomic, out / "trajectory.npz", **arrays)
+        figures = scenario_figures(result, out, title, skip_figures)
+        npz.result()                           # re-raises a failed write
+    return [out / "metrics.json", out / "trajectory.npz"] + figures
