@@ -82,6 +82,14 @@ def _close_progress_bars() -> None:
             bar.close()
 
 
+def _scheduler_options(parser, what: str) -> None:
+    """``--scheduler`` and ``--scheduler-timeout`` of a command whose batches may run on a Dask cluster."""
+    parser.add_argument("--scheduler", default=None,
+                        help=f"address of a Dask distributed scheduler: {what} run on its cluster")
+    parser.add_argument("--scheduler-timeout", type=_POSITIVE_S, default=None,
+                        help="seconds the scheduler may take to answer before it is an error (default 10)")
+
+
 def _load_robot(args, **kwargs):
     """The robot of ``--robot`` (a robot file), or the paper's; imported here so that parsing stays light."""
     from .robot.model import load_robot
@@ -290,7 +298,8 @@ def _tune(args) -> int:
 
     res = run_tuning(args.loop, controller=args.controller, budget=args.budget, seed=args.seed, out=args.out,
                      resume=args.resume, optimizer=args.optimizer, config=args.config,
-                     progress=not args.no_progress, robot=_load_robot(args) if args.robot else None)
+                     progress=not args.no_progress, robot=_load_robot(args) if args.robot else None,
+                     scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout)
     print(f"tuned the {res.loop} loop ({res.controller}, {res.optimizer}, seed {res.seed}): cost "
           f"{res.default_cost:.4g} (default gains) -> {res.best_cost:.4g} in {res.evaluations} evaluations, "
           f"{res.wall_time:.1f} s")
@@ -391,6 +400,7 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--config", default=None, help="tuning config TOML (see --print-config)")
     t.add_argument("--print-config", action="store_true", help="print the default tuning config with comments")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _scheduler_options(t, "the colony's batches (same results as a local run)")
     _robot_option(t, "the robot to tune")
     t.set_defaults(func=_tune)
     mi = sub.add_parser("mission", help="fly the pick-and-place mission: metrics, plots, 3D replay, report")
@@ -411,9 +421,7 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--out", default=None, help="output folder (trials.jsonl, summary.json, distributions.png)")
     mc.add_argument("--resume", action="store_true", help="continue the campaign already in --out")
     mc.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches (default: all cores)")
-    mc.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler to run on")
-    mc.add_argument("--scheduler-timeout", type=_POSITIVE_S, default=None,
-                    help="seconds the scheduler may take to answer before it is an error (default 10)")
+    _scheduler_options(mc, "the trials' batches")
     mc.add_argument("--print-config", action="store_true", help="print the default Monte-Carlo config")
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
     mc.set_defaults(func=_montecarlo)

@@ -39,7 +39,8 @@ from ..core.errors import UarError
 from ..control.kinds import KIND_NAMES
 from .mission import CRITERIA, evaluate_mission, mission_scenario
 from ..scenario.inputs import build_inputs
-from ..scenario.spec import Gust, check_gains
+from ..scenario.spec import Gust, check_gains, robot_file_of
+from ..core.cluster import connect
 from ..core.files import write_atomic
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "run_campaign", "wilson"]
@@ -57,9 +58,6 @@ gust_force = 3.0             # N, largest gust (horizontal, random direction)
 gust_duration = [0.5, 2.0]   # s, uniform
 batch = 4                    # trials per compiled batch
 '''
-
-SCHEDULER_TIMEOUT = 10.0   # s: how long a --scheduler address may take to answer before it is an error
-
 
 class McError(UarError):
     """An invalid Monte-Carlo config; the message names file, key, value and expectation."""
@@ -97,19 +95,6 @@ def load_mc_config(path: str | Path | None = None) -> dict:
     if out["mission"] and not Path(out["mission"]).is_absolute():
         out["mission"] = str(Path(path).parent / out["mission"])
     return out
-
-
-def _connect(scheduler: str, timeout: float | None = None):
-    """A Dask client of ``scheduler``, or one line within ``timeout`` s (:data:`SCHEDULER_TIMEOUT`) when none
-    answers."""
-    from distributed import Client
-
-    timeout = SCHEDULER_TIMEOUT if timeout is None else float(timeout)
-    try:
-        return Client(scheduler, timeout=timeout)
-    except (OSError, TimeoutError) as exc:
-        raise McError(f"--scheduler = {scheduler!r}: no Dask scheduler answered within {timeout:g} s "
-                      f"({type(exc).__name__}): expected the address of a running scheduler") from None
 
 
 def trial_scenario(base, cfg: dict, index: int):
@@ -299,18 +284,6 @@ def _plot(rows, kinds, path: Path) -> None:
     save_figure(fig, path)
 
 
-def _robot_file(robot) -> str:
-    """The robot file of ``robot`` (a path, or a Robot read from a robot file) as a string; "" for None."""
-    if robot is None:
-        return ""
-    if isinstance(robot, (str, Path)):
-        return str(Path(robot).resolve())
-    if robot.spec.urdf is None:
-        raise McError(f"robot = the paper's robot from {robot.urdf_source}: expected a robot file (e.g. "
-                      "urdf/uar.toml) or None, which trials can load on any worker")
-    return str(Path(robot.spec.source).resolve())
-
-
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
                  progress: bool = True, robot=None, scheduler_timeout: float | None = None) -> dict:
@@ -332,7 +305,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     scheduler : str, optional
         Address of a Dask distributed scheduler to run the batches on.
     scheduler_timeout : float, optional
-        s: how long the scheduler may take to answer (default :data:`SCHEDULER_TIMEOUT`, 10 s).
+        s: how long the scheduler may take to answer (default :data:`uar_pin.core.cluster.SCHEDULER_TIMEOUT`, 10 s).
     workers : int, optional
         Threads for the local batches (default: all cores).
     progress : bool
@@ -347,10 +320,10 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     if trials < 1:
         raise McError(f"trials = {trials}: expected at least 1")
     cfg = load_mc_config(config)
-    cfg["robot"] = _robot_file(robot)
+    cfg["robot"] = robot_file_of(robot, McError, "trials")
     robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
     mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None)
-    client = _connect(scheduler, scheduler_timeout) if scheduler else None   # fails here, before any output
+    client = connect(scheduler, scheduler_timeout, McError) if scheduler else None   # fails here, before any output
     out = Path(out)
     log = out / "trials.jsonl"
     out.mkdir(parents=True, exist_ok=True)     # --resume with nothing recorded yet starts the campaign (a kill

@@ -36,7 +36,7 @@ from ..sim.plant import PlantLayout
 from .health import DEFAULT_FAILURE_RULE, FAILURE_CONFIG, FailureRule, parse_failure_rule
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
-           "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS", "MISSION_DERIVED"]
+           "load_scenario", "parse_scenario", "check_gains", "robot_file_of", "MISSION_KEYS", "MISSION_DERIVED"]
 
 
 class ScenarioError(UarError):
@@ -267,6 +267,20 @@ def _entries(table, name: str, keys: tuple, chk: Checker, channels: tuple) -> li
 
 
 _ROBOTS: dict = {}
+
+
+def robot_file_of(robot, error: type[UarError] = UarError, who: str = "workers") -> str:
+    """The robot file of ``robot`` (a path, or a Robot read from a robot file) as an absolute path; "" for None
+    (the paper's robot). What a job sends to processes that load the robot themselves (Dask workers):
+    :func:`scenario_robot` loads it there. A Robot built from parameters has no file: ``error``."""
+    if robot is None:
+        return ""
+    if isinstance(robot, (str, Path)):
+        return str(Path(robot).resolve())
+    if robot.spec.urdf is None:
+        raise error(f"robot = the paper's robot from {robot.urdf_source}: expected a robot file (e.g. "
+                    f"urdf/uar.toml) or None, which {who} can load on any worker")
+    return str(Path(robot.spec.source).resolve())
 
 
 def scenario_robot(robot_file: str = ""):

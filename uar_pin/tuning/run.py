@@ -56,9 +56,12 @@ import numpy as np
 
 from ..control.gains import LOOPS
 from ..control.kinds import kind_names
+from ..core.cluster import connect
+from ..scenario.spec import robot_file_of
 from .checkpoint import checkpoint_path, read_checkpoint, write_atomic, write_checkpoint
 from .config import TuningConfig, TuningError, load_config
 from .cost import tuning_problem
+from .distributed import ClusterEvaluator, ProblemSpec
 from .figures import tuning_figures
 from .optimizers import OPTIMIZER_CLASSES, OPTIMIZERS
 from .result import TuningResult
@@ -81,7 +84,8 @@ def _validate_request(loop_name, controller, budget, seed, optimizer):
 
 def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, seed: int = 0, out=None,
                resume: bool = False, optimizer: str = "abc", config=None, progress: bool = True,
-               max_cycles: int | None = None, callback=None, robot=None, plots: bool = True) -> TuningResult:
+               max_cycles: int | None = None, callback=None, robot=None, plots: bool = True,
+               scheduler: str | None = None, scheduler_timeout: float | None = None) -> TuningResult:
     """Tune ``loop_name``'s channels of the ``controller`` cascade with ``budget`` closed-loop evaluations.
 
     Parameters
@@ -111,6 +115,12 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
         Default: :func:`uar_pin.load_robot`.
     plots : bool
         Write the PNG figures (with ``out``).
+    scheduler : str, optional
+        Address of a Dask distributed scheduler: every batch of the optimizer runs there, chunk by chunk
+        (:mod:`uar_pin.tuning.distributed`), with the same results as here. ``robot`` must then come from a
+        robot file (the workers load it), or be ``None``.
+    scheduler_timeout : float, optional
+        s: how long the scheduler may take to answer (default :data:`uar_pin.core.cluster.SCHEDULER_TIMEOUT`).
 
     Returns
     -------
@@ -118,6 +128,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     """
     _validate_request(loop_name, controller, budget, seed, optimizer)
     budget, seed = int(budget), int(seed)
+    worker_robot = robot_file_of(robot, TuningError, "the tuning batches") if scheduler else ""
     if robot is None:
         from ..robot.model import load_robot
         robot = load_robot()
@@ -128,8 +139,6 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     problem = tuning_problem(loop_name, controller, cfg, robot)
     space = problem.space
     ckpt = checkpoint_path(out)
-    if out is not None:
-        Path(out).mkdir(parents=True, exist_ok=True)
 
     default_terms = problem.evaluate_gains(problem.defaults)
     history = {"cycle": [], "evaluations": [], "best_cost": [], "best_point": []}
@@ -149,6 +158,11 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     else:
         opt = OPTIMIZER_CLASSES[optimizer].create(space.dim, space.default_point, seed, cfg)
 
+    client = connect(scheduler, scheduler_timeout, TuningError) if scheduler else None   # before any output
+    batch = problem.evaluate if client is None else ClusterEvaluator(
+        client, ProblemSpec(loop_name, controller, cfg.text, cfg.source, worker_robot), problem.chunk)
+    if out is not None:
+        Path(out).mkdir(parents=True, exist_ok=True)
     live = {"x": opt.best_x, "f": opt.best_f}
     bar = None
     if progress:
@@ -157,7 +171,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
                    desc=f"{optimizer} {loop_name} ({controller})", dynamic_ncols=True)
 
     def evaluate(U):
-        f = problem.evaluate(U)
+        f = batch(U)
         i = int(np.argmin(f))
         if f[i] < live["f"]:
             live["x"], live["f"] = np.asarray(U[i], dtype=float).copy(), float(f[i])
@@ -200,6 +214,8 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     finally:
         if bar is not None:
             bar.close()
+        if client is not None:
+            client.close()
         wall = wall_before + time.perf_counter() - t_start
         finished = opt.evaluations >= budget
         # on Ctrl-C the best point may come from a cycle the checkpoint does not hold yet: keep it all the same
