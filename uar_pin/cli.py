@@ -226,7 +226,8 @@ def _codegen(args) -> int:
 def _bench(args) -> int:
     from .jobs.bench import run_benchmark
 
-    run_benchmark(steps=args.steps, repeats=args.repeats, json_path=args.json, robot=_load_robot(args))
+    run_benchmark(steps=args.steps, repeats=args.repeats, json_path=args.json, robot=_load_robot(args),
+                  startup=not args.no_startup)
     return 0
 
 
@@ -381,6 +382,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--json", default=None, help="also write the results to this JSON file")
     b.add_argument("--steps", type=_POSITIVE_INT, default=2000, help="steps per timed rollout (default 2000)")
     b.add_argument("--repeats", type=_POSITIVE_INT, default=7, help="interleaved repeats; medians are reported (default 7)")
+    b.add_argument("--no-startup", action="store_true",
+                   help="skip the whole-process timings (uar mission warm and on a fresh cache, uar --help: ~40 s)")
     _robot_option(b, "the robot whose plant is timed")
     b.set_defaults(func=_bench)
     s = sub.add_parser("simulate", help="run a scenario file on the compiled closed loop")

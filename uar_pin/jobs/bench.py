@@ -102,7 +102,7 @@ def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix, arm: slice) ->
 
 
 def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_steps: int = 1000,
-                  json_path: str | Path | None = None, progress=print, robot=None) -> dict:
+                  json_path: str | Path | None = None, progress=print, robot=None, startup: bool = True) -> dict:
     """Run the three comparisons and return (and optionally write) the results.
 
     Parameters
@@ -121,13 +121,17 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
         Receives one line per stage.
     robot : Robot, optional
         The robot whose plant is timed (Euler root; default: the paper's).
+    startup : bool
+        Also time whole processes (:mod:`uar_pin.jobs.startup_bench`: ``mission_wall_s``,
+        ``fresh_cache_first_mission_s``, ``uar --help``), some 40 s; always on the paper's mission.
 
     Returns
     -------
     dict
         Times (s) and ratios; ``speedup_vs_mujoco_rk4`` and
         ``speedup_vs_python_pinocchio`` are ratios of medians of the
-        per-step times (> 1: uar-pin is faster).
+        per-step times (> 1: uar-pin is faster); with ``startup``, ``mission_wall_s`` and
+        ``fresh_cache_first_mission_s`` (s, whole processes) and the rest under ``"startup"``.
     """
     import mujoco
 
@@ -265,6 +269,12 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
                                       "workers": engine.workers}
     progress(f"batched: 1 rollout {batch_steps / one / 1e6:.2f} M env-steps/s, {batch} rollouts "
              f"{batch * batch_steps / many / 1e6:.2f} M env-steps/s on {engine.workers} threads")
+    if startup:
+        from .startup_bench import startup_benchmark
+
+        out["startup"] = startup_benchmark(repeats=max(3, repeats // 2), progress=progress)
+        out["mission_wall_s"] = out["startup"]["mission_wall_s"]
+        out["fresh_cache_first_mission_s"] = out["startup"]["fresh_cache_first_mission_s"]
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         write_atomic(Path(json_path), json.dumps(out, indent=2))

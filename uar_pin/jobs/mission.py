@@ -403,9 +403,15 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     dict
         Per controller: the success criteria, tracking metrics and saturation.
     """
+    import threading
+
     from ..scenario.figures import import_matplotlib, mission_figures
 
     start = time.perf_counter()
+    # matplotlib (~0.8 s of imports) loads in a thread while the flight is set up: it overlaps the compiler
+    # on a fresh cache and the GIL-free rollout on a warm one
+    preload = threading.Thread(target=import_matplotlib, name="import matplotlib", daemon=True)
+    preload.start()
     out = Path(out)
     runs = {}
     for kind in kinds:
@@ -418,7 +424,8 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         metrics["mission"] = mission
         folder = out / kind
         folder.mkdir(parents=True, exist_ok=True)
-        import_matplotlib()
+        preload.join()                          # imported before the fork: the child and the parent share it
+        import_matplotlib()                     # (raises here if the import failed in the thread)
         with alongside(lambda: mission_figures(result, scn, flown, ee, folder, title=f"mission ({kind})", gif=gif),
                        "drawing the mission figures"):    # on the other core, while this one writes the rest
             write_outputs(result, metrics, folder, title=f"mission ({kind})",
