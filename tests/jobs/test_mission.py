@@ -58,6 +58,15 @@ def test_mission_succeeds(flown):
     ERRORS[f"mission {kind}: grasp distance (m)"] = ev["criteria"]["grasp"]["distance_m"]
 
 
+def test_criteria_without_the_path_are_the_same_numbers(flown, robot):
+    """``path=False`` (Monte-Carlo trials) places the end effector at the grasp and release alone: same criteria,
+    bit for bit, as from the whole path."""
+    scn, result, ev = flown
+    light = evaluate_mission(result, scn, robot, path=False)
+    assert "ee_path" not in light and ev["ee_path"].shape == (len(result.t), 3)
+    assert light == {k: v for k, v in ev.items() if k != "ee_path"}
+
+
 def test_failed_criteria_are_named(robot):
     """Move the bottle out of reach and put the drop area elsewhere: exactly those criteria fail."""
     text = MISSION_CONFIG.replace("bottle = [2.1325, 0.0, 0.8235]", "bottle = [2.1325, 0.5, 0.8235]")

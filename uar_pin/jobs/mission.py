@@ -298,23 +298,33 @@ def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
     return np.asarray(p).T
 
 
-def evaluate_mission(result, scn: Scenario, robot) -> dict:
-    """Success criteria (module docstring) and the mission metrics of one run."""
+def evaluate_mission(result, scn: Scenario, robot, path: bool = True) -> dict:
+    """Success criteria (module docstring) and the mission metrics of one run.
+
+    ``path``: also return the end effector's whole path (``"ee_path"``, m (n + 1, 3), for the figures);
+    without it the end effector is placed at the grasp and release times alone (what the criteria read,
+    the same numbers; a Monte-Carlo trial needs no more).
+    """
     m = scn.mission
     t, q, v = result.t, result.q, result.v
-    ee = end_effector_positions(robot, q)
     out = {"criteria": {}, "success": False}
 
     def at(time_s):
         k = int(np.searchsorted(t, time_s))
         return None if k >= len(t) else k
 
+    needed = [k for k in (at(scn.grasp_time), at(scn.release_time)) if k is not None]
+    if path:
+        ee_path = end_effector_positions(robot, q)
+        ee = {k: ee_path[k] for k in needed}
+    else:
+        ee = dict(zip(needed, end_effector_positions(robot, q[needed]))) if needed else {}
     k = at(scn.grasp_time)
     grasp_error = None if k is None else float(np.linalg.norm(ee[k] - np.asarray(m["bottle"])))
     out["criteria"]["grasp"] = {"ok": grasp_error is not None and grasp_error <= m["grasp_tolerance"],
                                 "distance_m": grasp_error, "tolerance_m": m["grasp_tolerance"]}
     k = at(scn.release_time)
-    drop_error = None if k is None else float(np.linalg.norm(ee[k, 0:2] - np.asarray(m["drop_center"])))
+    drop_error = None if k is None else float(np.linalg.norm(ee[k][0:2] - np.asarray(m["drop_center"])))
     out["criteria"]["release"] = {"ok": drop_error is not None and drop_error <= m["drop_radius"],
                                   "distance_m": drop_error, "radius_m": m["drop_radius"]}
     end_ok = not result.diverged and abs(t[-1] - (scn.n_steps * scn.dt)) < 1.5 * scn.dt
@@ -331,7 +341,6 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
                                      "diverged_at": result.divergence_time}
     out["failed"] = [c for c in CRITERIA if not out["criteria"][c]["ok"]]
     out["success"] = not out["failed"]
-    ref = tracked_reference(result)
     out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(result.loop.channels)}
     dt = np.diff(t, prepend=t[0])
     u_app = result.xc[:, result.loop.cascade.index["u_app"]]
@@ -339,7 +348,8 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
         "thrust_impulse_N_s": float(np.sum(result.thrust.sum(axis=1) * dt)),
         "joint_torque_sq_integral": float(np.sum((result.arm_torque ** 2).sum(axis=1) * dt)),
         "body_torque_sq_integral": float(np.sum((u_app[:, Q_INDEX["attitude"]] ** 2).sum(axis=1) * dt))}
-    out["ee_path"] = ee
+    if path:
+        out["ee_path"] = ee_path
     return out
 
 

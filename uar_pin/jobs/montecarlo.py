@@ -155,7 +155,7 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     results = loop.run_batch(np.array(X0), np.array(Ws), P, workers=cfg.get("workers") or None)
     out = []
     for i, scn, d, res in zip(indices, scns, draws, results):
-        ev = evaluate_mission(res, scn, robot)
+        ev = evaluate_mission(res, scn, robot, path=False)     # the criteria; no end-effector path
         out.append({"controller": kind, "trial": int(i), "draws": d, "success": ev["success"],
                     "failed": ev["failed"],
                     "rmse": {c: ev["tracking"][c]["rmse"] for c in ("x", "y", "z")},

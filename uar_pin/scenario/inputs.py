@@ -18,6 +18,26 @@ from .spec import Scenario
 
 __all__ = ["reference_signals", "build_inputs"]
 
+_GRID_REFERENCES: dict = {}     # the last few scenarios' references on their whole grid (Monte-Carlo trials share one)
+
+
+def _grid_references(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`reference_signals` on the scenario's own grid ``t``, kept for the next scenario with the same
+    references (the trials of a campaign differ in their vehicle, noise and gusts, not in their path).
+
+    Keyed by everything :func:`reference_signals` reads; the arrays are read-only (shared).
+    """
+    key = (tuple(scn.q0()), scn.position_hold, scn.waypoints, scn.joints, tuple(sorted(scn.steps, key=repr)),
+           tuple(scn.channels), float(t[0]) if len(t) else 0.0, len(t), float(t[1] - t[0]) if len(t) > 1 else 0.0)
+    if key not in _GRID_REFERENCES:
+        if len(_GRID_REFERENCES) >= 4:
+            _GRID_REFERENCES.pop(next(iter(_GRID_REFERENCES)))
+        signals = reference_signals(scn, t)
+        for a in signals:
+            a.setflags(write=False)
+        _GRID_REFERENCES[key] = signals
+    return _GRID_REFERENCES[key]
+
 
 def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Reference, its rate and its acceleration (each (n, channels)) at times ``t``.
@@ -69,7 +89,7 @@ def build_inputs(scn: Scenario, loop) -> tuple[np.ndarray, np.ndarray]:
 
     n = scn.n_steps
     t = np.arange(n) * scn.dt
-    ref, ref_rate, ref_accel = reference_signals(scn, t)
+    ref, ref_rate, ref_accel = _grid_references(scn, t)
     wind = np.tile(np.asarray(scn.wind, dtype=float), (n, 1))
     for gust in scn.gusts:
         wind[(t >= gust.time) & (t < gust.time + gust.duration)] += gust.force
