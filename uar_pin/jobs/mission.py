@@ -54,6 +54,7 @@ Success criteria (all must hold; ``metrics.json`` says which failed):
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -388,6 +389,14 @@ def _report(out: Path, runs: dict, wall: float) -> Path:
     return path
 
 
+def _mission_figures(result, scn: Scenario, robot, folder: Path, title: str, gif: bool) -> None:
+    """The mission's own figures (:func:`uar_pin.scenario.figures.mission_figures`), the end effector's path
+    placed here (run in the forked child of :func:`run_mission`)."""
+    from ..scenario.figures import mission_figures
+
+    mission_figures(result, scn, robot, end_effector_positions(robot, result.q), folder, title=title, gif=gif)
+
+
 def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
                 gif: bool = True, progress=print, robot=None) -> dict:
     """Fly the mission with each controller in ``kinds``; write metrics, trajectories, figures and report.md.
@@ -415,7 +424,7 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     """
     import threading
 
-    from ..scenario.figures import import_matplotlib, mission_figures
+    from ..scenario.figures import import_matplotlib
 
     start = time.perf_counter()
     # matplotlib (~0.8 s of imports) loads in a thread while the flight is set up: it overlaps the compiler
@@ -429,14 +438,13 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         flown = robot or scn.robot()
         progress(f"flying the mission with {kind} ...")
         result, metrics = run_scenario(scn, flown)
-        mission = evaluate_mission(result, scn, flown)
-        ee = mission.pop("ee_path")
+        mission = evaluate_mission(result, scn, flown, path=False)   # the figures' child places the path itself
         metrics["mission"] = mission
         folder = out / kind
         folder.mkdir(parents=True, exist_ok=True)
         preload.join()                          # imported before the fork: the child and the parent share it
         import_matplotlib()                     # (raises here if the import failed in the thread)
-        with alongside(lambda: mission_figures(result, scn, flown, ee, folder, title=f"mission ({kind})", gif=gif),
+        with alongside(functools.partial(_mission_figures, result, scn, flown, folder, f"mission ({kind})", gif),
                        "drawing the mission figures"):    # on the other core, while this one writes the rest
             write_outputs(result, metrics, folder, title=f"mission ({kind})",
                           skip_figures=("position.png", "attitude.png"))    # mission_figures draws Figs. 13, 14
