@@ -16,7 +16,8 @@ from ..control.kinds import controller_kind
 from .metrics import tracked_reference
 from ..sim.plant import Q_INDEX
 
-__all__ = ["import_matplotlib", "new_figure", "fixed_layout", "save_figure", "envelope", "envelope_index", "scenario_figures", "mission_figures", "replay_gif"]
+__all__ = ["import_matplotlib", "new_figure", "fixed_layout", "save_figure", "envelope", "envelope_index",
+           "scenario_figures", "mission_figures", "replay_gif"]
 
 POS, ATT = Q_INDEX["position"], Q_INDEX["attitude"]
 PLOT_POINTS = 2000      # samples drawn per line at most (:func:`envelope`): about two per pixel column at 110 dpi
@@ -67,6 +68,7 @@ def new_figure(**kwargs):
     fig = Figure(**kwargs)
     FigureCanvasAgg(fig)
     return fig
+
 
 def fixed_layout(fig, left: float = 0.85, right: float = 0.2, top: float = 0.5, bottom: float = 0.5,
                  hgap: float = 0.3, wgap: float = 0.95) -> None:
