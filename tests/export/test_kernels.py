@@ -69,8 +69,10 @@ def test_written_c_is_c99(kernels):
 def test_bench_smoke(tmp_path, capsys):
     """`uar bench` runs end to end and writes the documented keys (timings are not asserted)."""
     path = tmp_path / "bench.json"
-    assert main(["bench", "--json", str(path), "--steps", "1000", "--repeats", "1"]) == 0
+    # --no-startup: the whole-process timings fly the mission several times (uar_pin/jobs/startup_bench.py)
+    assert main(["bench", "--json", str(path), "--steps", "1000", "--repeats", "1", "--no-startup"]) == 0
     out = json.loads(path.read_text())
+    assert "mission_wall_s" not in out and "startup" not in out
     for key in ("speedup_vs_mujoco_rk4", "speedup_vs_python_pinocchio", "plant_step_us", "forward_dynamics",
                 "batched_env_steps_per_s"):
         assert key in out

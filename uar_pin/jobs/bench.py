@@ -272,7 +272,8 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     if startup:
         from .startup_bench import startup_benchmark
 
-        out["startup"] = startup_benchmark(repeats=max(3, repeats // 2), progress=progress)
+        out["startup"] = startup_benchmark(repeats=(repeats + 1) // 2, fresh_repeats=min(2, repeats),
+                                           progress=progress)
         out["mission_wall_s"] = out["startup"]["mission_wall_s"]
         out["fresh_cache_first_mission_s"] = out["startup"]["fresh_cache_first_mission_s"]
     if json_path is not None:
