@@ -94,6 +94,11 @@ case("montecarlo workers 0", [*MC, "--workers", "0"], {}, 2, "--workers", "an in
 case("montecarlo bad controller", [*MC, "--controller", "all"], {}, 2, "--controller", "all")
 case("mission bad controller", ["mission", "--controller", "lqr"], {}, 2, "--controller", "lqr")
 case("mission unknown option", ["mission", "--gif"], {}, 2, "unrecognized arguments", "--gif")
+case("mission bad replay", ["mission", "--replay", "mp4"], {}, 2, "--replay", "mp4")
+case("simulate bad replay", ["simulate", "s.toml", "--out", "o", "--replay", "video"], S, 2, "--replay", "video")
+case("montecarlo replay trial negative", [*MC, "--replay-trial", "-1"], {}, 2, "--replay-trial", "an integer >= 0")
+case("montecarlo replay trial past the trials", [*MC, "--trials", "2", "--replay-trial", "2"], {}, 1,
+     "--replay-trial = 2", "from 0 to 1")
 case("codegen no out", ["codegen"], {}, 2, "required", "--out")
 case("codegen dt negative", ["codegen", "--out", "o", "--dt", "-0.001"], {}, 2, "--dt", "a finite time > 0 s")
 case("embedded dt negative", [*EMB, "--dt", "-0.001"], {}, 2, "--dt", "a finite time > 0 s")
@@ -109,6 +114,11 @@ case("bench steps exponent", ["bench", "--steps", "1e3"], {}, 2, "--steps", "'1e
 case("bench repeats 0", ["bench", "--repeats", "0"], {}, 2, "--repeats", "an integer >= 1")
 case("bench repeats nan", ["bench", "--repeats", "nan"], {}, 2, "--repeats", "'nan'")
 case("bench robot without value", ["bench", "--robot"], {}, 2, "--robot", "expected one argument")
+case("analyze no out", ["analyze"], {}, 2, "required", "--out")
+case("analyze unknown kind", ["analyze", "--out", "o", "--kind", "mpc"], {}, 2, "--kind", "invalid choice", "mpc")
+case("analyze gains without value", ["analyze", "--out", "o", "--gains"], {}, 2, "--gains", "expected one argument")
+case("analyze delay negative", ["analyze", "--out", "o", "--delay", "-1"], {}, 2, "--delay", "an integer >= 0")
+case("analyze delay fractional", ["analyze", "--out", "o", "--delay", "0.5"], {}, 2, "--delay", "'0.5'")
 
 # ---- output locations (exit 1, before any work) ---------------------------------------------------------
 LONG = "n" * 300
@@ -125,6 +135,8 @@ case("montecarlo out is a file", ["montecarlo", "--out", "f"], F, 1, "--out = 'f
 case("montecarlo out under a file", ["montecarlo", "--out", "f/o"], F, 1, "--out", "f is a file")
 case("codegen out is a file", ["codegen", "--out", "f"], F, 1, "--out = 'f'", "expected a folder")
 case("embedded out under a file", ["codegen", "--embedded", "--out", "f/o"], F, 1, "--out", "f is a file")
+case("analyze out is a file", ["analyze", "--out", "f"], F, 1, "--out = 'f'", "expected a folder")
+case("analyze out under a file", ["analyze", "--out", "f/o"], F, 1, "--out", "f is a file")
 case("bench json is a folder", ["bench", "--json", "d"], {"d": DIR}, 1, "--json = 'd'", "expected a file")
 case("bench json under a file", ["bench", "--json", "f/b.json"], F, 1, "--json", "f is a file")
 case("bench json empty", ["bench", "--json", ""], {}, 1, "--json = ''", "expected a file name")
@@ -140,6 +152,7 @@ READERS = {   # format: (argv with FILE where the file goes, the words of its ki
     "tuning config": ([*TUNE, "--config", "FILE"], "tuning config"),
     "Monte-Carlo config": ([*MC, "--config", "FILE"], "Monte-Carlo config"),
     "gains": ([*EMB, "--gains", "FILE"], "gains file"),
+    "gains (analyze)": (["analyze", "--out", "o", "--gains", "FILE"], "gains file"),
     "parameters": (["model", "--params", "FILE"], "parameter"),
     "robot file": (["model", "--robot", "FILE"], "robot file"),
     "URDF": (["model", "FILE"], "URDF"),
@@ -154,7 +167,8 @@ for fmt, (argv, what) in READERS.items():
         case(f"{fmt}: not XML", at("b.urdf"), {"b.urdf": "<robot><link name='a'>"}, 1, "b.urdf: ", "XML")
     else:
         case(f"{fmt}: invalid TOML", at("b.toml"), {"b.toml": "[sim\nx = = 1\n"}, 1, "b.toml: ", "not valid TOML")
-for cmd in (["simulate", "s.toml", "--out", "o"], ["mission"], [*TUNE], [*MC], ["codegen", "--out", "o"], ["bench"]):
+for cmd in (["simulate", "s.toml", "--out", "o"], ["mission"], [*TUNE], [*MC], ["codegen", "--out", "o"], ["bench"],
+            ["analyze", "--out", "o"]):
     case(f"{cmd[0]} robot file missing", [*cmd, "--robot", "nope.toml"], S, 1, "nope.toml", "robot file")
 
 
@@ -181,6 +195,8 @@ scenario_case("seed negative", sub(SCENARIO, "seed = 0 ", "seed = -3 "), "sim.se
 scenario_case("controller kind", sub(SCENARIO, 'kind = "ladrc"', 'kind = "mpc"'), "controller.kind", "mpc")
 scenario_case("position_hold", sub(SCENARIO, 'position_hold = "xyz"', 'position_hold = "xy"'),
               "controller.position_hold")
+scenario_case("observer_lag", sub(SCENARIO, 'observer_lag = false', 'observer_lag = "yes"'),
+              "controller.observer_lag")
 scenario_case("gains missing", sub(SCENARIO, 'gains = ""', 'gains = "g.toml"'), "g.toml")
 scenario_case("gains bad", sub(SCENARIO, 'gains = ""', 'gains = "g.toml"'), "g.toml", "wc = -1",
               extra={"g.toml": 'kind = "ladrc"\n[x]\nwc = -1.0\n'})
@@ -342,6 +358,10 @@ gains_case("b0 text", 'kind = "ladrc"\n[z]\nb0 = "big"\n', "[z] b0")
 gains_case("channel not a table", 'kind = "ladrc"\nx = 3.0\n', "x")
 gains_case("pid tf inf", 'kind = "pid"\n[roll]\ntf = inf\n', "[roll] tf = inf", kind="pid")
 gains_case("pid kd 0", 'kind = "pid"\n[pitch]\nkd = 0.0\n', "[pitch] kd = 0", kind="pid")
+case("gains: analyze, kind not asked for", ["analyze", "--out", "o", "--kind", "pid", "--gains", "g.toml"],
+     {"g.toml": 'kind = "ladrc"\n[x]\nwc = 2.0\n'}, 1, "g.toml: ", "kind = 'ladrc'", "--kind pid")
+case("gains: analyze, wo negative", ["analyze", "--out", "o", "--gains", "g.toml"],
+     {"g.toml": 'kind = "ladrc"\n[roll]\nwo = -100.0\n'}, 1, "g.toml: ", "[roll] wo = -100")
 
 # ---- vehicle parameter files (uar model --params) --------------------------------------------------------
 def params_case(name, text, *words):
@@ -480,6 +500,8 @@ case("robot file through tune", [*TUNE, "--robot", "r.toml"],
      {"r.toml": sub(Q, 'hub = "base_link"', 'hub = "chassis"'), "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.hub")
 case("robot file through montecarlo", [*MC, "--robot", "r.toml"],
      {"r.toml": sub(Q, "gravity = 9.81", "gravity = nan"), "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.gravity")
+case("robot file through analyze", ["analyze", "--out", "o", "--robot", "r.toml"],
+     {"r.toml": sub(Q, "gravity = 9.81", "gravity = -1.0"), "quad_arm1.urdf": U}, 1, "r.toml: ", "robot.gravity")
 case("robot file through bench", ["bench", "--robot", "r.toml"],
      {"r.toml": sub(Q, "thrust_max = 7.4", "thrust_max = inf"), "quad_arm1.urdf": U}, 1, "r.toml: ", "thrust_max")
 case("robot file through mission", ["mission", "--robot", "r.toml"],

@@ -38,6 +38,7 @@ __all__ = ["main"]
 # where each command writes: checked before any work (uar_pin.core.files), so a bad location costs no compile
 _OUTPUTS = {"simulate": (("out", "dir"),), "mission": (("out", "dir"),), "montecarlo": (("out", "dir"),),
             "tune": (("out", "dir"),), "codegen": (("out", "dir"),), "bench": (("json", "file"),),
+            "analyze": (("out", "dir"),),
             "model": (("write_urdf", "file"), ("write_robot", "file"))}
 
 
@@ -231,6 +232,27 @@ def _bench(args) -> int:
     return 0
 
 
+def _analyze(args) -> int:
+    from .control.gains import load_gains
+    from .control.kinds import GainsError, kind_names
+    from .jobs.analyze import run_analysis
+
+    robot = _load_robot(args)
+    kinds = kind_names() if args.kind == "all" else (args.kind,)
+    gains = load_gains(args.gains, robot) if args.gains else None
+    if gains is not None and gains.kind not in kinds:
+        raise GainsError(f"{args.gains}: kind = {gains.kind!r}: expected {args.kind!r} (--kind {args.kind}), or "
+                         "--kind all")
+    res = run_analysis(args.out, robot, kinds=kinds, gains=gains, gains_source=args.gains, delay=args.delay,
+                       observer_lag=args.observer_lag)
+    for path in res["paths"]:
+        print(f"wrote {path}")
+    unstable = [f"{r['kind']} {r['channel']}" for r in res["rows"] if not r["stable"]]
+    if unstable:
+        print(f"uar analyze: unstable sampled loops: {', '.join(unstable)}", file=sys.stderr)
+    return 0
+
+
 def _simulate(args) -> int:
     from .scenario.spec import DEFAULT_CONFIG, load_scenario
 
@@ -242,7 +264,8 @@ def _simulate(args) -> int:
     robot = _load_robot(args) if args.robot else None     # --robot wins over the scenario's [robot] file
     scn = load_scenario(args.config, robot=robot)
     result, metrics = run_scenario(scn, robot)
-    paths = write_outputs(result, metrics, args.out, title=f"{Path(args.config).stem} ({scn.kind})")
+    paths = write_outputs(result, metrics, args.out, title=f"{Path(args.config).stem} ({scn.kind})",
+                          replay=args.replay, scn=scn, report=True)
     worst = max(metrics["channels"].items(), key=lambda kv: kv[1]["max_error"])
     print(f"simulated {metrics['duration']:.2f} s with {scn.kind}: largest error {worst[1]['max_error']:.4g} on "
           f"{worst[0]}, saturated {100 * metrics['saturation_fraction']:.1f} %")
@@ -256,6 +279,20 @@ def _simulate(args) -> int:
     return 3
 
 
+# uar_pin.scenario.replay3d.REPLAY_CHOICES, not imported so that parsing stays light (a test holds them equal)
+_REPLAYS = ("html", "gif", "both", "none")
+
+
+def _replay(args) -> str:
+    """``--replay``, with the deprecated ``--no-gif`` (mission) meaning "no GIF": html stays html, both becomes
+    html, gif becomes none."""
+    replay = args.replay
+    if getattr(args, "no_gif", False):
+        print("uar: warning: --no-gif is deprecated: --replay html (the default) writes no GIF", file=sys.stderr)
+        replay = {"both": "html", "gif": "none"}.get(replay, replay)
+    return replay
+
+
 def _mission(args) -> int:
     if args.print_config:
         from .jobs.mission import mission_config
@@ -265,7 +302,7 @@ def _mission(args) -> int:
     from .jobs.mission import run_mission
 
     kinds = KIND_NAMES if args.compare else (args.controller,)
-    runs = run_mission(args.config, kinds=kinds, out=args.out, gif=not args.no_gif,
+    runs = run_mission(args.config, kinds=kinds, out=args.out, replay=_replay(args),
                        robot=_load_robot(args) if args.robot else None)
     return 0 if all(r["success"] for r in runs.values()) else 3
 
@@ -279,13 +316,16 @@ def _montecarlo(args) -> int:
     kinds = KIND_NAMES if args.controller == "both" else (args.controller,)
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
                            scheduler=args.scheduler, workers=args.workers, robot=args.robot,
-                           scheduler_timeout=args.scheduler_timeout)
+                           scheduler_timeout=args.scheduler_timeout, replay_trial=args.replay_trial)
     for kind in kinds:
         s = summary[kind]
         print(f"{kind}: {s['successes']}/{s['trials']} successful = {100 * s['success_rate']:.1f} % "
               f"(95 % CI {100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} %); median x/y/z RMSE "
               + ", ".join(f"{100 * s['rmse_median'][c]:.2f}" for c in ("x", "y", "z")) + " cm")
-    print(f"the paper's real flights: 5/16 = 31.2 %; results in {args.out}")
+    print(f"the paper's real flights: 5/16 = 31.2 %; results in {args.out} (report.html)")
+    if args.replay_trial is not None:
+        print("replay of trial " + str(args.replay_trial) + ": " + ", ".join(
+            str(Path(args.out) / f"replay_trial{args.replay_trial}_{kind}.html") for kind in kinds))
     return 0
 
 
@@ -349,6 +389,12 @@ def _robot_option(parser: argparse.ArgumentParser, what: str, beats: str | None 
                         "(default: the paper's hexarotor)")
 
 
+def _replay_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--replay", choices=_REPLAYS, default="html",
+                        help="the 3D replay: replay.html, a self-contained page (MeshCat, opens offline; default), "
+                        "replay.gif (matplotlib, slower), both, or none")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="uar", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=argparse.ArgumentParser)
@@ -386,10 +432,27 @@ def _parser() -> argparse.ArgumentParser:
                    help="skip the whole-process timings (uar mission warm and on a fresh cache, uar --help: ~40 s)")
     _robot_option(b, "the robot whose plant is timed")
     b.set_defaults(func=_bench)
+    an = sub.add_parser("analyze", help="loop margins of every channel (gain, phase, delay margin, Ms, bandwidth), "
+                        "Bode and Nyquist plots")
+    an.add_argument("--out", required=True, help="output folder: margins.json, margins.md, bode_*.png, nyquist_*.png")
+    an.add_argument("--kind", choices=(*KIND_NAMES, "all"), default="all",
+                    help="controller kind to analyse (default: all)")
+    an.add_argument("--gains", default=None,
+                    help="gains TOML analysed for its own kind (default: the built-in gains; other kinds keep theirs)")
+    an.add_argument("--delay", type=_COUNT, default=0, metavar="SAMPLES",
+                    help="samples between a measurement and the command it gives (default 0: the compiled loop "
+                    "applies a command in the step it was computed; a flight controller that applies it at its "
+                    "next tick has 1)")
+    an.add_argument("--observer-lag", action="store_true",
+                    help="observers told the thrust a model of the rotors' lag says they make ([controller] "
+                    "observer_lag; LADRC only)")
+    _robot_option(an, "the robot whose loops are analysed")
+    an.set_defaults(func=_analyze)
     s = sub.add_parser("simulate", help="run a scenario file on the compiled closed loop")
     s.add_argument("config", nargs="?", help="scenario TOML (see --print-config)")
     s.add_argument("--out", help="output folder: metrics.json, trajectory.npz, PNG plots")
     s.add_argument("--print-config", action="store_true", help="print a complete default scenario with comments")
+    _replay_option(s)
     _robot_option(s, "the robot to fly", "the scenario's [robot] file")
     s.set_defaults(func=_simulate)
     t = sub.add_parser("tune", help="tune one loop's gains (ABC or CMA-ES) on the IITAE cost of Eq. 41")
@@ -411,7 +474,9 @@ def _parser() -> argparse.ArgumentParser:
     mi.add_argument("--controller", choices=KIND_NAMES, default="ladrc", help="controller (default ladrc)")
     mi.add_argument("--compare", action="store_true", help="fly it with LADRC and with PID, side by side")
     mi.add_argument("--out", default="mission_out", help="output folder (default mission_out)")
-    mi.add_argument("--no-gif", action="store_true", help="skip the animated 3D replay")
+    _replay_option(mi)
+    mi.add_argument("--no-gif", action="store_true", help="deprecated: write no GIF (--replay html, the default, "
+                    "writes none)")
     mi.add_argument("--print-config", action="store_true",
                     help="print the built-in mission config (for --robot's robot, if given)")
     _robot_option(mi, "the robot to fly (the built-in mission is derived from its arm's reach)",
@@ -426,6 +491,8 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches (default: all cores)")
     _scheduler_options(mc, "the trials' batches")
     mc.add_argument("--print-config", action="store_true", help="print the default Monte-Carlo config")
+    mc.add_argument("--replay-trial", type=_COUNT, default=None, metavar="N",
+                    help="also fly trial N again from its seed and write its 3D replay (replay_trialN_KIND.html)")
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
     mc.set_defaults(func=_montecarlo)
     return parser

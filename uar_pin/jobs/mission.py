@@ -249,22 +249,13 @@ def mission_config(robot=None) -> str:
                         "end effector at the pick point with the arm at the grasp pose\n")
 
 
-def _grasp_joints(scn: Scenario) -> np.ndarray:
-    """The arm's pose at the grasp, rad: ``[mission] grasp_joints_deg``, or the knots' at the grasp time."""
-    given = scn.mission.get("grasp_joints_deg")
-    if given is not None:
-        return np.radians(np.asarray(given, dtype=float))
-    ref, _, _ = reference_signals(scn, np.array([scn.grasp_time]))
-    return ref[0, 6:]
-
-
 def bottle_position(scn: Scenario, robot) -> np.ndarray:
     """Where the end effector is at the grasp, m (3,): the hub at its reference at ``scn.grasp_time`` (the pick
     point), level, the arm at the grasp pose (``[mission] grasp_joints_deg`` or the knots')."""
     ref, _, _ = reference_signals(scn, np.array([scn.grasp_time]))
     q = ref[0].copy()
     q[4:6] = 0.0                                    # level (pitch, roll)
-    q[6:] = _grasp_joints(scn)
+    q[6:] = scn.grasp_joints()
     return end_effector_positions(robot, q[None, :])[0]
 
 
@@ -280,7 +271,7 @@ def mission_scenario(path: str | Path | None = None, kind: str | None = None, ro
         raise ScenarioError(f"{scn.source}: no [mission] section: expected the mission's success criteria "
                             "(see `uar mission --print-config`)")
     mission = dict(scn.mission)
-    mission["grasp_joints_deg"] = [float(a) for a in np.degrees(_grasp_joints(scn))]
+    mission["grasp_joints_deg"] = [float(a) for a in np.degrees(scn.grasp_joints())]
     if mission["bottle"] is None:
         mission["bottle"] = tuple(float(x) for x in bottle_position(scn, robot or scn.robot()))
     import dataclasses
@@ -354,51 +345,70 @@ def evaluate_mission(result, scn: Scenario, robot, path: bool = True) -> dict:
     return out
 
 
+_FIGURES = (("path3d.png", "3D path"), ("position.png", "positions (Fig. 13)"), ("attitude.png", "attitude (Fig. 14)"),
+            ("velocity.png", "linear velocities (Fig. 15)"), ("angular_velocity.png", "angular velocities (Fig. 16)"),
+            ("joints.png", "joint angles and torques (Fig. 17)"), ("actuators.png", "rotors"),
+            ("replay.gif", "3D replay (GIF)"))
+
+
 def _report(out: Path, runs: dict, wall: float) -> Path:
-    """Write report.md: metrics table (Table 3's RMSE and max error), criteria, and links to the figures."""
-    lines = ["# uar-pin pick-and-place mission", "",
-             f"Simulated 50 s of the paper's Section 5 experiment; wall time {wall:.1f} s.", ""]
+    """Write report.md and report.html (:mod:`uar_pin.scenario.report`): the metrics (Table 3's RMSE and maximum
+    error), the criteria with their numbers, the figures and the 3D replay of each controller."""
+    from ..scenario.report import Report, Verdict, fmt
+
+    rep = Report("uar-pin pick-and-place mission", out)
+    rep.text(f"Simulated 50 s of the paper's Section 5 experiment; wall time {wall:.1f} s.")
     kinds = list(runs)
-    lines += ["| metric | " + " | ".join(kinds) + " |", "| --- |" + " --- |" * len(kinds)]
+    rows = []
     for c in ("x", "y", "z"):
-        for key, unit in (("rmse", "m"), ("max_error", "m")):
-            lines.append(f"| {c} {key.replace('_', ' ')} ({unit}) | " +
-                         " | ".join(f"{runs[k]['tracking'][c][key]:.4f}" for k in kinds) + " |")
+        for key in ("rmse", "max_error"):
+            rows.append([f"{c} {key.replace('_', ' ')} (m)"] + [f"{runs[k]['tracking'][c][key]:.4f}" for k in kinds])
     for c in list(runs[kinds[0]]["tracking"])[3:]:
-        lines.append(f"| {c} rmse (deg) | " + " | ".join(
-            f"{math.degrees(runs[k]['tracking'][c]['rmse']):.3f}" for k in kinds) + " |")
-    lines.append("| saturation (% of attitude updates) | " + " | ".join(
-        f"{100 * runs[k]['saturation_fraction']:.1f}" for k in kinds) + " |")
+        rows.append([f"{c} rmse (deg)"] + [f"{math.degrees(runs[k]['tracking'][c]['rmse']):.3f}" for k in kinds])
+    rows.append(["saturation (% of attitude updates)"] + [f"{100 * runs[k]['saturation_fraction']:.1f}" for k in kinds])
     for crit in CRITERIA:
-        lines.append(f"| {crit} | " + " | ".join("ok" if runs[k]["criteria"][crit]["ok"] else "**failed**"
-                                                  for k in kinds) + " |")
-    lines.append("| **success** | " + " | ".join("**yes**" if runs[k]["success"] else "**no**" for k in kinds) + " |")
-    lines += ["", "The paper's Table 3 is not a reference: its RMSE exceeds its maximum error on every axis "
-              "(x 10.155 > 3.778 m, y 1.575 > 0.243 m, z 2.471 > 0.277 m), which is impossible.", ""]
+        rows.append([crit] + [Verdict("ok" if runs[k]["criteria"][crit]["ok"] else "failed",
+                                      runs[k]["criteria"][crit]["ok"]) for k in kinds])
+    rows.append(["success"] + [Verdict("yes" if runs[k]["success"] else "no", runs[k]["success"]) for k in kinds])
+    rep.table(["metric", *kinds], rows)
+    rep.text("The paper's Table 3 is not a reference: its RMSE exceeds its maximum error on every axis "
+             "(x 10.155 > 3.778 m, y 1.575 > 0.243 m, z 2.471 > 0.277 m), which is impossible.")
     for k in kinds:
-        lines += [f"## {k}", ""]
-        for name, caption in (("replay.gif", "3D replay"), ("path3d.png", "3D path"),
-                              ("position.png", "positions (Fig. 13)"), ("attitude.png", "attitude (Fig. 14)"),
-                              ("velocity.png", "linear velocities (Fig. 15)"),
-                              ("angular_velocity.png", "angular velocities (Fig. 16)"),
-                              ("joints.png", "joint angles and torques (Fig. 17)"), ("actuators.png", "rotors")):
-            lines.append(f"![{caption}]({k}/{name})")
-        lines.append("")
-    path = out / "report.md"
-    write_atomic(path, "\n".join(lines))
-    return path
+        rep.heading(k)
+        crit = runs[k]["criteria"]
+        rep.table(["criterion", "value", "bound", "verdict"], [
+            ["grasp: end effector to bottle (m)", fmt(crit["grasp"]["distance_m"]), fmt(crit["grasp"]["tolerance_m"]),
+             Verdict("ok" if crit["grasp"]["ok"] else "failed", crit["grasp"]["ok"])],
+            ["release: bottle to drop centre (m)", fmt(crit["release"]["distance_m"]), fmt(crit["release"]["radius_m"]),
+             Verdict("ok" if crit["release"]["ok"] else "failed", crit["release"]["ok"])],
+            ["landed: height error (m), speed (m/s)",
+             f"{fmt(crit['landed']['height_error_m'])}, {fmt(crit['landed']['speed_m_s'])}", "",
+             Verdict("ok" if crit["landed"]["ok"] else "failed", crit["landed"]["ok"])],
+            ["attitude: largest roll/pitch (deg)", fmt(crit["attitude"]["max_tilt_deg"]),
+             fmt(crit["attitude"]["limit_deg"]), Verdict("ok" if crit["attitude"]["ok"] else "failed",
+                                                         crit["attitude"]["ok"])],
+            ["in control", "" if crit["in_control"]["failure"] is None else str(crit["in_control"]["failure"]), "",
+             Verdict("ok" if crit["in_control"]["ok"] else "failed", crit["in_control"]["ok"])]])
+        rep.table(["channel (m or rad)", "rmse", "max error", "ITAE (s^2 m or s^2 rad)"],
+                  [[c, fmt(m["rmse"]), fmt(m["max_error"]), fmt(m["itae"])] for c, m in runs[k]["tracking"].items()])
+        rep.replay(f"{k}/replay.html", f"3D replay ({k})")
+        for name, caption in _FIGURES:
+            rep.figure(f"{k}/{name}", caption)
+    md, _ = rep.write()
+    return md
 
 
-def _mission_figures(result, scn: Scenario, robot, folder: Path, title: str, gif: bool) -> None:
+def _mission_figures(result, scn: Scenario, robot, folder: Path, title: str, gif: bool, ee=None) -> None:
     """The mission's own figures (:func:`uar_pin.scenario.figures.mission_figures`), the end effector's path
-    placed here (run in the forked child of :func:`run_mission`)."""
+    ``ee`` placed here when not given (run in the forked child of :func:`run_mission`)."""
     from ..scenario.figures import mission_figures
 
-    mission_figures(result, scn, robot, end_effector_positions(robot, result.q), folder, title=title, gif=gif)
+    ee = end_effector_positions(robot, result.q) if ee is None else ee
+    mission_figures(result, scn, robot, ee, folder, title=title, gif=gif)
 
 
 def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
-                gif: bool = True, progress=print, robot=None) -> dict:
+                gif: bool | None = None, progress=print, robot=None, replay: str = "html") -> dict:
     """Fly the mission with each controller in ``kinds``; write metrics, trajectories, figures and report.md.
 
     Parameters
@@ -409,8 +419,11 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         Controller kinds, flown one after the other.
     out : path
         Output folder.
-    gif : bool
-        Write the animated 3D replay.
+    gif : bool, optional
+        Deprecated (``uar mission --no-gif``): False drops the GIF from ``replay``, True adds it.
+    replay : {"html", "gif", "both", "none"}
+        The 3D replay to write per controller: ``replay.html`` (:mod:`uar_pin.scenario.replay3d`, the
+        default), the matplotlib ``replay.gif``, both or none.
     progress : callable
         Receives one line per stage.
     robot : Robot, optional
@@ -425,7 +438,11 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     import threading
 
     from ..scenario.figures import import_matplotlib
+    from ..scenario.replay3d import replay_kinds, write_run_replay
 
+    wanted = replay_kinds(replay)
+    if gif is not None:
+        wanted = wanted | {"gif"} if gif else wanted - {"gif"}
     start = time.perf_counter()
     # matplotlib (~0.8 s of imports) loads in a thread while the flight is set up: it overlaps the compiler
     # on a fresh cache and the GIL-free rollout on a warm one
@@ -438,16 +455,22 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         flown = robot or scn.robot()
         progress(f"flying the mission with {kind} ...")
         result, metrics = run_scenario(scn, flown)
-        mission = evaluate_mission(result, scn, flown, path=False)   # the figures' child places the path itself
+        mission = evaluate_mission(result, scn, flown, path=False)   # the path: below, for the replay and figures
         metrics["mission"] = mission
         folder = out / kind
         folder.mkdir(parents=True, exist_ok=True)
         preload.join()                          # imported before the fork: the child and the parent share it
         import_matplotlib()                     # (raises here if the import failed in the thread)
-        with alongside(functools.partial(_mission_figures, result, scn, flown, folder, f"mission ({kind})", gif),
+        ee = end_effector_positions(flown, result.q) if "html" in wanted else None   # else the child places it
+        with alongside(functools.partial(_mission_figures, result, scn, flown, folder, f"mission ({kind})",
+                                         "gif" in wanted, ee),
                        "drawing the mission figures"):    # on the other core, while this one writes the rest
             write_outputs(result, metrics, folder, title=f"mission ({kind})",
                           skip_figures=("position.png", "attitude.png"))    # mission_figures draws Figs. 13, 14
+            if "html" in wanted:
+                info = write_run_replay(folder / "replay.html", result, flown, scn, ee, title=f"mission ({kind})")
+                progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at {info.fps:g} "
+                         f"fps, written in {info.seconds:.1f} s)")
         runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
         verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
         progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(

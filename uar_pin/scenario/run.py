@@ -9,6 +9,7 @@ import numpy as np
 
 from ..sim.closedloop import ClosedLoop, ClosedLoopResult
 from .metrics import scenario_metrics, tracked_reference
+from ..control.cascade import CascadeOptions
 from ..sim.plant import PlantOptions
 from .inputs import build_inputs
 from .spec import Scenario, check_gains
@@ -22,11 +23,13 @@ __all__ = ["run_scenario", "write_outputs", "check_scenario_memory"]
 _LOOPS: dict = {}
 
 
-def closed_loop(robot, kind: str, dt: float) -> ClosedLoop:
-    """The compiled closed loop for this robot, controller and step (built once per process)."""
-    key = (robot.urdf_text, repr(robot.spec), robot.params, robot.root, robot.payload_mass, kind, dt)  # all it depends on
+def closed_loop(robot, kind: str, dt: float, observer_lag: bool = False) -> ClosedLoop:
+    """The compiled closed loop for this robot, controller and step (built once per process);
+    ``observer_lag``: :attr:`~uar_pin.control.cascade.CascadeOptions.observer_lag`."""
+    key = (robot.urdf_text, repr(robot.spec), robot.params, robot.root, robot.payload_mass, kind, dt,
+           observer_lag)                                                            # all it depends on
     if key not in _LOOPS:
-        _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt))
+        _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt), CascadeOptions(kind=kind, observer_lag=observer_lag))
     return _LOOPS[key]
 
 
@@ -45,7 +48,7 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     robot = robot or scn.robot()
     check_scenario_memory(scn, robot)          # before the gains, the compile and the inputs
     gains = check_gains(scn, robot)
-    loop = closed_loop(robot, scn.kind, scn.dt)
+    loop = closed_loop(robot, scn.kind, scn.dt, scn.observer_lag)
     _, W = build_inputs(scn, loop)
     x0 = loop.initial_state(gains, scn.q0(), payload_mass=scn.payload_mass if scn.grasp_time <= 0 else 0.0,
                             mass_scale=scn.mass_scale)
@@ -56,16 +59,21 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     return result, metrics
 
 
-def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "",
-                  skip_figures=()) -> list[Path]:
+def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "", replay: str = "none",
+                  scn: Scenario | None = None, report: bool = False, skip_figures=()) -> list[Path]:
     """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths.
 
-    ``skip_figures``: figure file names left to the caller (:func:`uar_pin.scenario.figures.scenario_figures`).
+    ``replay`` (``uar simulate --replay``): also ``replay.html`` (:mod:`uar_pin.scenario.replay3d`), ``replay.gif``,
+    both or none; ``report``: also ``report.md`` and ``report.html`` (:func:`write_report`); ``scn``: the scenario
+    run (its source and controller name the report); ``skip_figures``: figure file names left to the caller
+    (:func:`uar_pin.scenario.figures.scenario_figures`).
     """
-    from .figures import scenario_figures
-
     from concurrent.futures import ThreadPoolExecutor
 
+    from .figures import replay_gif, scenario_figures
+    from .replay3d import replay_kinds, write_run_replay
+
+    wanted = replay_kinds(replay)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False, default=float))
@@ -77,4 +85,41 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
         npz = pool.submit(savez_atomic, out / "trajectory.npz", **arrays)
         figures = scenario_figures(result, out, title, skip_figures)
         npz.result()                           # re-raises a failed write
-    return [out / "metrics.json", out / "trajectory.npz"] + figures
+    paths = [out / "metrics.json", out / "trajectory.npz"] + figures
+    robot = result.loop.plant.robot
+    if "html" in wanted:
+        paths.append(write_run_replay(out / "replay.html", result, robot, scn, title=title).path)
+    if "gif" in wanted:          # the hub's path bounds the view (the GIF draws the arm from the model)
+        paths.append(replay_gif(robot, result.t, result.q, result.q[:, :3], None, out / "replay.gif", title))
+    if report:
+        paths += list(write_report(metrics, out, title))
+    return paths
+
+
+_SCENARIO_FIGURES = (("position.png", "position"), ("attitude.png", "attitude"), ("arm.png", "arm joints"),
+                     ("actuators.png", "actuators"), ("observer.png", "LESO disturbance estimates"),
+                     ("replay.gif", "3D replay (GIF)"))
+
+
+def write_report(metrics: dict, out: str | Path, title: str = "") -> tuple[Path, Path]:
+    """``report.md`` and ``report.html`` of a scenario run (:mod:`uar_pin.scenario.report`): whether it stayed in
+    control, the metrics of ``metrics.json`` per channel, the figures and the 3D replay found in ``out``."""
+    from .report import Report, Verdict, fmt
+
+    rep = Report(f"uar-pin scenario: {title}" if title else "uar-pin scenario", Path(out))
+    failure = metrics["failure"]
+    rep.text(f"Scenario {metrics['scenario']}, controller {metrics['controller']}: {metrics['duration']:.2f} s "
+             "simulated.")
+    rep.table(["check", "value", "verdict"], [
+        ["in control", "" if failure is None else f"failed at t = {failure['time']:.3f} s on {failure['channel']}: "
+         f"{failure['reason']} ({failure['detail']})", Verdict("ok" if failure is None else "failed", failure is None)],
+        ["diverged", fmt(metrics["diverged_at"]) if metrics["diverged"] else "no",
+         Verdict("no" if not metrics["diverged"] else "yes", not metrics["diverged"])],
+        ["saturation (fraction of attitude updates)", fmt(metrics["saturation_fraction"]), ""]])
+    keys = ("rmse", "max_error", "itae", "settling_time", "overshoot")
+    rep.table(["channel (m or rad)", *(k.replace("_", " ") for k in keys)],
+              [[c, *(fmt(m.get(k)) for k in keys)] for c, m in metrics["channels"].items()])
+    rep.replay("replay.html", "3D replay")
+    for name, caption in _SCENARIO_FIGURES:
+        rep.figure(name, caption)
+    return rep.write()
