@@ -275,6 +275,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
         out["startup"] = startup_benchmark(repeats=(repeats + 1) // 2, fresh_repeats=min(2, repeats),
                                            progress=progress)
         out["mission_wall_s"] = out["startup"]["mission_wall_s"]
+        out["mission_with_replay_wall_s"] = out["startup"]["mission_with_replay_wall_s"]
         out["fresh_cache_first_mission_s"] = out["startup"]["fresh_cache_first_mission_s"]
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)

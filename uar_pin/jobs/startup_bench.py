@@ -3,8 +3,9 @@
 * ``help_wall_s``: ``uar --help`` (parsing imports nothing heavy: ``tests/test_cli_startup.py``);
 * ``mission_import_s``: ``import uar_pin.jobs.mission`` and the matplotlib the mission draws with -- the
   floor under every mission run (NumPy, CasADi, Pinocchio, matplotlib);
-* ``mission_wall_s``: ``uar mission --no-gif`` on a warm compile cache (the replay left out), the whole
-  process from its start to its exit;
+* ``mission_wall_s``: ``uar mission --replay none`` on a warm compile cache (the replay left out), the
+  whole process from its start to its exit;
+* ``mission_with_replay_wall_s``: ``uar mission`` as a user runs it (the HTML replay included);
 * ``fresh_cache_first_mission_s``: the same on an empty compile cache -- the first run a user makes,
   generating and compiling the closed loop's C.
 
@@ -61,18 +62,21 @@ def startup_benchmark(repeats: int = 5, fresh_repeats: int = 2, progress=print) 
     progress : callable
         Receives one line per stage.
     """
-    mission = ["-m", "uar_pin.cli", "mission", "--no-gif", "--out"]
+    mission = ["-m", "uar_pin.cli", "mission", "--replay", "none", "--out"]
+    with_replay = ["-m", "uar_pin.cli", "mission", "--out"]
     probe = ("import uar_pin.jobs.mission, uar_pin.scenario.figures as f, mpl_toolkits.mplot3d; "
              "f.import_matplotlib()")
     with tempfile.TemporaryDirectory(prefix="uar-bench-startup-") as tmp:
         env = _env()
         progress("start-up: one mission run to fill the compile cache (not counted) ...")
         time_process(mission + [f"{tmp}/warmup"], env, tmp)
-        samples: dict[str, list[float]] = {"help_wall_s": [], "mission_import_s": [], "mission_wall_s": []}
+        samples: dict[str, list[float]] = {"help_wall_s": [], "mission_import_s": [], "mission_wall_s": [],
+                                           "mission_with_replay_wall_s": []}
         for k in range(repeats):
             samples["help_wall_s"].append(time_process(["-m", "uar_pin.cli", "--help"], env, tmp))
             samples["mission_import_s"].append(time_process(["-c", probe], env, tmp))
             samples["mission_wall_s"].append(time_process(mission + [f"{tmp}/warm{k}"], env, tmp))
+            samples["mission_with_replay_wall_s"].append(time_process(with_replay + [f"{tmp}/replay{k}"], env, tmp))
         fresh = []
         for k in range(fresh_repeats):
             with tempfile.TemporaryDirectory(prefix="cache-", dir=tmp) as cache:
@@ -83,7 +87,8 @@ def startup_benchmark(repeats: int = 5, fresh_repeats: int = 2, progress=print) 
         out["fresh_cache_first_mission_s"] = statistics.median(fresh)
         out["samples_s"]["fresh_cache_first_mission_s"] = fresh
     progress(f"start-up: uar --help {out['help_wall_s']:.2f} s, imports {out['mission_import_s']:.2f} s, "
-             f"uar mission --no-gif {out['mission_wall_s']:.2f} s warm"
+             f"uar mission --replay none {out['mission_wall_s']:.2f} s warm "
+             f"({out['mission_with_replay_wall_s']:.2f} s with the replay)"
              + (f", {out['fresh_cache_first_mission_s']:.2f} s on a fresh cache" if fresh else "")
              + f" (medians of {repeats}" + (f" and {fresh_repeats}" if fresh else "") + " runs)")
     return out
