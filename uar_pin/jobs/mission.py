@@ -54,6 +54,7 @@ Success criteria (all must hold; ``metrics.json`` says which failed):
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -70,6 +71,7 @@ from ..scenario.run import run_scenario, write_outputs
 from ..dynamics.twin import frame_functions
 from ..sim.plant import Q_INDEX
 from ..core.files import write_atomic
+from ..core.forked import alongside
 from ..robot.model import LOOPS as PAPER_LOOPS
 
 __all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses", "bottle_position",
@@ -288,23 +290,33 @@ def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
     return np.asarray(p).T
 
 
-def evaluate_mission(result, scn: Scenario, robot) -> dict:
-    """Success criteria (module docstring) and the mission metrics of one run."""
+def evaluate_mission(result, scn: Scenario, robot, path: bool = True) -> dict:
+    """Success criteria (module docstring) and the mission metrics of one run.
+
+    ``path``: also return the end effector's whole path (``"ee_path"``, m (n + 1, 3), for the figures);
+    without it the end effector is placed at the grasp and release times alone (what the criteria read,
+    the same numbers; a Monte-Carlo trial needs no more).
+    """
     m = scn.mission
     t, q, v = result.t, result.q, result.v
-    ee = end_effector_positions(robot, q)
     out = {"criteria": {}, "success": False}
 
     def at(time_s):
         k = int(np.searchsorted(t, time_s))
         return None if k >= len(t) else k
 
+    needed = [k for k in (at(scn.grasp_time), at(scn.release_time)) if k is not None]
+    if path:
+        ee_path = end_effector_positions(robot, q)
+        ee = {k: ee_path[k] for k in needed}
+    else:
+        ee = dict(zip(needed, end_effector_positions(robot, q[needed]))) if needed else {}
     k = at(scn.grasp_time)
     grasp_error = None if k is None else float(np.linalg.norm(ee[k] - np.asarray(m["bottle"])))
     out["criteria"]["grasp"] = {"ok": grasp_error is not None and grasp_error <= m["grasp_tolerance"],
                                 "distance_m": grasp_error, "tolerance_m": m["grasp_tolerance"]}
     k = at(scn.release_time)
-    drop_error = None if k is None else float(np.linalg.norm(ee[k, 0:2] - np.asarray(m["drop_center"])))
+    drop_error = None if k is None else float(np.linalg.norm(ee[k][0:2] - np.asarray(m["drop_center"])))
     out["criteria"]["release"] = {"ok": drop_error is not None and drop_error <= m["drop_radius"],
                                   "distance_m": drop_error, "radius_m": m["drop_radius"]}
     end_ok = not result.diverged and abs(t[-1] - (scn.n_steps * scn.dt)) < 1.5 * scn.dt
@@ -321,7 +333,6 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
                                      "diverged_at": result.divergence_time}
     out["failed"] = [c for c in CRITERIA if not out["criteria"][c]["ok"]]
     out["success"] = not out["failed"]
-    ref = tracked_reference(result)
     out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(result.loop.channels)}
     dt = np.diff(t, prepend=t[0])
     u_app = result.xc[:, result.loop.cascade.index["u_app"]]
@@ -329,7 +340,8 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
         "thrust_impulse_N_s": float(np.sum(result.thrust.sum(axis=1) * dt)),
         "joint_torque_sq_integral": float(np.sum((result.arm_torque ** 2).sum(axis=1) * dt)),
         "body_torque_sq_integral": float(np.sum((u_app[:, Q_INDEX["attitude"]] ** 2).sum(axis=1) * dt))}
-    out["ee_path"] = ee
+    if path:
+        out["ee_path"] = ee_path
     return out
 
 
@@ -386,6 +398,15 @@ def _report(out: Path, runs: dict, wall: float) -> Path:
     return md
 
 
+def _mission_figures(result, scn: Scenario, robot, folder: Path, title: str, gif: bool, ee=None) -> None:
+    """The mission's own figures (:func:`uar_pin.scenario.figures.mission_figures`), the end effector's path
+    ``ee`` placed here when not given (run in the forked child of :func:`run_mission`)."""
+    from ..scenario.figures import mission_figures
+
+    ee = end_effector_positions(robot, result.q) if ee is None else ee
+    mission_figures(result, scn, robot, ee, folder, title=title, gif=gif)
+
+
 def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
                 gif: bool | None = None, progress=print, robot=None, replay: str = "html") -> dict:
     """Fly the mission with each controller in ``kinds``; write metrics, trajectories, figures and report.md.
@@ -414,13 +435,19 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     dict
         Per controller: the success criteria, tracking metrics and saturation.
     """
-    from ..scenario.figures import mission_figures
+    import threading
+
+    from ..scenario.figures import import_matplotlib
     from ..scenario.replay3d import replay_kinds, write_run_replay
 
     wanted = replay_kinds(replay)
     if gif is not None:
         wanted = wanted | {"gif"} if gif else wanted - {"gif"}
     start = time.perf_counter()
+    # matplotlib (~0.8 s of imports) loads in a thread while the flight is set up: it overlaps the compiler
+    # on a fresh cache and the GIL-free rollout on a warm one
+    preload = threading.Thread(target=import_matplotlib, name="import matplotlib", daemon=True)
+    preload.start()
     out = Path(out)
     runs = {}
     for kind in kinds:
@@ -428,16 +455,22 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
         flown = robot or scn.robot()
         progress(f"flying the mission with {kind} ...")
         result, metrics = run_scenario(scn, flown)
-        mission = evaluate_mission(result, scn, flown)
-        ee = mission.pop("ee_path")
+        mission = evaluate_mission(result, scn, flown, path=False)   # the path: below, for the replay and figures
         metrics["mission"] = mission
         folder = out / kind
-        write_outputs(result, metrics, folder, title=f"mission ({kind})")
-        mission_figures(result, scn, flown, ee, folder, title=f"mission ({kind})", gif="gif" in wanted)
-        if "html" in wanted:
-            info = write_run_replay(folder / "replay.html", result, flown, scn, ee, title=f"mission ({kind})")
-            progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at {info.fps:g} fps, "
-                     f"written in {info.seconds:.1f} s)")
+        folder.mkdir(parents=True, exist_ok=True)
+        preload.join()                          # imported before the fork: the child and the parent share it
+        import_matplotlib()                     # (raises here if the import failed in the thread)
+        ee = end_effector_positions(flown, result.q) if "html" in wanted else None   # else the child places it
+        with alongside(functools.partial(_mission_figures, result, scn, flown, folder, f"mission ({kind})",
+                                         "gif" in wanted, ee),
+                       "drawing the mission figures"):    # on the other core, while this one writes the rest
+            write_outputs(result, metrics, folder, title=f"mission ({kind})",
+                          skip_figures=("position.png", "attitude.png"))    # mission_figures draws Figs. 13, 14
+            if "html" in wanted:
+                info = write_run_replay(folder / "replay.html", result, flown, scn, ee, title=f"mission ({kind})")
+                progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at {info.fps:g} "
+                         f"fps, written in {info.seconds:.1f} s)")
         runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
         verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
         progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(

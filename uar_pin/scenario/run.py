@@ -13,7 +13,7 @@ from ..control.cascade import CascadeOptions
 from ..sim.plant import PlantOptions
 from .inputs import build_inputs
 from .spec import Scenario, check_gains
-from ..core.files import write_atomic
+from ..core.files import savez_atomic, write_atomic
 from ..core.resources import check_memory
 from ..sim.closedloop import input_layout
 from ..sim.plant import PlantLayout
@@ -60,13 +60,16 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
 
 
 def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "", replay: str = "none",
-                  scn: Scenario | None = None, report: bool = False) -> list[Path]:
+                  scn: Scenario | None = None, report: bool = False, skip_figures=()) -> list[Path]:
     """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths.
 
     ``replay`` (``uar simulate --replay``): also ``replay.html`` (:mod:`uar_pin.scenario.replay3d`), ``replay.gif``,
     both or none; ``report``: also ``report.md`` and ``report.html`` (:func:`write_report`); ``scn``: the scenario
-    run (its source and controller name the report).
+    run (its source and controller name the report); ``skip_figures``: figure file names left to the caller
+    (:func:`uar_pin.scenario.figures.scenario_figures`).
     """
+    from concurrent.futures import ThreadPoolExecutor
+
     from .figures import replay_gif, scenario_figures
     from .replay3d import replay_kinds, write_run_replay
 
@@ -75,12 +78,14 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False, default=float))
     n = len(result.t)
-    np.savez_compressed(
-        out / "trajectory.npz", t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),
-        rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
-        observer=result.observer, inputs=result.W[:max(n - 1, 0)],
-        channels=np.array(result.loop.channels))
-    paths = [out / "metrics.json", out / "trajectory.npz"] + scenario_figures(result, out, title)
+    arrays = dict(t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),
+                  rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
+                  observer=result.observer, inputs=result.W[:max(n - 1, 0)], channels=np.array(result.loop.channels))
+    with ThreadPoolExecutor(1) as pool:        # the trajectory compresses (zlib, GIL released) while figures draw
+        npz = pool.submit(savez_atomic, out / "trajectory.npz", **arrays)
+        figures = scenario_figures(result, out, title, skip_figures)
+        npz.result()                           # re-raises a failed write
+    paths = [out / "metrics.json", out / "trajectory.npz"] + figures
     robot = result.loop.plant.robot
     if "html" in wanted:
         paths.append(write_run_replay(out / "replay.html", result, robot, scn, title=title).path)
