@@ -244,6 +244,61 @@ scenario_case("saturation window 0", sub(SCENARIO, "saturation_window = 1.0", "s
               "failure.saturation_window = 0")
 scenario_case("unknown failure key", SCENARIO + "tilt_limit = 1.0\n", "tilt_limit")
 
+# ---- flight conditions: a scenario's [conditions], a profile file, --conditions (uar_pin.scenario.conditions)
+COND = "\n[conditions]\nprofile = \"lab\"\n"
+LAB = (REPO / "uar_pin" / "scenario" / "profiles" / "lab.toml").read_text()
+scenario_case("conditions unknown profile", SCENARIO + COND.replace("lab", "moon"), "conditions.profile = 'moon'",
+              "ideal")
+scenario_case("conditions profile missing file", SCENARIO + COND.replace("lab", "p.toml"),
+              "conditions.profile = 'p.toml'", "cannot read")
+scenario_case("conditions unknown key", SCENARIO + COND + "wind = 3.0\n", "conditions", "wind")
+scenario_case("conditions unknown group", SCENARIO + COND + "[conditions.sensing.gps]\nrate_hz = 5.0\n",
+              "conditions.sensing", "gps")
+scenario_case("conditions unknown sensor key", SCENARIO + COND + "[conditions.sensing.position]\nrate = 5.0\n",
+              "conditions.sensing.position", "rate")
+scenario_case("conditions latency negative", SCENARIO + COND + "[conditions.sensing.position]\nlatency_s = -0.01\n",
+              "conditions.sensing.position.latency_s = -0.01", ">= 0 s")
+scenario_case("conditions rate not whole steps", SCENARIO + COND + "[conditions.sensing.position]\nrate_hz = 120.0\n",
+              "conditions.sensing.position.rate_hz = 120.0", "whole number of plant steps")
+scenario_case("conditions rate text", SCENARIO + COND + "[conditions.sensing.attitude]\nrate_hz = \"fast\"\n",
+              "conditions.sensing.attitude.rate_hz = 'fast'", '"step"')
+scenario_case("conditions noise nan", SCENARIO + COND + "[conditions.sensing.joints]\nnoise_std = nan\n",
+              "conditions.sensing.joints.noise_std = nan")
+scenario_case("conditions spread 1", SCENARIO + COND + "[conditions.actuation]\nthrust_spread = 1.0\n",
+              "conditions.actuation.thrust_spread = 1.0")
+scenario_case("conditions fade negative", SCENARIO + COND + "[conditions.actuation]\nbattery_fade = -0.1\n",
+              "conditions.actuation.battery_fade = -0.1")
+scenario_case("conditions motor lag 0", SCENARIO + COND + "[conditions.actuation]\nmotor_time_constant = 0.0\n",
+              "conditions.actuation.motor_time_constant = 0.0", '"robot"')
+scenario_case("conditions command rate", SCENARIO + COND + "[conditions.actuation]\ncommand_rate_hz = 250.0\n",
+              "conditions.actuation.command_rate_hz = 250.0", "position loop")
+scenario_case("conditions turbulence", SCENARIO + COND + "[conditions.environment]\nturbulence = \"strong\"\n",
+              "conditions.environment.turbulence = 'strong'", "moderate")
+scenario_case("conditions turbulence without drag", SCENARIO + COND
+              + "[conditions.environment]\nturbulence = \"light\"\nhub_drag = false\n",
+              "conditions.environment.turbulence = 'light'", "hub_drag")
+scenario_case("conditions height below the forms", SCENARIO + COND + "[conditions.environment]\nheight = 1.0\n",
+              "conditions.environment.height = 1.0", "10 to 1000 ft")
+scenario_case("conditions ground effect text", SCENARIO + COND + "[conditions.environment]\nground_effect = 1\n",
+              "conditions.environment.ground_effect = 1", "true or false")
+scenario_case("conditions bottle tolerance negative", SCENARIO + COND + "[conditions.grasp]\nbottle_tolerance = -1.0\n",
+              "conditions.grasp.bottle_tolerance = -1.0")
+scenario_case("conditions profile with a bad key", SCENARIO + COND.replace("lab", "p.toml"),
+              "conditions.profile = 'p.toml'", "p.toml: actuation.thrust_spread = -0.5",
+              extra={"p.toml": sub(LAB, "thrust_spread = 0.02", "thrust_spread = -0.5")})
+scenario_case("conditions profile missing a key", SCENARIO + COND.replace("lab", "p.toml"),
+              "p.toml: grasp.bottle_tolerance is missing",
+              extra={"p.toml": drop(LAB, r"bottle_tolerance = [^\n]*\n")})
+case("--conditions: unknown name", ["simulate", "s.toml", "--out", "o", "--conditions", "moon"],
+     {"s.toml": SCENARIO}, 1, "--conditions = 'moon'", "expected one of ['ideal', 'lab', 'outdoor']")
+case("--conditions: profile file bad", ["simulate", "s.toml", "--out", "o", "--conditions", "p.toml"],
+     {"s.toml": SCENARIO, "p.toml": sub(LAB, "latency_s = 0.008", "latency_s = inf")}, 1,
+     "p.toml: sensing.position.latency_s = inf")
+case("--conditions: mission, rate not whole", ["mission", "--conditions", "p.toml", "--out", "o"],
+     {"p.toml": sub(LAB, "rate_hz = 200.0", "rate_hz = 300.0")}, 1,
+     "p.toml: sensing.position.rate_hz = 300.0", "whole number")
+case("--conditions: montecarlo unknown", [*MC, "--conditions", "windy"], {}, 1, "--conditions = 'windy'")
+
 # ---- mission files (uar mission --config): a scenario with a [mission] section ---------------------------
 MISSION = ('[sim]\nduration = 10.0\n[mission]\nbottle = [2.0, 0.0, 0.8]\ngrasp_tolerance = 0.05\n'
            'drop_center = [2.0, 2.0]\ndrop_radius = 0.3\nground_height = 0.3\nlanding_tolerance = 0.05\n'
@@ -321,6 +376,7 @@ mc_case("gust duration 0", "[montecarlo]\ngust_duration = [0.0, 2.0]\n", "montec
 mc_case("batch 0", "[montecarlo]\nbatch = 0\n", "montecarlo.batch = 0")
 mc_case("seed negative", "[montecarlo]\nseed = -1\n", "montecarlo.seed = -1")
 mc_case("mission number", "[montecarlo]\nmission = 3\n", "montecarlo.mission = 3")
+mc_case("conditions number", "[montecarlo]\nconditions = 3\n", "montecarlo.conditions = 3")
 case("Monte-Carlo config: mission missing", [*MC, "--config", "mc.toml"],
      {"mc.toml": '[montecarlo]\nmission = "m.toml"\n'}, 1, "m.toml")
 case("Monte-Carlo config: mission bad", [*MC, "--config", "mc.toml"],

@@ -223,7 +223,7 @@ def _bench(args) -> int:
 
 
 def _simulate(args) -> int:
-    from .scenario.spec import DEFAULT_CONFIG, load_scenario
+    from .scenario.spec import DEFAULT_CONFIG, load_scenario, with_conditions
 
     if args.print_config:
         print(DEFAULT_CONFIG, end="")
@@ -231,7 +231,7 @@ def _simulate(args) -> int:
     from .scenario.run import run_scenario, write_outputs
 
     robot = _load_robot(args) if args.robot else None     # --robot wins over the scenario's [robot] file
-    scn = load_scenario(args.config, robot=robot)
+    scn = with_conditions(load_scenario(args.config, robot=robot), args.conditions)
     result, metrics = run_scenario(scn, robot)
     paths = write_outputs(result, metrics, args.out, title=f"{Path(args.config).stem} ({scn.kind})")
     worst = max(metrics["channels"].items(), key=lambda kv: kv[1]["max_error"])
@@ -257,7 +257,7 @@ def _mission(args) -> int:
 
     kinds = KIND_NAMES if args.compare else (args.controller,)
     runs = run_mission(args.config, kinds=kinds, out=args.out, gif=not args.no_gif,
-                       robot=_load_robot(args) if args.robot else None)
+                       robot=_load_robot(args) if args.robot else None, conditions=args.conditions)
     return 0 if all(r["success"] for r in runs.values()) else 3
 
 
@@ -270,7 +270,7 @@ def _montecarlo(args) -> int:
     kinds = KIND_NAMES if args.controller == "both" else (args.controller,)
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
                            scheduler=args.scheduler, workers=args.workers, robot=args.robot,
-                           scheduler_timeout=args.scheduler_timeout)
+                           scheduler_timeout=args.scheduler_timeout, conditions=args.conditions)
     for kind in kinds:
         s = summary[kind]
         print(f"{kind}: {s['successes']}/{s['trials']} successful = {100 * s['success_rate']:.1f} % "
@@ -339,6 +339,13 @@ def _robot_option(parser: argparse.ArgumentParser, what: str, beats: str | None 
                         "(default: the paper's hexarotor)")
 
 
+def _conditions_option(parser: argparse.ArgumentParser, beats: str) -> None:
+    """``--conditions NAME|FILE``: a flight-conditions profile (uar_pin.scenario.conditions)."""
+    parser.add_argument("--conditions", metavar="NAME|FILE", default=None,
+                        help="flight conditions: ideal, lab, outdoor, or a profile TOML (README \"Flight "
+                             f"conditions\"); wins over {beats}")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="uar", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=argparse.ArgumentParser)
@@ -378,6 +385,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("config", nargs="?", help="scenario TOML (see --print-config)")
     s.add_argument("--out", help="output folder: metrics.json, trajectory.npz, PNG plots")
     s.add_argument("--print-config", action="store_true", help="print a complete default scenario with comments")
+    _conditions_option(s, "the scenario's [conditions]")
     _robot_option(s, "the robot to fly", "the scenario's [robot] file")
     s.set_defaults(func=_simulate)
     t = sub.add_parser("tune", help="tune one loop's gains (ABC or CMA-ES) on the IITAE cost of Eq. 41")
@@ -403,6 +411,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="print the built-in mission config (for --robot's robot, if given)")
     _robot_option(mi, "the robot to fly (the built-in mission is derived from its arm's reach)",
                   "the mission file's [robot] file")
+    _conditions_option(mi, "the mission file's [conditions]")
     mi.set_defaults(func=_mission)
     mc = sub.add_parser("montecarlo", help="the mission under random uncertainty: success rate and error spread")
     mc.add_argument("--trials", type=_POSITIVE_INT, default=20, help="trials per controller (default 20)")
@@ -416,6 +425,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="seconds the scheduler may take to answer before it is an error (default 10)")
     mc.add_argument("--print-config", action="store_true", help="print the default Monte-Carlo config")
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
+    _conditions_option(mc, "the config's conditions and the mission's [conditions]")
     mc.set_defaults(func=_montecarlo)
     return parser
 

@@ -17,6 +17,10 @@ noisy: a ratio measured in one run holds, a single time does not):
    LADRC cascade -- against the same MuJoCo step (which has no controller).
 4. **Batched throughput**: env-steps per second of 1 and of 1,000 rollouts
    run together on all cores.
+5. **Flight conditions** (:func:`conditions_step_cost`): the closed loop under the ``outdoor`` profile
+   (sensor delay lines and sample-and-hold, rotor scales, ground effect, hub drag against a turbulent wind)
+   against the same loop under ``ideal``, us per step side by side, and their ratio
+   (``conditions_step_cost_ratio``).
 
 Ratios ``> 1`` mean uar-pin is faster.
 """
@@ -43,7 +47,7 @@ from ..sim.rollout import CompiledRollout
 from ..dynamics.twin import dynamics_functions
 from ..core.files import write_atomic
 
-__all__ = ["run_benchmark", "allocated_step", "n_wrench_inputs"]
+__all__ = ["run_benchmark", "allocated_step", "n_wrench_inputs", "conditions_step_cost"]
 
 
 def n_wrench_inputs(plant: Plant) -> int:
@@ -79,6 +83,36 @@ def _interleaved(fns: dict, repeats: int) -> dict[str, float]:
             fn()
             samples[k].append(time.perf_counter() - t0)
     return {k: statistics.median(v) for k, v in samples.items()}
+
+
+def conditions_step_cost(robot, steps: int = 2000, repeats: int = 7, progress=print, profile: str = "outdoor") -> dict:
+    """us per closed-loop step (LADRC) under ``profile`` and under ``ideal``, interleaved medians, and their ratio.
+
+    Both hover at the start of the mission with the inputs their conditions make (:func:`uar_pin.scenario.
+    conditions.realise`, seed 0); the compiled loops are the ones ``uar simulate`` flies.
+    """
+    from ..control.gains import default_gains
+    from ..scenario.conditions import IDEAL, load_conditions, realise
+    from ..scenario.run import closed_loop
+
+    dt = PlantOptions().dt
+    gains = default_gains(robot, "ladrc")
+    runs, nc = {}, len(robot.channels)
+    for name, c in (("ideal", IDEAL), (profile, load_conditions(profile, dt=dt))):
+        loop = closed_loop(robot, "ladrc", dt, c)
+        x0 = loop.initial_state(gains)
+        series = realise(c, 0, steps, dt, nc, robot.rotors.count)
+        extra = {k: series[k] for k in ("thrust_scale", "wind_velocity") if k in loop.w_index}
+        W = loop.inputs(steps, reference=x0[:nc], measurement_noise=series["measurement_noise"], **extra)
+        P = loop.parameters(gains)
+        loop.engine.run(x0, W, P)                              # warm up (and compile)
+        runs[name] = (lambda lp=loop, a=x0, b=W, p=P: lp.engine.run(a, b, p))
+    t = _interleaved(runs, repeats)
+    us = {k: v / steps * 1e6 for k, v in t.items()}
+    ratio = us[profile] / us["ideal"]
+    progress(f"closed loop under conditions: {profile} {us[profile]:.2f} us/step, ideal {us['ideal']:.2f} us/step "
+             f"-> {ratio:.2f}x the cost")
+    return {"conditions_step_us": us, "conditions_step_cost_ratio": ratio}
 
 
 def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix, arm: slice) -> float:
@@ -265,6 +299,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
                                       "workers": engine.workers}
     progress(f"batched: 1 rollout {batch_steps / one / 1e6:.2f} M env-steps/s, {batch} rollouts "
              f"{batch * batch_steps / many / 1e6:.2f} M env-steps/s on {engine.workers} threads")
+    out.update(conditions_step_cost(robot, steps, repeats, progress))
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         write_atomic(Path(json_path), json.dumps(out, indent=2))

@@ -65,7 +65,8 @@ import numpy as np
 from ..scenario.health import assess
 from ..scenario.inputs import reference_signals
 from ..scenario.metrics import channel_metrics, tracked_reference
-from ..scenario.spec import Scenario, ScenarioError, load_scenario, parse_scenario
+from ..scenario.conditions import conditions_constants
+from ..scenario.spec import Scenario, ScenarioError, load_scenario, parse_scenario, with_conditions
 from ..scenario.run import run_scenario, write_outputs
 from ..dynamics.twin import frame_functions
 from ..sim.plant import Q_INDEX
@@ -300,9 +301,16 @@ def evaluate_mission(result, scn: Scenario, robot) -> dict:
         return None if k >= len(t) else k
 
     k = at(scn.grasp_time)
-    grasp_error = None if k is None else float(np.linalg.norm(ee[k] - np.asarray(m["bottle"])))
+    bottle = np.asarray(m["bottle"], dtype=float)
+    offset = None
+    if not scn.conditions.ideal:            # the bottle is where the conditions put it, not where it was planned
+        offset = conditions_constants(scn.conditions, scn.seed, robot.rotors.count)["bottle_offset"]
+        bottle = bottle + offset
+    grasp_error = None if k is None else float(np.linalg.norm(ee[k] - bottle))
     out["criteria"]["grasp"] = {"ok": grasp_error is not None and grasp_error <= m["grasp_tolerance"],
                                 "distance_m": grasp_error, "tolerance_m": m["grasp_tolerance"]}
+    if offset is not None:
+        out["criteria"]["grasp"]["bottle_offset_m"] = [float(x) for x in offset]
     k = at(scn.release_time)
     drop_error = None if k is None else float(np.linalg.norm(ee[k, 0:2] - np.asarray(m["drop_center"])))
     out["criteria"]["release"] = {"ok": drop_error is not None and drop_error <= m["drop_radius"],
@@ -369,7 +377,7 @@ def _report(out: Path, runs: dict, wall: float) -> Path:
 
 
 def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
-                gif: bool = True, progress=print, robot=None) -> dict:
+                gif: bool = True, progress=print, robot=None, conditions: str | None = None) -> dict:
     """Fly the mission with each controller in ``kinds``; write metrics, trajectories, figures and report.md.
 
     Parameters
@@ -387,6 +395,9 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     robot : Robot, optional
         The robot to fly; it wins over the mission file's ``[robot] file`` (default: that file's robot, or
         the paper's).
+    conditions : str, optional
+        A flight-conditions profile (a shipped name or a file, :mod:`uar_pin.scenario.conditions`) replacing
+        the mission file's ``[conditions]``.
 
     Returns
     -------
@@ -399,7 +410,7 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     out = Path(out)
     runs = {}
     for kind in kinds:
-        scn = mission_scenario(config, kind, robot)
+        scn = with_conditions(mission_scenario(config, kind, robot), conditions)
         flown = robot or scn.robot()
         progress(f"flying the mission with {kind} ...")
         result, metrics = run_scenario(scn, flown)

@@ -11,7 +11,10 @@ so a trial is the same whatever the order, the batch or the machine):
 * ``gusts`` wind gusts: random start in the flight, random duration, random
   horizontal direction, amplitude up to ``gust_force``;
 * the noise sequences (input and measurement noise with the mission's
-  variances, a fresh seed per trial).
+  variances, a fresh seed per trial);
+* under flight conditions (``conditions``: a profile, or the mission's own ``[conditions]``), everything
+  they draw from that trial seed (:mod:`uar_pin.scenario.conditions`): the rotors' thrust coefficients, the
+  bottle's offset, the sensors' noise and bias walks, the turbulence.
 
 Results are appended to ``trials.jsonl`` one line per trial as soon as it
 finishes, so an interrupted campaign resumes (``--resume``) with the trials
@@ -39,7 +42,7 @@ from ..core.errors import UarError
 from ..control.kinds import KIND_NAMES
 from .mission import CRITERIA, evaluate_mission, mission_scenario
 from ..scenario.inputs import build_inputs
-from ..scenario.spec import Gust, check_gains
+from ..scenario.spec import Gust, check_gains, with_conditions
 from ..core.files import write_atomic
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "run_campaign", "wilson"]
@@ -56,6 +59,7 @@ gusts = 2                    # wind gusts per trial
 gust_force = 3.0             # N, largest gust (horizontal, random direction)
 gust_duration = [0.5, 2.0]   # s, uniform
 batch = 4                    # trials per compiled batch
+conditions = ""              # flight conditions profile ("ideal", "lab", "outdoor" or a file; "" = the mission's)
 '''
 
 SCHEDULER_TIMEOUT = 10.0   # s: how long a --scheduler address may take to answer before it is an error
@@ -85,7 +89,7 @@ def load_mc_config(path: str | Path | None = None) -> dict:
     out = dict(defaults, source=str(path))
     for key, raw in given.items():
         name = f"montecarlo.{key}"
-        if key == "mission":
+        if key in ("mission", "conditions"):
             out[key] = chk.string(name, raw)
         elif key in ("seed", "gusts", "batch"):
             out[key] = chk.integer(name, raw, lo=1 if key == "batch" else 0)
@@ -94,8 +98,9 @@ def load_mc_config(path: str | Path | None = None) -> dict:
         else:                                   # mass_scale, inertia_scale, payload_mass, gust_duration
             # a scale of 0 is no vehicle at all, a gust of 0 s none: those ranges start above 0
             out[key] = list(chk.interval(name, raw, lo=0.0, lo_open=key != "payload_mass"))
-    if out["mission"] and not Path(out["mission"]).is_absolute():
-        out["mission"] = str(Path(path).parent / out["mission"])
+    for key in ("mission", "conditions"):     # files relative to the config (a profile name stays a name)
+        if out[key] and not Path(out[key]).is_absolute() and (key == "mission" or out[key].endswith(".toml")):
+            out[key] = str(Path(path).parent / out[key])
     return out
 
 
@@ -155,9 +160,10 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     from ..scenario.run import closed_loop
 
     robot = _campaign_robot(cfg)
-    base = mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None)
+    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
+                           cfg.get("conditions") or None)
     gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt)        # shared by the process: the worker count goes with the call
+    loop = closed_loop(robot, kind, base.dt, base.conditions)        # shared by the process: the worker count goes with the call
     scns, draws, X0, Ws = [], [], [], []
     for i in indices:
         scn, d = trial_scenario(base, cfg, i)
@@ -177,7 +183,8 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
                     "max_error": {c: ev["tracking"][c]["max_error"] for c in ("x", "y", "z")},
                     "max_tilt_deg": ev["criteria"]["attitude"]["max_tilt_deg"],
                     "grasp_distance_m": ev["criteria"]["grasp"]["distance_m"],
-                    "saturation_fraction": res.saturation_fraction, "diverged_at": res.divergence_time})
+                    "saturation_fraction": res.saturation_fraction, "diverged_at": res.divergence_time,
+                    **({} if scn.conditions.ideal else {"conditions": scn.conditions.name})})
     return out
 
 
@@ -193,7 +200,7 @@ def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float,
 
 _ROW_KEYS = {"controller": str, "trial": int, "success": bool, "rmse": dict, "max_error": dict}
 CAMPAIGN_KEYS = ("mission", "seed", "mass_scale", "inertia_scale", "payload_mass", "gusts", "gust_force",
-                 "gust_duration", "robot")
+                 "gust_duration", "robot", "conditions")
 
 
 def _read(path: Path) -> list[dict]:
@@ -254,7 +261,7 @@ def _check_campaign(out: Path, cfg: dict, resume: bool) -> None:
         if not isinstance(theirs, dict):
             raise McError(f"{path}: expected the campaign's settings (a JSON object)")
         for k in CAMPAIGN_KEYS:
-            if json.loads(json.dumps(mine[k])) != theirs.get(k):
+            if json.loads(json.dumps(mine[k])) != theirs.get(k, "" if k == "conditions" else None):
                 raise McError(f"{path}: montecarlo.{k} = {theirs.get(k)!r} in the campaign being resumed, "
                               f"{mine[k]!r} now: expected the same settings to resume it (or another --out)")
     write_atomic(path, json.dumps(mine, indent=2, default=float))
@@ -313,7 +320,8 @@ def _robot_file(robot) -> str:
 
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
-                 progress: bool = True, robot=None, scheduler_timeout: float | None = None) -> dict:
+                 progress: bool = True, robot=None, scheduler_timeout: float | None = None,
+                 conditions: str | None = None) -> dict:
     """Run (or resume) a campaign of ``trials`` per controller; return the summary.
 
     Parameters
@@ -341,6 +349,9 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         The robot to fly: a robot file, or a Robot read from one (its file is what every trial loads, so that
         trials run on Dask workers too); it wins over the mission file's ``[robot] file``. Default: the
         mission's robot (that file's, or the paper's).
+    conditions : str, optional
+        A flight-conditions profile (a shipped name or a file) for every trial; it wins over the config's
+        ``conditions`` and the mission's ``[conditions]``.
     """
     from tqdm import tqdm
 
@@ -348,8 +359,11 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         raise McError(f"trials = {trials}: expected at least 1")
     cfg = load_mc_config(config)
     cfg["robot"] = _robot_file(robot)
+    if conditions is not None:
+        cfg["conditions"] = str(Path(conditions).resolve()) if Path(conditions).suffix == ".toml" else conditions
     robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
-    mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None)
+    with_conditions(mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None),
+                    cfg["conditions"] or None)         # ... and a bad conditions profile
     client = _connect(scheduler, scheduler_timeout) if scheduler else None   # fails here, before any output
     out = Path(out)
     log = out / "trials.jsonl"

@@ -25,11 +25,16 @@ from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
 
 __all__ = ["RobotFileError", "RobotSpec", "RotorPose", "ROBOT_TEMPLATE", "read_robot_file", "parse_robot_file",
-           "paper_robot_spec", "paper_robot_file_text", "PER_ROTOR"]
+           "paper_robot_spec", "paper_robot_file_text", "PER_ROTOR", "ROTOR_RADIUS", "DRAG_AREA"]
 
 # per-rotor quantities: (key, unit, lower bound, open) -- one number for every rotor, or a list of one per rotor
 PER_ROTOR = (("thrust_min", "N", 0.0, False), ("thrust_max", "N", 0.0, True), ("drag_to_thrust", "m", 0.0, True),
              ("motor_time_constant", "s", 0.0, False), ("thrust_coefficient", "N/(rad/s)^2", 0.0, True))
+
+# optional facts the flight conditions need (uar_pin.scenario.conditions: ground effect, hub drag); assumed for an
+# F550-class hexarotor, used when a robot file does not give them
+ROTOR_RADIUS = 0.127   # m: a 10-inch propeller, the size F550-class frames fly (assumed)
+DRAG_AREA = 0.05       # m^2: C_D A of the hub, C_D ~ 1 on ~0.05 m^2 of frame, battery and arm seen edge-on (assumed)
 
 ROBOT_TEMPLATE = '''\
 # uar-pin robot file: a URDF and what it cannot say (uar model --robot FILE --check).
@@ -41,6 +46,7 @@ hub = "base_link"            # the hub link: the URDF's root link (or a link fix
 end_effector = "ee"          # the arm's tool frame (a link or frame of the URDF)
 payload_frame = "ee"         # where a grasped payload is held (a frame on the arm)
 gravity = 9.81               # m/s^2
+# drag_area = 0.05           # m^2, C_D A of the hub against the air-relative velocity (hub drag; default 0.05)
 
 [rotors]                     # EITHER the URDF's rotor frames (each frame's z axis is its thrust axis) ...
 frames = ["rotor1", "rotor2", "rotor3", "rotor4"]
@@ -55,6 +61,7 @@ thrust_max = 8.0             # N
 drag_to_thrust = 0.016       # m, k_m / k_f
 motor_time_constant = 0.03   # s, first-order lag from command to thrust
 thrust_coefficient = 8.55e-6 # N/(rad/s)^2, f = k_f w^2 (reported; the limits are what the controller uses)
+# radius = 0.127             # m, propeller radius (ground effect; default 0.127, a 10-inch propeller)
 
 [arm]                        # optional
 joints = ["shoulder", "elbow"]   # the arm's joints from the hub outwards (default: every movable joint)
@@ -112,6 +119,11 @@ class RobotSpec:
         ``{joint: {"lower"|"upper"|"effort"|"velocity": value}}``.
     origins : dict
         Where each number came from (``"robot file"``, ``"URDF"``, ``"parameters"``), for ``uar model --check``.
+    rotor_radius : float
+        m, the propellers' radius (``rotors.radius``; :data:`ROTOR_RADIUS` when not given): ground effect.
+    drag_area : float
+        m^2, the hub's drag coefficient times its reference area, ``C_D A`` (``robot.drag_area``;
+        :data:`DRAG_AREA` when not given): the hub's drag, ``F = rho C_D A |v_air| v_air / 2``.
     """
 
     source: str
@@ -131,6 +143,8 @@ class RobotSpec:
     limit_damping: float
     overrides: dict = field(default_factory=dict)
     origin: str = "robot file"
+    rotor_radius: float = ROTOR_RADIUS
+    drag_area: float = DRAG_AREA
 
     def rotor_values(self, key: str, n: int) -> tuple:
         """``key`` of :data:`PER_ROTOR` for ``n`` rotors (a single value repeated)."""
@@ -143,7 +157,8 @@ def parse_robot_file(text: str, source: str, base: Path | None = None) -> RobotS
     chk = Checker(RobotFileError, source)
     table = chk.keys(parse_toml(text, source, RobotFileError), ("robot", "rotors", "arm"),
                      required=("robot", "rotors"), missing=lambda k: f"a [{k}] table")
-    robot = chk.keys(chk.table("robot", table["robot"]), ("urdf", "hub", "end_effector", "payload_frame", "gravity"),
+    robot = chk.keys(chk.table("robot", table["robot"]), ("urdf", "hub", "end_effector", "payload_frame", "gravity",
+                                                         "drag_area"),
                      "robot", required=("urdf", "hub", "end_effector"))
     urdf = Path(chk.string("robot.urdf", robot["urdf"]))
     if not urdf.is_absolute() and base is not None:
@@ -151,9 +166,10 @@ def parse_robot_file(text: str, source: str, base: Path | None = None) -> RobotS
     names = {k: chk.string(f"robot.{k}", robot[k]) for k in ("hub", "end_effector")}
     payload = chk.string("robot.payload_frame", robot.get("payload_frame", names["end_effector"]))
     gravity = chk.number("robot.gravity", robot.get("gravity", 9.81), lo=0.0, lo_open=True)
+    drag_area = chk.number("robot.drag_area", robot.get("drag_area", DRAG_AREA), lo=0.0)
 
     rot = chk.keys(chk.table("rotors", table["rotors"]),
-                   ("frames", "prefix", "pose", "spin", *(k for k, *_ in PER_ROTOR)), "rotors",
+                   ("frames", "prefix", "pose", "spin", "radius", *(k for k, *_ in PER_ROTOR)), "rotors",
                    required=("spin", "thrust_max", "drag_to_thrust"))
     given = [k for k in ("frames", "prefix", "pose") if k in rot]
     if len(given) != 1:
@@ -185,6 +201,7 @@ def parse_robot_file(text: str, source: str, base: Path | None = None) -> RobotS
             out.append(RotorPose(pos, tuple(a / norm for a in axis)))
         poses = tuple(out)
     count = len(frames) if frames else len(poses) if poses else None   # a prefix is counted against the URDF
+    radius = chk.number("rotors.radius", rot.get("radius", ROTOR_RADIUS), lo=0.0, lo_open=True)
 
     spin = rot["spin"]
     if not (isinstance(spin, list) and spin and all(s in (1, -1) and not isinstance(s, bool) for s in spin)):
@@ -247,7 +264,8 @@ def parse_robot_file(text: str, source: str, base: Path | None = None) -> RobotS
     return RobotSpec(source=source, urdf=urdf, hub=names["hub"], end_effector=names["end_effector"],
                      payload_frame=payload, gravity=gravity, rotor_frames=frames, rotor_prefix=prefix,
                      rotor_poses=poses, spin=tuple(int(s) for s in spin), per_rotor=per_rotor, arm_joints=joints,
-                     arm_names=names_, limit_stiffness=stiff, limit_damping=damp, overrides=overrides)
+                     arm_names=names_, limit_stiffness=stiff, limit_damping=damp, overrides=overrides,
+                     rotor_radius=radius, drag_area=drag_area)
 
 
 def read_robot_file(path: str | Path) -> RobotSpec:

@@ -5,7 +5,9 @@ time grid ``t = k dt``, the references with their analytic rates and
 accelerations (:func:`reference_signals`) and the rows ``W`` the compiled
 closed loop reads (:func:`build_inputs`): references, disturbances ``tau_D``
 (Eq. 10), wind and gusts, the payload schedule, the true vehicle's scales and
-the seeded noise sequences.
+the seeded noise sequences -- and, under flight conditions other than ``ideal``
+(:mod:`uar_pin.scenario.conditions`), their series: sensor noise and bias walks (added to the measurement
+noise), the rotors' thrust scales, and the wind's velocity (mean wind and Dryden turbulence).
 """
 
 from __future__ import annotations
@@ -82,7 +84,15 @@ def build_inputs(scn: Scenario, loop) -> tuple[np.ndarray, np.ndarray]:
     noise_in[:, wrench] = rng.normal(0.0, math.sqrt(scn.input_variance), (n, wrench.stop - wrench.start))
     noise_in[:, arm] = rng.normal(0.0, math.sqrt(scn.arm_input_variance), (n, arm.stop - arm.start))
     noise_meas = rng.normal(0.0, scn.measurement_std, (n, len(channels)))
-    W = loop.inputs(n, reference=ref, reference_rate=ref_rate, reference_accel=ref_accel, tau_D=tau_D, wind=wind,
+    extra = {}
+    if not scn.conditions.ideal:                  # its own random streams: the noise above is unchanged
+        from .conditions import realise
+
+        series = realise(scn.conditions, scn.seed, n, scn.dt, len(channels), loop.plant.layout.n_rotors)
+        noise_meas = noise_meas + series["measurement_noise"]
+        extra = {k: series[k] for k in ("thrust_scale", "wind_velocity") if k in loop.w_index}
+    W = loop.inputs(n, **extra, reference=ref, reference_rate=ref_rate, reference_accel=ref_accel, tau_D=tau_D,
+                    wind=wind,
                     payload_mass=payload_schedule(t, scn.payload_mass, scn.grasp_time, scn.release_time),
                     mass_scale=scn.mass_scale, inertia_scale=scn.inertia_scale, input_noise=noise_in,
                     measurement_noise=noise_meas, horizontal=1.0 if scn.position_hold == "xyz" else 0.0)

@@ -16,17 +16,29 @@ from ..core.files import write_atomic
 from ..core.resources import check_memory
 from ..sim.closedloop import input_layout
 from ..sim.plant import PlantLayout
+from ..control.cascade import CascadeOptions
 
 __all__ = ["run_scenario", "write_outputs", "check_scenario_memory"]
 
 _LOOPS: dict = {}
 
 
-def closed_loop(robot, kind: str, dt: float) -> ClosedLoop:
-    """The compiled closed loop for this robot, controller and step (built once per process)."""
+def closed_loop(robot, kind: str, dt: float, conditions=None) -> ClosedLoop:
+    """The compiled closed loop for this robot, controller and step (built once per process), under flight
+    ``conditions`` (:class:`uar_pin.scenario.conditions.Conditions`; None or ideal: the loop without any)."""
     key = (robot.urdf_text, repr(robot.spec), robot.params, robot.root, robot.payload_mass, kind, dt)  # all it depends on
+    if conditions is not None and not conditions.ideal:
+        key += conditions.structure(len(robot.channels), dt)
     if key not in _LOOPS:
-        _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt))
+        if conditions is None or conditions.ideal:
+            _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt))
+        else:
+            divider = conditions.attitude_divider(dt)
+            _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt, **conditions.plant_flags()),
+                                     CascadeOptions(kind=kind, dt=dt, **({} if divider is None else
+                                                                         {"attitude_divider": divider})),
+                                     sensing=conditions.sensing_model(len(robot.channels), dt),
+                                     plant_robot=conditions.plant_robot(robot))
     return _LOOPS[key]
 
 
@@ -36,6 +48,9 @@ def check_scenario_memory(scn: Scenario, robot) -> None:
     nc, nj, nr = len(robot.channels), robot.joints.count, robot.rotors.count
     _, nw, _ = input_layout(nc, nj)
     nx = PlantLayout.of(robot).nx + 5 * nc + 2 + nr + nj + 2       # plant, controller, saturation count
+    if not scn.conditions.ideal:                                    # the sensors' state, the conditions' inputs
+        nx += scn.conditions.sensing_model(nc, scn.dt).n_state
+        nw += nr + 3
     check_memory((scn.n_steps + 1) * (2 * nw + nx) * 8.0,
                  f"{scn.source}: sim.duration = {scn.duration:g} s at sim.dt = {scn.dt:g} s ({scn.n_steps} steps)")
 
@@ -45,7 +60,7 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     robot = robot or scn.robot()
     check_scenario_memory(scn, robot)          # before the gains, the compile and the inputs
     gains = check_gains(scn, robot)
-    loop = closed_loop(robot, scn.kind, scn.dt)
+    loop = closed_loop(robot, scn.kind, scn.dt, scn.conditions)
     _, W = build_inputs(scn, loop)
     x0 = loop.initial_state(gains, scn.q0(), payload_mass=scn.payload_mass if scn.grasp_time <= 0 else 0.0,
                             mass_scale=scn.mass_scale)
@@ -53,6 +68,8 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     metrics = scenario_metrics(result, scn.steps, scn.failure_rule)
     metrics["controller"] = scn.kind
     metrics["scenario"] = scn.source
+    if not scn.conditions.ideal:
+        metrics["conditions"] = scn.conditions.name
     return result, metrics
 
 

@@ -17,6 +17,10 @@ x, y, z; N m on the angles and joints) for ``duration`` seconds.
 The robot: ``[robot] file = "..."`` names a robot file (:mod:`uar_pin.robot.robotfile`);
 the channels a scenario may name are that robot's (``x y z yaw pitch roll`` and one
 per arm joint, named in the robot file). Without one, the paper's hexarotor.
+
+Flight conditions: ``[conditions] profile = "lab"`` (a shipped profile or a profile file) with overrides of
+any of its keys (:mod:`uar_pin.scenario.conditions`); without the section, the ``ideal`` profile, which
+changes nothing.
 """
 
 from __future__ import annotations
@@ -33,10 +37,11 @@ from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, l
 from ..control.kinds import kind_names
 from ..robot.model import load_robot
 from ..sim.plant import PlantLayout
+from .conditions import IDEAL, Conditions, ConditionsError, conditions_from_scenario_table, load_conditions
 from .health import DEFAULT_FAILURE_RULE, FAILURE_CONFIG, FailureRule, parse_failure_rule
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
-           "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS", "MISSION_DERIVED"]
+           "load_scenario", "parse_scenario", "check_gains", "MISSION_KEYS", "MISSION_DERIVED", "with_conditions"]
 
 
 class ScenarioError(UarError):
@@ -104,6 +109,29 @@ force = [0.0, 0.0, 0.0]  # N, constant force on the hub, world axes
 # time = 3.0             # s
 # duration = 1.0         # s
 # force = [2.0, 0.0, 0.0] # N, world axes
+
+# [conditions]           # flight conditions (README "Flight conditions"; --conditions NAME|FILE replaces this)
+# profile = "ideal"      # "ideal" (nothing changes), "lab" (motion capture), "outdoor" (RTK GNSS, light
+#                        # turbulence), or a profile TOML (relative to this file); the keys below override it
+# [conditions.sensing.position]   # also .attitude, .joints
+# rate_hz = 200.0        # Hz, or "step" (every plant step); a whole number of plant steps per sample
+# latency_s = 0.008      # s, delay from measurement to controller (round(latency_s / dt) steps)
+# noise_std = 0.0005     # m (rad for attitude and joints), white, per sample
+# bias_walk_std = 0.0    # m/sqrt(s) (rad/sqrt(s)): random-walk bias, std of its increments / sqrt(dt)
+# [conditions.actuation]
+# thrust_spread = 0.02   # 1, std of each rotor's thrust coefficient over nominal, drawn per run
+# battery_fade = 0.01    # 1, thrust fraction lost by the end of the run, linear in time
+# motor_time_constant = "robot"  # s, or "robot" (the robot file's; the controller keeps the robot's)
+# command_rate_hz = "cascade"    # Hz, or "cascade" (the attitude loop's own, 500 Hz at dt = 1 ms)
+# [conditions.environment]
+# turbulence = "none"    # "none", "light", "moderate", "severe": Dryden (MIL-F-8785C) in its mean wind
+# wind_direction_deg = 0.0  # deg, where the mean wind blows towards, from x towards y
+# height = 3.048         # m, of the turbulence's scales (3.048 to 304.8 m)
+# ground_effect = true   # Cheeseman-Bennett near z = 0 (rotor radius: the robot file's rotors.radius)
+# hub_drag = true        # quadratic in the air-relative velocity (C_D A: the robot file's robot.drag_area)
+# air_density = 1.225    # kg/m^3
+# [conditions.grasp]
+# bottle_tolerance = 0.005  # m, the bottle's true position: each coordinate uniform within +-this
 
 ''' + FAILURE_CONFIG   # [failure]: when a run has lost control (uar_pin.scenario.health)
 
@@ -179,6 +207,7 @@ class Scenario:
         """The scenario's robot (the robot file's, or the paper's), loaded once per process."""
         return scenario_robot(self.robot_file)
     failure_rule: FailureRule = DEFAULT_FAILURE_RULE   # [failure] (uar_pin.scenario.health)
+    conditions: Conditions = IDEAL                      # [conditions] (uar_pin.scenario.conditions)
 
     @property
     def n_steps(self) -> int:
@@ -305,7 +334,8 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
     on the command line). Default: the ``[robot] file``'s robot, or the paper's.
     """
     chk = Checker(ScenarioError, source)
-    table = chk.keys(parse_toml(text, source, ScenarioError), [*_SCHEMA, *_LISTS, "mission", "failure"])
+    table = chk.keys(parse_toml(text, source, ScenarioError), [*_SCHEMA, *_LISTS, "mission", "failure",
+                                                                "conditions"])
     for name, items in _LISTS.items():
         section = chk.table(name, table.get(name, {}), expected=" or ".join(f"[[{name}.{i}]]" for i in items)
                             + " tables")
@@ -368,6 +398,10 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
                    chk.vector(f"mission.{k}", given[k], len(channels) - 6, unit="deg") if kind == "arm" else
                    _value(chk, given[k], kind, f"mission.{k}") for k, kind in MISSION_KEYS.items()}
     failure_rule = parse_failure_rule(chk, chk.table("failure", table.get("failure", {})))
+    conditions = IDEAL
+    if "conditions" in table:
+        base = Path(source).parent if source and Path(source).parent.exists() else None
+        conditions = conditions_from_scenario_table(table["conditions"], chk, base, values["sim.dt"])
     return Scenario(
         source=source, duration=values["sim.duration"], dt=values["sim.dt"], seed=values["sim.seed"],
         kind=values["controller.kind"], gains_path=values["controller.gains"],
@@ -377,7 +411,8 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
         release_time=values["payload.release_time"], input_variance=values["noise.input_variance"],
         arm_input_variance=values["noise.arm_input_variance"], measurement_std=values["noise.measurement_std"],
         wind=values["wind.force"], steps=steps, disturbances=dists, waypoints=waypoints, joints=joints,
-        gusts=gusts, mission=mission, robot_file=robot_file, channels=tuple(channels), failure_rule=failure_rule)
+        gusts=gusts, mission=mission, robot_file=robot_file, channels=tuple(channels), failure_rule=failure_rule,
+        conditions=conditions)
 
 
 def _waypoints(table, chk: Checker) -> tuple:
@@ -435,6 +470,20 @@ def _gusts(table, chk: Checker) -> tuple:
 def load_scenario(path: str | Path, robot=None) -> Scenario:
     """Read and validate a scenario file (``robot``: as :func:`parse_scenario`'s, it wins over the file's)."""
     return parse_scenario(read_text(path, "scenario", ScenarioError), str(path), robot)
+
+
+def with_conditions(scn: Scenario, conditions: str | None) -> Scenario:
+    """``scn`` flown under the profile ``conditions`` (a shipped name or a file; ``--conditions``), which
+    replaces its ``[conditions]``; ``scn`` itself for None. Checked against the scenario's step."""
+    if conditions is None:
+        return scn
+    try:
+        c = load_conditions(conditions, dt=scn.dt)
+    except ConditionsError as exc:
+        raise ScenarioError(str(exc)) from None
+    import dataclasses
+
+    return dataclasses.replace(scn, conditions=c)
 
 
 def check_gains(scn: Scenario, robot) -> CascadeGains:

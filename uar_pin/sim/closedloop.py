@@ -21,7 +21,14 @@ Inputs per plant step (:data:`W_INDEX`, defaults in :data:`W_DEFAULTS`):
 * ``horizontal`` (1 or 0): position hold in x and y on or off.
 
 The controller sees only the measured q (plus noise): its observers estimate
-the rates.
+the rates. With a :class:`uar_pin.sim.sensing.Sensing` (flight conditions) it sees it late and at the
+sensors' rates: a delay line and a sample-and-hold per group of coordinates, in the closed-loop state
+between the controller's state and the saturation counter (:attr:`ClosedLoop.sensor_index`); what it read
+at each step is :attr:`ClosedLoopResult.measured`.
+
+With a plant built with flight-condition options (:attr:`uar_pin.sim.plant.PlantOptions.conditions`) the
+inputs end with ``thrust_scale`` (rotors, 1) and ``wind_velocity`` (3, m/s), passed to the plant; without
+them the layout is the one above.
 
 On the free-flyer root (``robot.root == "freeflyer"``) the plant integrates the
 quaternion state (:mod:`uar_pin.sim.plant`) and the controller measures its
@@ -45,22 +52,25 @@ import pinocchio as pin
 from ..control.cascade import Cascade, CascadeOptions
 from ..control.gains import CascadeGains
 from ..robot.model import Robot, payload_inertia, reroot_euler
-from .plant import PAPER_LAYOUT, Plant, PlantOptions, layout
+from .plant import CONDITION_INPUT_DEFAULTS, PAPER_LAYOUT, Plant, PlantOptions, layout
+from .sensing import Sensing
 from .rollout import CompiledRollout, RolloutResult, input_array, make_result
 
 __all__ = ["ClosedLoop", "ClosedLoopResult", "input_layout", "controller_robot", "W_INDEX", "W_DEFAULTS", "NW",
            "NOISE_INDEX"]
 
 
-def input_layout(n_channels: int, n_joints: int) -> tuple[dict, int, dict]:
+def input_layout(n_channels: int, n_joints: int, condition_rotors: int = 0) -> tuple[dict, int, dict]:
     """``(w_index, nw, noise_index)`` of a closed loop with ``n_channels`` channels (one per coordinate of q)
     and ``n_joints`` arm joints: the inputs per plant step, and the blocks of the input noise -- on the
-    controller's wrench ``[F, tau_x, tau_y, tau_z]`` and on the joint torques."""
+    controller's wrench ``[F, tau_x, tau_y, tau_z]`` and on the joint torques. ``condition_rotors`` > 0: the
+    inputs end with the flight conditions' ``thrust_scale`` (that many rotors) and ``wind_velocity`` (3)."""
     noise, n_noise = layout([("wrench", 4), ("arm_torque", n_joints)])
     nc = n_channels
+    extra = [("thrust_scale", condition_rotors), ("wind_velocity", 3)] if condition_rotors else []
     w, nw = layout([("reference", nc), ("reference_rate", nc), ("reference_accel", nc), ("tau_D", nc),
                     ("wind", 3), ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1),
-                    ("input_noise", n_noise), ("measurement_noise", nc), ("horizontal", 1)])
+                    ("input_noise", n_noise), ("measurement_noise", nc), ("horizontal", 1), *extra])
     return w, nw, noise
 
 
@@ -84,7 +94,7 @@ def controller_robot(robot: Robot) -> Robot:
 
 # the paper's robot's input layout; code handed a loop uses that loop's (loop.w_index, loop.noise_index)
 W_INDEX, NW, NOISE_INDEX = input_layout(PAPER_LAYOUT.nq, PAPER_LAYOUT.n_joints)
-W_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0, "horizontal": 1.0}
+W_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0, "horizontal": 1.0, **CONDITION_INPUT_DEFAULTS}
 
 
 @dataclass
@@ -137,6 +147,15 @@ class ClosedLoopResult(RolloutResult):
         return self.loop.cascade.observer(self.xc)
 
     @property
+    def measured(self) -> np.ndarray:
+        """What the controller read (n + 1, channels): row k + 1 at step k, after the sensors' latency and
+        sample-and-hold (:mod:`uar_pin.sim.sensing`; row 0 the initial measurement). Only with a sensor model
+        (:attr:`ClosedLoop.sensing`); without one the controller reads ``q + measurement_noise``."""
+        if self.loop.sensing is None:
+            raise ValueError("this closed loop has no sensor model: the controller reads q + measurement_noise")
+        return self.x[:, self.loop.sensor_index["seen"]]
+
+    @property
     def saturation_fraction(self) -> float:
         """Fraction of attitude updates at which a limit acted: allocation, total thrust, joint torque or tilt."""
         updates = max(1, int(np.ceil((len(self.t) - 1) / self.loop.cascade.options.attitude_divider)))
@@ -156,13 +175,26 @@ class ClosedLoop:
     plant_options : PlantOptions, optional
     cascade_options : CascadeOptions, optional
         Its ``dt`` is taken from the plant options.
+    sensing : Sensing, optional
+        Sensor latency and rates (:mod:`uar_pin.sim.sensing`); None, or an ideal one: the controller reads the
+        measurement at every step, at once (the closed loop is then exactly the one without).
+    plant_robot : Robot, optional
+        The true vehicle the plant is built on when it differs from ``robot`` in a fact the inputs cannot
+        change (the motor lag of a conditions profile); the controller keeps ``robot``. Same counts and root.
     """
 
     def __init__(self, robot: Robot, kind: str = "ladrc", plant_options: PlantOptions | None = None,
-                 cascade_options: CascadeOptions | None = None):
+                 cascade_options: CascadeOptions | None = None, sensing: Sensing | None = None,
+                 plant_robot: Robot | None = None):
         if cascade_options is not None and cascade_options.kind != kind:
             raise ValueError(f"cascade_options.kind = {cascade_options.kind!r} but kind = {kind!r}: expected the same")
-        self.plant = Plant.build(robot, plant_options)
+        if plant_robot is not None and (plant_robot.root, plant_robot.channels, plant_robot.rotors.count) != \
+                (robot.root, robot.channels, robot.rotors.count):
+            raise ValueError("plant_robot: expected the same root, channels and rotors as robot")
+        self.plant = Plant.build(plant_robot or robot, plant_options)
+        self.sensing = None if sensing is None or sensing.ideal else sensing
+        if self.sensing is not None and self.sensing.n_channels != len(robot.channels):
+            raise ValueError(f"sensing.n_channels = {sensing.n_channels}: expected {len(robot.channels)}")
         base = cascade_options or CascadeOptions(kind=kind)
         self.cascade = Cascade.build(controller_robot(robot), CascadeOptions(kind=kind, dt=self.plant.options.dt,
                                                            attitude_divider=base.attitude_divider,
@@ -173,28 +205,36 @@ class ClosedLoop:
         nc = self.cascade.n_state
         L = self.plant.layout
         NX = L.nx                                                                   # noqa: N806
-        self.w_index, self.nw, self.noise_index = input_layout(len(robot.channels), L.n_joints)
+        self.w_index, self.nw, self.noise_index = input_layout(len(robot.channels), L.n_joints,
+                                                               L.n_rotors if "thrust_scale" in L.input else 0)
         W_INDEX, NW, NOISE_INDEX = self.w_index, self.nw, self.noise_index         # noqa: N806
         N_PARAM = self.cascade.n_param                                              # noqa: N806
-        self.nx = NX + nc + 1
+        ns = 0 if self.sensing is None else self.sensing.n_state
+        self.sensor_index = {} if self.sensing is None else \
+            {k: slice(NX + nc + s.start, NX + nc + s.stop) for k, s in self.sensing.layout[0].items()}
+        self.nx = NX + nc + ns + 1
         # one function per controller case (position + attitude update, attitude update, hold) calling the one
         # plant step; an MX switch on the step counter picks the case, so the C code does the controller work
         # only at the steps where a loop runs, and holds a single copy of the plant's code
         cases = []
         for k, case in enumerate(self.cascade.cases):
             x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
-            xp, xc, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc]
+            xp, xc, xs, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc:NX + nc + ns], x[NX + nc + ns]
             q_measured = xp[L.state["q"]] if L.root == "euler" else self.plant.euler(xp)[0]   # Euler view
             y = q_measured + w[W_INDEX["measurement_noise"]]
+            if self.sensing is not None:                          # late and at the sensors' rates
+                xs_next, y = self.sensing.step(xs, y)
             refs = ca.vertcat(w[W_INDEX["reference"]], w[W_INDEX["reference_rate"]], w[W_INDEX["reference_accel"]])
             xc_next, f_cmd, tau_arm, sat = case(xc, y, refs, w[W_INDEX["horizontal"]], p)
             noise = w[W_INDEX["input_noise"]]
             parts = {"thrust_cmd": f_cmd + ca.mtimes(ca.DM(self.cascade.allocator.B_pinv), noise[NOISE_INDEX["wrench"]]),
                      "arm_torque": tau_arm + noise[NOISE_INDEX["arm_torque"]]}
             parts.update({name: w[W_INDEX[name]] for name in ("tau_D", "wind", "payload_mass", "mass_scale",
-                                                               "inertia_scale")})
+                                                               "inertia_scale", "thrust_scale", "wind_velocity")
+                          if name in L.input})
             u = ca.vertcat(*[parts[name] for name in sorted(L.input, key=lambda n: L.input[n].start)])
-            x_next = ca.vertcat(self.plant.step(xp, u), xc_next, sat_count + sat)
+            sensors = [] if self.sensing is None else [xs_next]
+            x_next = ca.vertcat(self.plant.step(xp, u), xc_next, *sensors, sat_count + sat)
             cases.append(ca.Function(f"closed_loop_{kind}_case{k}", [x, w, p], [x_next]))
         switch = ca.Function.conditional(f"closed_loop_{kind}_switch", cases[:2], cases[2])
         xm, wm, pm = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
@@ -203,11 +243,14 @@ class ClosedLoop:
                                 ["x", "w", "p"], ["x_next"])
         in_bounds = ca.Function("closed_loop_in_bounds", [xm], [self.plant.in_bounds(xm[:NX])])
         name = f"uar_closed_loop_{kind}" if L.root == "euler" else f"uar_closed_loop_{kind}_freeflyer"
+        if self.sensing is not None or plant_options is not None and plant_options.conditions:
+            name += "_conditions"
         self.engine = CompiledRollout(self.step, in_bounds, name)
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
         """Input array (n_steps, nw) from named signals (``self.w_index``); others take :data:`W_DEFAULTS` or 0."""
-        return input_array(n_steps, self.w_index, W_DEFAULTS, signals)
+        return input_array(n_steps, self.w_index, {k: v for k, v in W_DEFAULTS.items() if k in self.w_index},
+                           signals)
 
     def initial_state(self, gains: CascadeGains, q0=None, payload_mass: float = 0.0,
                       mass_scale: float = 1.0) -> np.ndarray:
@@ -228,7 +271,8 @@ class ClosedLoop:
                 xp = self.plant.state(q0, thrust=xp[L.state["thrust"]])
             y0 = self.plant.euler_states(xp)[0][0]
         xc = self.cascade.initial_state(y0, gains)
-        return np.concatenate([xp, xc, [0.0]])
+        xs = [] if self.sensing is None else [self.sensing.initial_state(y0)]
+        return np.concatenate([xp, xc, *xs, [0.0]])
 
     def parameters(self, gains: CascadeGains) -> np.ndarray:
         """The parameter vector of a gain set (passed once per rollout)."""

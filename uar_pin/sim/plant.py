@@ -30,6 +30,21 @@ Input ``u`` per step (``layout.input``), held over the step:
   parameters -- every body's mass and rotational inertia multiplied by these
   (1 for the nominal robot), so that robustness studies need no recompile.
 
+Flight conditions (:mod:`uar_pin.scenario.conditions`) add two blocks at the end of ``u``, only when the
+plant is built with one of their options (``PlantOptions.conditions``; without them the plant, its layout and
+its generated code are what they were):
+
+* ``thrust_scale`` (rotors, 1): each rotor's thrust over its nominal -- a thrust coefficient off its
+  datasheet value and the battery's fade -- applied to the thrust the motor makes (``rotor_scale``);
+* ``wind_velocity`` (3, m/s): the air's velocity at the hub, world axes (mean wind plus turbulence), against
+  which the hub drag acts (``hub_drag``).
+
+Ground effect (``ground_effect``, Cheeseman & Bennett 1955) multiplies each rotor's thrust by
+``1 / (1 - (R / 4 z)^2)``, ``R`` the rotor radius (``robot.spec.rotor_radius``) and ``z`` the rotor's height
+above the ground plane ``z = ground_z``, clipped below at ``R / 2`` (the formula's pole is at ``R / 4``; at
+``R / 2`` the ratio is 4/3). Hub drag (``hub_drag``): ``F = rho C_D A |v_air| v_air / 2`` on the hub's centre
+of mass, world axes, with ``v_air = wind_velocity - dp/dt`` and ``C_D A = robot.spec.drag_area``.
+
 Generalized forces are **exact at any attitude**: the rotors' body wrench
 (``robot.rotors.wrench``, :mod:`uar_pin.robot.rotors`) is mapped through the hub's
 body-frame Jacobian, ``tau = J_B^T w_B`` (DESIGN.md). The paper's small-angle
@@ -88,6 +103,9 @@ __all__ = [
     "hover_pose",
     "paper_generalized_force",
     "manifold_step",
+    "CONDITION_INPUT_DEFAULTS",
+    "ground_effect_ratio",
+    "world_rotation",
 ]
 
 
@@ -150,15 +168,17 @@ class PlantLayout:
     ndx: int = field(repr=False, default=0)
 
     @staticmethod
-    def sized(n_rotors: int, n_joints: int, root: str = "euler") -> "PlantLayout":
-        """The layout of a robot with ``n_rotors`` rotors and ``n_joints`` arm joints on ``root``."""
+    def sized(n_rotors: int, n_joints: int, root: str = "euler", conditions: bool = False) -> "PlantLayout":
+        """The layout of a robot with ``n_rotors`` rotors and ``n_joints`` arm joints on ``root``; with
+        ``conditions``, the inputs end with the flight conditions' ``thrust_scale`` and ``wind_velocity``."""
         if root not in ROOTS:
             raise PlantError(f"root={root!r}: expected one of {ROOTS}")
         nv = 6 + n_joints
         nq = nv if root == "euler" else nv + 1
         state, nx = layout([("q", nq), ("v", nv), ("thrust", n_rotors)])
+        extra = [("thrust_scale", n_rotors), ("wind_velocity", 3)] if conditions else []
         inp, nu = layout([("thrust_cmd", n_rotors), ("arm_torque", n_joints), ("tau_D", nv), ("wind", 3),
-                          ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1)])
+                          ("payload_mass", 1), ("mass_scale", 1), ("inertia_scale", 1), *extra])
         if root == "euler":
             q = {"position": slice(0, 3), "attitude": slice(3, 6), "joints": slice(6, nq), "tilt": slice(4, 6),
                  "psi": 3, "theta": 4, "phi": 5}
@@ -201,6 +221,7 @@ def hover_pose(layout: PlantLayout | None = None) -> np.ndarray:
 
 
 INPUT_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0}  # every other input defaults to 0
+CONDITION_INPUT_DEFAULTS = {"thrust_scale": 1.0}              # of the conditions' blocks (wind_velocity: 0)
 INTEGRATORS = ("rk4", "semi_implicit_euler")
 
 
@@ -231,6 +252,16 @@ class PlantOptions:
         deg, on |pitch| (theta) on the Euler root: ZYX Euler angles are singular at 90 deg.
         Roll and yaw are free (a flip is a mission failure, not a numerical one). The
         free-flyer root has no such limit.
+    rotor_scale : bool
+        The ``thrust_scale`` input multiplies each rotor's thrust (flight conditions; off by default).
+    ground_effect : bool
+        Cheeseman-Bennett ground effect near the plane ``z = ground_z`` (off by default).
+    hub_drag : bool
+        Quadratic drag of the hub against ``wind_velocity`` (off by default).
+    air_density : float
+        kg/m^3, for the hub drag (1.225: ISA sea level).
+    ground_z : float
+        m, height of the ground plane in world z, for the ground effect.
     """
 
     dt: float = 0.001
@@ -242,11 +273,21 @@ class PlantOptions:
     max_speed: float = 100.0
     max_rate: float = 100.0
     max_pitch_deg: float = 85.0
+    rotor_scale: bool = False
+    ground_effect: bool = False
+    hub_drag: bool = False
+    air_density: float = 1.225
+    ground_z: float = 0.0
+
+    @property
+    def conditions(self) -> bool:
+        """Whether any flight-condition term is on (the layout then has the conditions' input blocks)."""
+        return self.rotor_scale or self.ground_effect or self.hub_drag
 
     def __post_init__(self):
         if self.integrator not in INTEGRATORS:
             raise PlantError(f"integrator={self.integrator!r}: expected one of {INTEGRATORS}")
-        for name in ("dt", "max_position", "max_speed", "max_rate", "max_pitch_deg"):
+        for name in ("dt", "max_position", "max_speed", "max_rate", "max_pitch_deg", "air_density"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise PlantError(f"{name}={value!r}: expected a finite number > 0")
@@ -269,6 +310,47 @@ def paper_generalized_force(q, wrench, arm_torque):
     arm = ca.DM(np.asarray(arm_torque, dtype=float)) if isinstance(arm_torque, (list, tuple, np.ndarray)) \
         else arm_torque
     return ca.vertcat(N * wrench[0], ca.mtimes([T.T, R, tau_B]), arm)
+
+
+def world_rotation(layout: PlantLayout, q):
+    """``R_B`` (3 x 3, body to world) at the coordinates ``q`` of either root, as a CasADi expression."""
+    if layout.root == "freeflyer":
+        return spatial.quaternion_to_matrix(*[q[k] for k in range(layout.q["quaternion"].start,
+                                                                 layout.q["quaternion"].stop)])
+    return rotation_zyx(q[layout.q["psi"]], q[layout.q["theta"]], q[layout.q["phi"]])
+
+
+def ground_effect_ratio(height, radius: float):
+    """Cheeseman-Bennett thrust ratio ``T / T_inf = 1 / (1 - (R / 4 z)^2)`` at rotor heights ``height`` (m)
+    above the ground, rotor radius ``radius`` (m); the height clipped below at ``R / 2`` (ratio <= 4/3).
+    CasADi or NumPy values."""
+    if isinstance(height, (ca.SX, ca.MX, ca.DM)):
+        z = ca.fmax(height, 0.5 * radius)
+    else:
+        z = np.maximum(np.asarray(height, dtype=float), 0.5 * radius)
+    return 1.0 / (1.0 - (radius / (4.0 * z)) ** 2)
+
+
+def condition_thrust(robot: Robot, options: PlantOptions, layout: PlantLayout, q, u, thrust):
+    """Rotor thrusts (rotors, N) after the flight conditions: times ``thrust_scale`` (``rotor_scale``) and the
+    ground-effect ratio at each rotor's height (``ground_effect``); ``thrust`` itself when both are off."""
+    made = thrust
+    if options.rotor_scale:
+        made = made * u[layout.input["thrust_scale"]]
+    if options.ground_effect:
+        R = world_rotation(layout, q)
+        p = ca.DM(robot.rotors.geometry.positions)                                   # body axes, m
+        heights = q[layout.q["position"].start + 2] + ca.mtimes(p, R[2, :].T) - options.ground_z
+        made = made * ground_effect_ratio(heights, robot.spec.rotor_radius)
+    return made
+
+
+def hub_drag(robot: Robot, options: PlantOptions, layout: PlantLayout, q, v, u):
+    """Drag on the hub (3, N, world axes): ``rho C_D A |v_air| v_air / 2``, ``v_air = wind_velocity - dp/dt``."""
+    linear = v[layout.v["linear"]]
+    v_world = linear if layout.root == "euler" else ca.mtimes(world_rotation(layout, q), linear)
+    v_air = u[layout.input["wind_velocity"]] - v_world
+    return 0.5 * options.air_density * robot.spec.drag_area * ca.sqrt(ca.sumsqr(v_air)) * v_air
 
 
 def manifold_step(ode: ca.Function, x, u, h: float, layout: PlantLayout, model, integrator: str = "rk4",
@@ -383,7 +465,7 @@ class Plant:
         options = options or PlantOptions()
         if robot.root not in ROOTS:
             raise PlantError(f"root={robot.root!r}: expected one of {ROOTS}")
-        L = PlantLayout.of(robot)
+        L = PlantLayout.sized(robot.rotors.count, robot.joints.count, robot.root, options.conditions)
         STATE_INDEX, INPUT_INDEX, Q_INDEX, NX, NU, _NQ = L.state, L.input, L.q, L.nx, L.nu, L.nq  # noqa: N806
         free = L.root == "freeflyer"
         model = robot.model.copy()
@@ -413,8 +495,11 @@ class Plant:
         q_dyn = ca.vertcat(0, 0, 0, q[Q_INDEX["position"].stop:])
         J_B = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL)
         J_W = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        tau = ca.mtimes(J_B.T, ca.mtimes(W, thrust))                       # rotors, exact
+        made = condition_thrust(robot, options, L, q, u, thrust)         # thrust as the conditions make it
+        tau = ca.mtimes(J_B.T, ca.mtimes(W, made))                         # rotors, exact
         tau += ca.mtimes(J_W[0:3, :].T, u[INPUT_INDEX["wind"]])            # wind on the hub CoM
+        if options.hub_drag:                                               # drag against the air, hub CoM
+            tau += ca.mtimes(J_W[0:3, :].T, hub_drag(robot, options, L, q, v, u))
         tau += u[INPUT_INDEX["tau_D"]]                                     # Eq. 10's tau_D (nv coordinates)
         nq_base, n_base = Q_INDEX["joints"].start, L.v["joints"].start     # the first joint in q and in v
         tau += ca.vertcat(*([0] * n_base), u[INPUT_INDEX["arm_torque"]])
