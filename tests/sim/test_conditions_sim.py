@@ -141,6 +141,26 @@ def test_a_latency_of_L_seconds_delays_by_round_L_over_dt_steps(robot):
     assert out == [0.0] * 12 + [float(k + 1) for k in range(28)]
 
 
+@pytest.mark.parametrize("period, delay", [(1, 12), (2, 2), (5, 8), (3, 7), (4, 0), (100, 50), (10, 35)])
+def test_sample_and_hold_after_a_delay_reads_the_measurement_of_m_minus_delay(robot, period, delay):
+    """The sensor step alone (CasADi, no compile): at step k the group reads y(m - delay), m the last multiple
+    of ``period`` <= k, and its line holds ceil(delay / period) measurements."""
+    nc = len(robot.channels)
+    s = Sensing(nc, {"position": period, "attitude": 1, "joints": 1}, {"position": delay, "attitude": 0, "joints": 0})
+    assert s.layout[0].get("line_position", slice(0, 0)).stop - s.layout[0].get("line_position", slice(0, 0)).start \
+        == 3 * -(-delay // period)
+    x, yy = ca.MX.sym("s", s.n_state), ca.MX.sym("y", nc)
+    step = ca.Function("sensors", [x, yy], list(s.step(x, yy)))
+    y = np.random.default_rng(period * 100 + delay).normal(size=(3 * period + delay + 20, nc))
+    y0 = np.zeros(nc)
+    state = s.initial_state(y0)
+    for k in range(len(y)):
+        state, read = step(state, y[k])
+        m = (k // period) * period - delay
+        assert np.array_equal(np.asarray(read).ravel()[0:3], y[m, 0:3] if m >= 0 else y0[0:3]), k
+        assert np.array_equal(np.asarray(read).ravel()[3:], y[k, 3:]), k
+
+
 def test_the_lab_flight_holds_the_hover(lab_flight):
     _, res, _ = lab_flight
     assert not res.diverged and np.abs(res.q[:, 0:3] - res.q[0, 0:3]).max() < 0.02

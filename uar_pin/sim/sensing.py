@@ -4,10 +4,12 @@ The controller of :mod:`uar_pin.sim.closedloop` measures the Euler-root coordina
 theta, phi, joints]`` (plus the ``measurement_noise`` input). With a :class:`Sensing`, each group of them --
 ``position`` (3), ``attitude`` (3), ``joints`` -- reaches it the way a real sensor delivers it:
 
-* **latency** of ``delay`` plant steps: a delay line (a shift register of the last ``delay`` noisy
-  measurements in the closed-loop state), so the value read at step ``k`` is the one taken at ``k - delay``;
 * **rate**: a new sample every ``period`` plant steps (a counter in the state); in between the controller
-  reads the last sample (sample-and-hold).
+  reads the last sample (sample-and-hold);
+* **latency** of ``delay`` plant steps: a delay line in the closed-loop state, so that the sample read at
+  step ``m`` is the measurement taken at ``m - delay``. Only the measurements that will be read are kept:
+  those taken at the steps ``j`` with ``(j + delay) mod period == 0``, ``ceil(delay / period)`` of them
+  (a shift register that moves only at those steps) -- a 50 ms GNSS fix read at 10 Hz costs one slot, not 50.
 
 So at step ``k`` the controller reads ``y_noisy(m period - delay)`` for the latest ``m`` with
 ``m period <= k``, where the counter starts at 0 (a sample at step 0). Latency ``L`` seconds is
@@ -15,8 +17,9 @@ So at step ``k`` the controller reads ``y_noisy(m period - delay)`` for the late
 (:func:`steps_of`; the conditions' validation requires ``1 / (f dt)`` to be whole).
 
 The state block (``Sensing.layout``): ``seen`` (every coordinate: what the controller read at the last step,
-so that a result shows it), then per group with a delay its line ``line_<group>`` (``delay`` rows of the
-group, newest first), per group sampled slower than the plant its counter ``count_<group>``. Everything starts
+so that a result shows it), then per group with a delay its line ``line_<group>`` (``ceil(delay / period)``
+rows of the group, newest first), per group sampled slower than the plant its counter ``count_<group>``
+(the step modulo ``period``). Everything starts
 at the initial measurement (:meth:`Sensing.initial_state`), as a sensor that has been running at rest.
 """
 
@@ -83,12 +86,16 @@ class Sensing:
     def _sizes(self) -> dict:
         return {g: s.stop - s.start for g, s in group_slices(self.n_channels).items()}
 
+    def slots(self, group: str) -> int:
+        """Measurements of ``group`` the delay line holds: ``ceil(delay / period)``."""
+        return -(-self.delay[group] // self.period[group])
+
     @property
     def layout(self) -> tuple[dict, int]:
         """``({block: slice}, size)`` of the sensor state (module docstring)."""
         sizes = self._sizes()
         blocks = [("seen", self.n_channels)]
-        blocks += [(f"line_{g}", self.delay[g] * sizes[g]) for g in GROUPS if self.delay[g] > 0 and sizes[g]]
+        blocks += [(f"line_{g}", self.slots(g) * sizes[g]) for g in GROUPS if self.delay[g] > 0 and sizes[g]]
         blocks += [(f"count_{g}", 1) for g in GROUPS if self.period[g] > 1 and sizes[g]]
         return layout(blocks)
 
@@ -104,7 +111,7 @@ class Sensing:
         s[index["seen"]] = y0
         for g, sl in group_slices(self.n_channels).items():
             if f"line_{g}" in index:
-                s[index[f"line_{g}"]] = np.tile(y0[sl], self.delay[g])
+                s[index[f"line_{g}"]] = np.tile(y0[sl], self.slots(g))
         return s
 
     def step(self, s, y):
@@ -118,17 +125,23 @@ class Sensing:
             if n == 0:
                 continue
             now = y[sl]
+            N, D = self.period[g], self.delay[g]
+            c = s[index[f"count_{g}"]] if f"count_{g}" in index else None      # the step modulo N
             if f"line_{g}" in index:
-                line = s[index[f"line_{g}"]]                       # newest first: rows k-1 ... k-delay
-                arrived = line[(self.delay[g] - 1) * n:]
-                parts[f"line_{g}"] = ca.vertcat(now, line[:(self.delay[g] - 1) * n])
+                K = self.slots(g)
+                line = s[index[f"line_{g}"]]                # newest first; the oldest was taken at m - D
+                arrived = line[(K - 1) * n:]
+                shifted = ca.vertcat(now, line[:(K - 1) * n])
+                if c is None:                               # sampled every step: the line moves every step
+                    parts[f"line_{g}"] = shifted
+                else:                                       # it moves when a measurement to be read is taken
+                    take = ca.fabs(c - (-D) % N) < 0.5
+                    parts[f"line_{g}"] = ca.if_else(take, shifted, line)
             else:
                 arrived = now
-            if f"count_{g}" in index:
-                c = s[index[f"count_{g}"]]
-                fresh = c < 0.5
-                value = ca.if_else(fresh, arrived, s[index["seen"]][sl])
-                parts[f"count_{g}"] = ca.if_else(c + 1 >= self.period[g], 0.0, c + 1)
+            if c is not None:
+                value = ca.if_else(c < 0.5, arrived, s[index["seen"]][sl])
+                parts[f"count_{g}"] = ca.if_else(c + 1 >= N, 0.0, c + 1)
             else:
                 value = arrived
             read.append(value)
