@@ -155,3 +155,12 @@ def test_simulate_with_conditions_on_the_command_line(tmp_path):
     cfg.write_text(DEFAULT_CONFIG.replace("duration = 10.0", "duration = 1.0"))
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--conditions", "lab"]) == 0
     assert json.loads((tmp_path / "o" / "metrics.json").read_text())["conditions"] == "lab"
+
+
+def test_bench_reports_the_cost_of_the_conditions_side_by_side(paper_mission):
+    from uar_pin.jobs.bench import conditions_step_cost
+
+    lines = []
+    out = conditions_step_cost(paper_mission[1], steps=200, repeats=1, progress=lines.append)
+    assert set(out["conditions_step_us"]) == {"ideal", "outdoor"} and out["conditions_step_cost_ratio"] > 0
+    assert "outdoor" in lines[0] and "ideal" in lines[0]

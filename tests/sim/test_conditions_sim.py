@@ -193,3 +193,23 @@ def test_dryden_scales_are_mil_f_8785c_at_10_ft():
     assert sc.length[0] == pytest.approx(10 / (0.177 + 0.00823) ** 1.2 * 0.3048, rel=1e-12)
     with pytest.raises(ValueError, match="low-altitude"):
         dryden_scales(7.7, 1.0)
+
+
+def test_motor_lag_and_command_rate_of_a_profile(robot):
+    import dataclasses
+
+    from uar_pin.scenario.conditions import IDEAL, ConditionsError
+
+    c = dataclasses.replace(IDEAL, motor_time_constant=0.06, command_rate_hz=1000.0)
+    true = c.plant_robot(robot)
+    assert np.all(true.rotors.motor_time_constant == 0.06) and np.all(robot.rotors.motor_time_constant != 0.06)
+    assert IDEAL.plant_robot(robot) is None and IDEAL.attitude_divider(DT) is None
+    assert c.attitude_divider(DT) == 1
+    plant = Plant.build(true)
+    x = plant.hover_state()
+    f = x[plant.layout.state["thrust"]]
+    u = _u(plant, thrust_cmd=f + 1.0)
+    df = np.asarray(plant.ode(x, u)).ravel()[plant.layout.nv * 2:]
+    np.testing.assert_allclose(df, 1.0 / 0.06, rtol=1e-12)                     # (f_cmd - f) / tau
+    with pytest.raises(ConditionsError, match="command_rate_hz = 250"):
+        dataclasses.replace(IDEAL, command_rate_hz=250.0).check(DT)

@@ -1,4 +1,5 @@
 """Scenarios: the scenario file and its validation (``spec``), its closed-loop inputs (``inputs``),
+flight conditions (``conditions``: the ``--conditions`` profiles and the series they draw),
 reference trajectories (``trajectory``: Table 4 cubics, minimum-jerk moves), running one on the
 closed loop (``run``), metrics (``metrics``: RMSE, ITAE, settling, overshoot) and figures (``figures``).
 
@@ -9,5 +10,6 @@ from ..core.lazy import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "Scenario": ".spec", "load_scenario": ".spec", "parse_scenario": ".spec", "ScenarioError": ".spec",
+    "load_conditions": ".conditions", "Conditions": ".conditions",
     "run_scenario": ".run", "write_outputs": ".run", "scenario_metrics": ".metrics",
 })
