@@ -213,3 +213,29 @@ def test_motor_lag_and_command_rate_of_a_profile(robot):
     np.testing.assert_allclose(df, 1.0 / 0.06, rtol=1e-12)                     # (f_cmd - f) / tau
     with pytest.raises(ConditionsError, match="command_rate_hz = 250"):
         dataclasses.replace(IDEAL, command_rate_hz=250.0).check(DT)
+
+
+def test_free_flyer_drag_and_ground_effect_agree_with_the_euler_root():
+    """The same pose and world velocity on both roots: the same drag force (world) and rotor heights."""
+    from uar_pin.sim.plant import ground_effect_ratio, hub_drag, world_rotation
+
+    euler, free = uar_pin.load_robot(), uar_pin.load_robot(root="freeflyer")
+    opts = PlantOptions(hub_drag=True, ground_effect=True)
+    pe = Plant.build(euler, opts)
+    pf = Plant.build(free, opts)
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        q_e = np.concatenate([[0.1, -0.2, 0.8], rng.uniform(-0.4, 0.4, 3), [0.0, -0.3]])
+        v_e = np.concatenate([rng.normal(0, 1, 3), np.zeros(5)])
+        wind = rng.normal(0, 3, 3)
+        x_f = pf.state(q_e, v_e)
+        Le, Lf = pe.layout, pf.layout
+        ue, uf = _u(pe, wind_velocity=wind), _u(pf, wind_velocity=wind)
+        fe = ca.Function("fe", [], [hub_drag(euler, opts, Le, ca.DM(q_e), ca.DM(v_e), ca.DM(ue))])()["o0"]
+        qf, vf = x_f[Lf.state["q"]], x_f[Lf.state["v"]]
+        ff = ca.Function("ff", [], [hub_drag(free, opts, Lf, ca.DM(qf), ca.DM(vf), ca.DM(uf))])()["o0"]
+        np.testing.assert_allclose(np.asarray(ff).ravel(), np.asarray(fe).ravel(), rtol=1e-12)
+        Re = np.asarray(ca.Function("r", [], [world_rotation(Le, ca.DM(q_e))])()["o0"])
+        Rf = np.asarray(ca.Function("r", [], [world_rotation(Lf, ca.DM(qf))])()["o0"])
+        np.testing.assert_allclose(Rf, Re, atol=1e-12)
+    assert ground_effect_ratio(np.array([0.3, 1.0]), 0.127).shape == (2,)
