@@ -155,6 +155,7 @@ def test_simulate_with_conditions_on_the_command_line(tmp_path):
     cfg.write_text(DEFAULT_CONFIG.replace("duration = 10.0", "duration = 1.0"))
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--conditions", "lab"]) == 0
     assert json.loads((tmp_path / "o" / "metrics.json").read_text())["conditions"] == "lab"
+    assert (tmp_path / "o" / "conditions.png").stat().st_size > 10_000       # true against read, wind, rotors
 
 
 def test_bench_reports_the_cost_of_the_conditions_side_by_side(paper_mission):

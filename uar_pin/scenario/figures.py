@@ -237,3 +237,46 @@ def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60
         if tmp.exists():
             tmp.unlink()
     return Path(path)
+
+
+def conditions_figure(result, out: str | Path, title: str = "") -> Path | None:
+    """``conditions.png``: what the flight conditions did (:mod:`uar_pin.scenario.conditions`) -- the measured
+    x and roll against the true ones (the sensors' latency, rate, noise and bias), the air's velocity at the
+    hub (mean wind and turbulence) and each rotor's thrust scale; None for a loop without conditions."""
+    loop = result.loop
+    if loop.sensing is None and "wind_velocity" not in loop.w_index:
+        return None
+    out = Path(out)
+    fig = new_figure(figsize=(9, 8))
+    axes = fig.subplots(3, 1, sharex=True)
+    n = len(result.t)
+    W = result.W[:max(n - 1, 1)]
+    tw = result.t[:len(W)]
+    channels = loop.channels
+    ax = axes[0]
+    for c, scale, unit in (("x", 100.0, "cm"), ("roll", np.degrees(1.0), "deg")):
+        i = channels.index(c)
+        ax.plot(result.t, result.q[:, i] * scale, lw=1, label=f"{c} true [{unit}]")
+        if loop.sensing is not None:
+            ax.step(result.t, result.measured[:, i] * scale, where="post", lw=0.8, label=f"{c} read [{unit}]")
+    ax.set_ylabel("true and read")
+    ax.legend(fontsize=8, ncol=2, loc="upper right")
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    if "wind_velocity" in loop.w_index:
+        for k, c in enumerate("xyz"):
+            ax.plot(tw, W[:, loop.w_index["wind_velocity"]][:, k], lw=0.8, label=f"air velocity {c}")
+        ax.legend(fontsize=8, ncol=3, loc="upper right")
+    ax.set_ylabel("wind [m/s]")
+    ax.grid(alpha=0.3)
+    ax = axes[2]
+    if "thrust_scale" in loop.w_index:
+        for k, name in enumerate(loop.plant.robot.rotors.names):
+            ax.plot(tw, W[:, loop.w_index["thrust_scale"]][:, k], lw=1, label=name)
+        ax.legend(fontsize=8, ncol=3, loc="lower left")
+    ax.set_ylabel("thrust / nominal [1]")
+    ax.set_xlabel("t [s]")
+    ax.grid(alpha=0.3)
+    fig.suptitle(f"{title}: flight conditions")
+    fig.tight_layout()
+    return save_figure(fig, out / "conditions.png")

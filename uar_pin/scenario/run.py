@@ -75,7 +75,7 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
 
 def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "") -> list[Path]:
     """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths."""
-    from .figures import scenario_figures
+    from .figures import conditions_figure, scenario_figures
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -86,4 +86,6 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
         rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
         observer=result.observer, inputs=result.W[:max(n - 1, 0)],
         channels=np.array(result.loop.channels))
-    return [out / "metrics.json", out / "trajectory.npz"] + scenario_figures(result, out, title)
+    paths = [out / "metrics.json", out / "trajectory.npz"] + scenario_figures(result, out, title)
+    extra = conditions_figure(result, out, title)          # only under flight conditions
+    return paths + ([extra] if extra is not None else [])
