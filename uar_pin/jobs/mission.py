@@ -109,6 +109,10 @@ measurement_std = 0.001  # m, rad on every measured coordinate
 [wind]
 force = [0.0, 0.0, 0.0]  # N
 
+# [conditions]           # flight conditions (--conditions wins): profile = "ideal" (none), "lab", "outdoor" or a
+# profile = "lab"        # profile TOML; override its keys in [conditions.sensing.position] etc.
+#                        # (every key with its unit: uar simulate --print-config)
+
 [mission]
 bottle = [2.1325, 0.0, 0.8235]   # m: the end effector at the pick point with the arm at eps1 = -60 deg, eps2 = 0
 grasp_tolerance = 0.05   # m
