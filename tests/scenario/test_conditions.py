@@ -27,6 +27,7 @@ from uar_pin.scenario.spec import DEFAULT_CONFIG, parse_scenario, with_condition
 from uar_pin.sim.turbulence import INTENSITIES, dryden_scales
 
 PROFILE_DIR = Path(uar_pin.__file__).parent / "scenario" / "profiles"
+NC, NR = 7, 4           # channels and rotors of the series drawn alone: realise is sized by its arguments
 
 
 def test_shipped_profiles_load_and_only_ideal_is_ideal():
@@ -57,22 +58,22 @@ def test_a_scenario_overrides_keys_of_its_profile():
 def test_battery_fade_is_linear_in_time_and_the_spread_is_per_run():
     c = dataclasses.replace(IDEAL, thrust_spread=0.03, battery_fade=0.05)
     n, dt = 5000, 0.001
-    s = realise(c, 7, n, dt, 8, 6)
+    s = realise(c, 7, n, dt, NC, NR)
     k = s["thrust_coefficient"]
     t = np.arange(n) * dt
     np.testing.assert_allclose(s["thrust_scale"], k[None, :] * (1 - 0.05 * t / (n * dt))[:, None], rtol=1e-15)
     assert not np.allclose(k, 1.0)
-    draws = np.array([conditions_constants(c, seed, 6)["thrust_coefficient"] for seed in range(1500)])
+    draws = np.array([conditions_constants(c, seed, NR)["thrust_coefficient"] for seed in range(1500)])
     assert abs(draws.std() / 0.03 - 1) < 0.05 and abs(draws.mean() - 1) < 3 * 0.03 / math.sqrt(draws.size)
-    assert np.array_equal(conditions_constants(c, 7, 6)["thrust_coefficient"], k)       # reproducible
+    assert np.array_equal(conditions_constants(c, 7, NR)["thrust_coefficient"], k)       # reproducible
 
 
 def test_bias_walk_increments_and_white_noise_have_their_std():
     walk_only = {g: SensorGroup(None, 0.0, 0.0, 0.002) for g in ("position", "attitude", "joints")}
     white_only = {g: SensorGroup(None, 0.0, 0.001, 0.0) for g in ("position", "attitude", "joints")}
     n, dt = 200_000, 0.001
-    walk = realise(dataclasses.replace(IDEAL, sensing=walk_only), 1, n, dt, 8, 6)["measurement_noise"]
-    white = realise(dataclasses.replace(IDEAL, sensing=white_only), 1, n, dt, 8, 6)["measurement_noise"]
+    walk = realise(dataclasses.replace(IDEAL, sensing=walk_only), 1, n, dt, NC, NR)["measurement_noise"]
+    white = realise(dataclasses.replace(IDEAL, sensing=white_only), 1, n, dt, NC, NR)["measurement_noise"]
     assert np.all(walk[0] == 0.0)                                      # the bias starts at 0
     np.testing.assert_allclose(np.diff(walk, axis=0).std(axis=0), 0.002 * math.sqrt(dt), rtol=0.01)
     np.testing.assert_allclose(white.std(axis=0), 0.001, rtol=0.01)
@@ -80,7 +81,7 @@ def test_bias_walk_increments_and_white_noise_have_their_std():
 
 def test_the_mean_wind_blows_along_its_direction_at_the_log_profile_speed():
     c = load_conditions("outdoor")
-    w = realise(c, 3, 20_000, 0.001, 8, 6)["wind_velocity"]
+    w = realise(c, 3, 20_000, 0.001, NC, NR)["wind_velocity"]
     sc = dryden_scales(INTENSITIES["light"], c.height)
     a = math.radians(c.wind_direction_deg)
     along = w[:, 0] * math.cos(a) + w[:, 1] * math.sin(a)
@@ -147,6 +148,8 @@ def test_montecarlo_samples_the_conditions_per_trial(tmp_path):
     rows = [json.loads(line) for line in (tmp_path / "mc" / "trials.jsonl").read_text().splitlines()]
     assert [r["conditions"] for r in rows] == ["lab", "lab"]
     assert rows[0]["rmse"] != rows[1]["rmse"]
+    drawn = [r["draws"]["conditions"] for r in rows]
+    assert drawn[0] != drawn[1] and len(drawn[0]["rotor_thrust_coefficient"]) == uar_pin.load_robot().rotors.count
     assert json.loads((tmp_path / "mc" / "campaign.json").read_text())["conditions"] == "lab"
 
 

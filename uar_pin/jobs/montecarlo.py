@@ -42,6 +42,7 @@ from ..core.errors import UarError
 from ..control.kinds import KIND_NAMES
 from .mission import CRITERIA, evaluate_mission, mission_scenario
 from ..scenario.inputs import build_inputs
+from ..scenario.conditions import conditions_constants
 from ..scenario.spec import Gust, check_gains, with_conditions
 from ..core.files import write_atomic
 
@@ -167,6 +168,10 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     scns, draws, X0, Ws = [], [], [], []
     for i in indices:
         scn, d = trial_scenario(base, cfg, i)
+        if not scn.conditions.ideal:              # what the conditions drew for this trial, for the record
+            drawn = conditions_constants(scn.conditions, scn.seed, robot.rotors.count)
+            d["conditions"] = {"rotor_thrust_coefficient": drawn["thrust_coefficient"].tolist(),
+                               "bottle_offset_m": drawn["bottle_offset"].tolist()}
         _, W = build_inputs(scn, loop)
         scns.append(scn)
         draws.append(d)
