@@ -89,7 +89,8 @@ def conditions_step_cost(robot, steps: int = 2000, repeats: int = 7, progress=pr
     """us per closed-loop step (LADRC) under ``profile`` and under ``ideal``, interleaved medians, and their ratio.
 
     Both hover at the start of the mission with the inputs their conditions make (:func:`uar_pin.scenario.
-    conditions.realise`, seed 0); the compiled loops are the ones ``uar simulate`` flies.
+    conditions.realise`, seed 0); the compiled loops are the ones ``uar simulate`` flies. Medians (and the
+    fastest) of ``3 * repeats`` interleaved turns: the two costs differ by less than a loaded machine's noise.
     """
     from ..control.gains import default_gains
     from ..scenario.conditions import IDEAL, load_conditions, realise
@@ -107,12 +108,18 @@ def conditions_step_cost(robot, steps: int = 2000, repeats: int = 7, progress=pr
         P = loop.parameters(gains)
         loop.engine.run(x0, W, P)                              # warm up (and compile)
         runs[name] = (lambda lp=loop, a=x0, b=W, p=P: lp.engine.run(a, b, p))
-    t = _interleaved(runs, repeats)
-    us = {k: v / steps * 1e6 for k, v in t.items()}
+    samples = {k: [] for k in runs}
+    for _ in range(3 * repeats):             # a ratio of two ~us costs: more turns than the others need
+        for k, fn in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            samples[k].append((time.perf_counter() - t0) / steps * 1e6)
+    us = {k: statistics.median(v) for k, v in samples.items()}
+    fastest = {k: min(v) for k, v in samples.items()}
     ratio = us[profile] / us["ideal"]
     progress(f"closed loop under conditions: {profile} {us[profile]:.2f} us/step, ideal {us['ideal']:.2f} us/step "
-             f"-> {ratio:.2f}x the cost")
-    return {"conditions_step_us": us, "conditions_step_cost_ratio": ratio}
+             f"-> {ratio:.2f}x the cost (fastest turns: {fastest[profile]:.2f} and {fastest['ideal']:.2f} us/step)")
+    return {"conditions_step_us": us, "conditions_step_us_fastest": fastest, "conditions_step_cost_ratio": ratio}
 
 
 def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix, arm: slice) -> float:
