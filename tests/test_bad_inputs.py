@@ -252,37 +252,32 @@ scenario_case("conditions unknown profile", SCENARIO + COND.replace("lab", "moon
 scenario_case("conditions profile missing file", SCENARIO + COND.replace("lab", "p.toml"),
               "conditions.profile = 'p.toml'", "cannot read")
 scenario_case("conditions unknown key", SCENARIO + COND + "wind = 3.0\n", "conditions", "wind")
-scenario_case("conditions unknown group", SCENARIO + COND + "[conditions.sensing.gps]\nrate_hz = 5.0\n",
-              "conditions.sensing", "gps")
-scenario_case("conditions unknown sensor key", SCENARIO + COND + "[conditions.sensing.position]\nrate = 5.0\n",
-              "conditions.sensing.position", "rate")
-scenario_case("conditions latency negative", SCENARIO + COND + "[conditions.sensing.position]\nlatency_s = -0.01\n",
-              "conditions.sensing.position.latency_s = -0.01", ">= 0 s")
-scenario_case("conditions rate not whole steps", SCENARIO + COND + "[conditions.sensing.position]\nrate_hz = 120.0\n",
-              "conditions.sensing.position.rate_hz = 120.0", "whole number of plant steps")
-scenario_case("conditions rate text", SCENARIO + COND + "[conditions.sensing.attitude]\nrate_hz = \"fast\"\n",
-              "conditions.sensing.attitude.rate_hz = 'fast'", '"step"')
-scenario_case("conditions noise nan", SCENARIO + COND + "[conditions.sensing.joints]\nnoise_std = nan\n",
-              "conditions.sensing.joints.noise_std = nan")
-scenario_case("conditions spread 1", SCENARIO + COND + "[conditions.actuation]\nthrust_spread = 1.0\n",
-              "conditions.actuation.thrust_spread = 1.0")
-scenario_case("conditions fade negative", SCENARIO + COND + "[conditions.actuation]\nbattery_fade = -0.1\n",
-              "conditions.actuation.battery_fade = -0.1")
-scenario_case("conditions motor lag 0", SCENARIO + COND + "[conditions.actuation]\nmotor_time_constant = 0.0\n",
-              "conditions.actuation.motor_time_constant = 0.0", '"robot"')
-scenario_case("conditions command rate", SCENARIO + COND + "[conditions.actuation]\ncommand_rate_hz = 250.0\n",
-              "conditions.actuation.command_rate_hz = 250.0", "position loop")
-scenario_case("conditions turbulence", SCENARIO + COND + "[conditions.environment]\nturbulence = \"strong\"\n",
-              "conditions.environment.turbulence = 'strong'", "moderate")
-scenario_case("conditions turbulence without drag", SCENARIO + COND
-              + "[conditions.environment]\nturbulence = \"light\"\nhub_drag = false\n",
-              "conditions.environment.turbulence = 'light'", "hub_drag")
-scenario_case("conditions height below the forms", SCENARIO + COND + "[conditions.environment]\nheight = 1.0\n",
-              "conditions.environment.height = 1.0", "10 to 1000 ft")
-scenario_case("conditions ground effect text", SCENARIO + COND + "[conditions.environment]\nground_effect = 1\n",
-              "conditions.environment.ground_effect = 1", "true or false")
-scenario_case("conditions bottle tolerance negative", SCENARIO + COND + "[conditions.grasp]\nbottle_tolerance = -1.0\n",
-              "conditions.grasp.bottle_tolerance = -1.0")
+# (name, the [conditions.SECTION] table, its lines, the words of the message)
+for name, section, lines, *words in [
+        ("unknown group", "sensing.gps", "rate_hz = 5.0", "conditions.sensing", "gps"),
+        ("unknown sensor key", "sensing.position", "rate = 5.0", "conditions.sensing.position", "rate"),
+        ("latency negative", "sensing.position", "latency_s = -0.01", "conditions.sensing.position.latency_s = -0.01",
+         ">= 0 s"),
+        ("rate not whole steps", "sensing.position", "rate_hz = 120.0", "conditions.sensing.position.rate_hz = 120.0",
+         "whole number of plant steps"),
+        ("rate text", "sensing.attitude", 'rate_hz = "fast"', "conditions.sensing.attitude.rate_hz = 'fast'", '"step"'),
+        ("noise nan", "sensing.joints", "noise_std = nan", "conditions.sensing.joints.noise_std = nan"),
+        ("spread 1", "actuation", "thrust_spread = 1.0", "conditions.actuation.thrust_spread = 1.0"),
+        ("fade negative", "actuation", "battery_fade = -0.1", "conditions.actuation.battery_fade = -0.1"),
+        ("motor lag 0", "actuation", "motor_time_constant = 0.0", "conditions.actuation.motor_time_constant = 0.0",
+         '"robot"'),
+        ("command rate", "actuation", "command_rate_hz = 250.0", "conditions.actuation.command_rate_hz = 250.0",
+         "position loop"),
+        ("turbulence", "environment", 'turbulence = "strong"', "conditions.environment.turbulence = 'strong'",
+         "moderate"),
+        ("turbulence without drag", "environment", 'turbulence = "light"\nhub_drag = false',
+         "conditions.environment.turbulence = 'light'", "hub_drag"),
+        ("height below the forms", "environment", "height = 1.0", "conditions.environment.height = 1.0",
+         "10 to 1000 ft"),
+        ("ground effect text", "environment", "ground_effect = 1", "conditions.environment.ground_effect = 1",
+         "true or false"),
+        ("bottle tolerance negative", "grasp", "bottle_tolerance = -1.0", "conditions.grasp.bottle_tolerance = -1.0")]:
+    scenario_case(f"conditions {name}", SCENARIO + COND + f"[conditions.{section}]\n{lines}\n", *words)
 scenario_case("conditions profile with a bad key", SCENARIO + COND.replace("lab", "p.toml"),
               "conditions.profile = 'p.toml'", "p.toml: actuation.thrust_spread = -0.5",
               extra={"p.toml": sub(LAB, "thrust_spread = 0.02", "thrust_spread = -0.5")})
