@@ -260,6 +260,56 @@ scenario_case("saturation window 0", sub(SCENARIO, "saturation_window = 1.0", "s
               "failure.saturation_window = 0")
 scenario_case("unknown failure key", SCENARIO + "tilt_limit = 1.0\n", "tilt_limit")
 
+# ---- flight conditions: a scenario's [conditions], a profile file, --conditions (uar_pin.scenario.conditions)
+COND = "\n[conditions]\nprofile = \"lab\"\n"
+LAB = (REPO / "uar_pin" / "scenario" / "profiles" / "lab.toml").read_text()
+scenario_case("conditions unknown profile", SCENARIO + COND.replace("lab", "moon"), "conditions.profile = 'moon'",
+              "ideal")
+scenario_case("conditions profile missing file", SCENARIO + COND.replace("lab", "p.toml"),
+              "conditions.profile = 'p.toml'", "cannot read")
+scenario_case("conditions unknown key", SCENARIO + COND + "wind = 3.0\n", "conditions", "wind")
+# (name, the [conditions.SECTION] table, its lines, the words of the message)
+for name, section, lines, *words in [
+        ("unknown group", "sensing.gps", "rate_hz = 5.0", "conditions.sensing", "gps"),
+        ("unknown sensor key", "sensing.position", "rate = 5.0", "conditions.sensing.position", "rate"),
+        ("latency negative", "sensing.position", "latency_s = -0.01", "conditions.sensing.position.latency_s = -0.01",
+         ">= 0 s"),
+        ("rate not whole steps", "sensing.position", "rate_hz = 120.0", "conditions.sensing.position.rate_hz = 120.0",
+         "whole number of plant steps"),
+        ("rate text", "sensing.attitude", 'rate_hz = "fast"', "conditions.sensing.attitude.rate_hz = 'fast'", '"step"'),
+        ("noise nan", "sensing.joints", "noise_std = nan", "conditions.sensing.joints.noise_std = nan"),
+        ("spread 1", "actuation", "thrust_spread = 1.0", "conditions.actuation.thrust_spread = 1.0"),
+        ("fade negative", "actuation", "battery_fade = -0.1", "conditions.actuation.battery_fade = -0.1"),
+        ("motor lag 0", "actuation", "motor_time_constant = 0.0", "conditions.actuation.motor_time_constant = 0.0",
+         '"robot"'),
+        ("command rate", "actuation", "command_rate_hz = 250.0", "conditions.actuation.command_rate_hz = 250.0",
+         "position loop"),
+        ("turbulence", "environment", 'turbulence = "strong"', "conditions.environment.turbulence = 'strong'",
+         "moderate"),
+        ("turbulence without drag", "environment", 'turbulence = "light"\nhub_drag = false',
+         "conditions.environment.turbulence = 'light'", "hub_drag"),
+        ("height below the forms", "environment", "height = 1.0", "conditions.environment.height = 1.0",
+         "10 to 1000 ft"),
+        ("ground effect text", "environment", "ground_effect = 1", "conditions.environment.ground_effect = 1",
+         "true or false"),
+        ("bottle tolerance negative", "grasp", "bottle_tolerance = -1.0", "conditions.grasp.bottle_tolerance = -1.0")]:
+    scenario_case(f"conditions {name}", SCENARIO + COND + f"[conditions.{section}]\n{lines}\n", *words)
+scenario_case("conditions profile with a bad key", SCENARIO + COND.replace("lab", "p.toml"),
+              "conditions.profile = 'p.toml'", "p.toml: actuation.thrust_spread = -0.5",
+              extra={"p.toml": sub(LAB, "thrust_spread = 0.02", "thrust_spread = -0.5")})
+scenario_case("conditions profile missing a key", SCENARIO + COND.replace("lab", "p.toml"),
+              "p.toml: grasp.bottle_tolerance is missing",
+              extra={"p.toml": drop(LAB, r"bottle_tolerance = [^\n]*\n")})
+case("--conditions: unknown name", ["simulate", "s.toml", "--out", "o", "--conditions", "moon"],
+     {"s.toml": SCENARIO}, 1, "--conditions = 'moon'", "expected one of ['ideal', 'lab', 'outdoor']")
+case("--conditions: profile file bad", ["simulate", "s.toml", "--out", "o", "--conditions", "p.toml"],
+     {"s.toml": SCENARIO, "p.toml": sub(LAB, "latency_s = 0.008", "latency_s = inf")}, 1,
+     "p.toml: sensing.position.latency_s = inf")
+case("--conditions: mission, rate not whole", ["mission", "--conditions", "p.toml", "--out", "o"],
+     {"p.toml": sub(LAB, "rate_hz = 200.0", "rate_hz = 300.0")}, 1,
+     "p.toml: sensing.position.rate_hz = 300.0", "whole number")
+case("--conditions: montecarlo unknown", [*MC, "--conditions", "windy"], {}, 1, "--conditions = 'windy'")
+
 # ---- mission files (uar mission --config): a scenario with a [mission] section ---------------------------
 MISSION = ('[sim]\nduration = 10.0\n[mission]\nbottle = [2.0, 0.0, 0.8]\ngrasp_tolerance = 0.05\n'
            'drop_center = [2.0, 2.0]\ndrop_radius = 0.3\nground_height = 0.3\nlanding_tolerance = 0.05\n'
@@ -337,6 +387,7 @@ mc_case("gust duration 0", "[montecarlo]\ngust_duration = [0.0, 2.0]\n", "montec
 mc_case("batch 0", "[montecarlo]\nbatch = 0\n", "montecarlo.batch = 0")
 mc_case("seed negative", "[montecarlo]\nseed = -1\n", "montecarlo.seed = -1")
 mc_case("mission number", "[montecarlo]\nmission = 3\n", "montecarlo.mission = 3")
+mc_case("conditions number", "[montecarlo]\nconditions = 3\n", "montecarlo.conditions = 3")
 case("Monte-Carlo config: mission missing", [*MC, "--config", "mc.toml"],
      {"mc.toml": '[montecarlo]\nmission = "m.toml"\n'}, 1, "m.toml")
 case("Monte-Carlo config: mission bad", [*MC, "--config", "mc.toml"],

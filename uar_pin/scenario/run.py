@@ -17,19 +17,31 @@ from ..core.files import savez_atomic, write_atomic
 from ..core.resources import check_memory
 from ..sim.closedloop import input_layout
 from ..sim.plant import PlantLayout
+from ..control.cascade import CascadeOptions
 
 __all__ = ["run_scenario", "write_outputs", "check_scenario_memory"]
 
 _LOOPS: dict = {}
 
 
-def closed_loop(robot, kind: str, dt: float, observer_lag: bool = False) -> ClosedLoop:
-    """The compiled closed loop for this robot, controller and step (built once per process);
+def closed_loop(robot, kind: str, dt: float, conditions=None, observer_lag: bool = False) -> ClosedLoop:
+    """The compiled closed loop for this robot, controller and step (built once per process), under flight
+    ``conditions`` (:class:`uar_pin.scenario.conditions.Conditions`; None or ideal: the loop without any);
     ``observer_lag``: :attr:`~uar_pin.control.cascade.CascadeOptions.observer_lag`."""
     key = (robot.urdf_text, repr(robot.spec), robot.params, robot.root, robot.payload_mass, kind, dt,
            observer_lag)                                                            # all it depends on
+    if conditions is not None and not conditions.ideal:
+        key += conditions.structure(len(robot.channels), dt)
     if key not in _LOOPS:
-        _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt), CascadeOptions(kind=kind, observer_lag=observer_lag))
+        if conditions is None or conditions.ideal:
+            _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt), CascadeOptions(kind=kind, observer_lag=observer_lag))
+        else:
+            divider = conditions.attitude_divider(dt)
+            _LOOPS[key] = ClosedLoop(robot, kind, PlantOptions(dt=dt, **conditions.plant_flags()),
+                                     CascadeOptions(kind=kind, dt=dt, observer_lag=observer_lag,
+                                                    **({} if divider is None else {"attitude_divider": divider})),
+                                     sensing=conditions.sensing_model(len(robot.channels), dt),
+                                     plant_robot=conditions.plant_robot(robot))
     return _LOOPS[key]
 
 
@@ -39,6 +51,9 @@ def check_scenario_memory(scn: Scenario, robot) -> None:
     nc, nj, nr = len(robot.channels), robot.joints.count, robot.rotors.count
     _, nw, _ = input_layout(nc, nj)
     nx = PlantLayout.of(robot).nx + 5 * nc + 2 + nr + nj + 2       # plant, controller, saturation count
+    if not scn.conditions.ideal:                                    # the sensors' state, the conditions' inputs
+        nx += scn.conditions.sensing_model(nc, scn.dt).n_state
+        nw += nr + 3
     check_memory((scn.n_steps + 1) * (2 * nw + nx) * 8.0,
                  f"{scn.source}: sim.duration = {scn.duration:g} s at sim.dt = {scn.dt:g} s ({scn.n_steps} steps)")
 
@@ -48,7 +63,7 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     robot = robot or scn.robot()
     check_scenario_memory(scn, robot)          # before the gains, the compile and the inputs
     gains = check_gains(scn, robot)
-    loop = closed_loop(robot, scn.kind, scn.dt, scn.observer_lag)
+    loop = closed_loop(robot, scn.kind, scn.dt, scn.conditions, scn.observer_lag)
     _, W = build_inputs(scn, loop)
     x0 = loop.initial_state(gains, scn.q0(), payload_mass=scn.payload_mass if scn.grasp_time <= 0 else 0.0,
                             mass_scale=scn.mass_scale)
@@ -56,6 +71,8 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     metrics = scenario_metrics(result, scn.steps, scn.failure_rule)
     metrics["controller"] = scn.kind
     metrics["scenario"] = scn.source
+    if not scn.conditions.ideal:
+        metrics["conditions"] = scn.conditions.name
     return result, metrics
 
 
@@ -70,7 +87,7 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    from .figures import replay_gif, scenario_figures
+    from .figures import conditions_figure, replay_gif, scenario_figures
     from .replay3d import replay_kinds, write_run_replay
 
     wanted = replay_kinds(replay)
@@ -84,6 +101,8 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
     with ThreadPoolExecutor(1) as pool:        # the trajectory compresses (zlib, GIL released) while figures draw
         npz = pool.submit(savez_atomic, out / "trajectory.npz", **arrays)
         figures = scenario_figures(result, out, title, skip_figures)
+        extra = conditions_figure(result, out, title)      # only under flight conditions
+        figures += [extra] if extra is not None else []
         npz.result()                           # re-raises a failed write
     paths = [out / "metrics.json", out / "trajectory.npz"] + figures
     robot = result.loop.plant.robot
@@ -98,6 +117,7 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
 
 _SCENARIO_FIGURES = (("position.png", "position"), ("attitude.png", "attitude"), ("arm.png", "arm joints"),
                      ("actuators.png", "actuators"), ("observer.png", "LESO disturbance estimates"),
+                     ("conditions.png", "flight conditions: true against measured, wind, rotor scales"),
                      ("replay.gif", "3D replay (GIF)"))
 
 
