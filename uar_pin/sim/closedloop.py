@@ -196,14 +196,16 @@ class ClosedLoop:
             u = ca.vertcat(*[parts[name] for name in sorted(L.input, key=lambda n: L.input[n].start)])
             x_next = ca.vertcat(self.plant.step(xp, u), xc_next, sat_count + sat)
             cases.append(ca.Function(f"closed_loop_{kind}_case{k}", [x, w, p], [x_next]))
+        self.cases = tuple(cases)
         switch = ca.Function.conditional(f"closed_loop_{kind}_switch", cases[:2], cases[2])
         xm, wm, pm = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
         which = self.cascade.case_index(xm[NX + self.cascade.index["counter"].start])
         self.step = ca.Function(f"closed_loop_{kind}_step", [xm, wm, pm], [switch(which, xm, wm, pm)],
                                 ["x", "w", "p"], ["x_next"])
+        self.case_of = ca.Function(f"closed_loop_{kind}_case_of", [xm], [which])
         in_bounds = ca.Function("closed_loop_in_bounds", [xm], [self.plant.in_bounds(xm[:NX])])
         name = f"uar_closed_loop_{kind}" if L.root == "euler" else f"uar_closed_loop_{kind}_freeflyer"
-        self.engine = CompiledRollout(self.step, in_bounds, name)
+        self.engine = CompiledRollout(self.step, in_bounds, name, cases=self.cases, case_of=self.case_of)
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
         """Input array (n_steps, nw) from named signals (``self.w_index``); others take :data:`W_DEFAULTS` or 0."""

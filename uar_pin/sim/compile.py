@@ -29,11 +29,11 @@ import numpy as np
 
 from ..core.errors import UarError
 __all__ = ["CompileError", "CFunction", "cache_dir", "find_compiler", "compile_functions", "load_library",
-           "generate_c", "DEFAULT_FLAGS"]
+           "generate_c", "DEFAULT_FLAGS", "compile_source"]
 
 # -march=native: 2-2.5x on the RK4 step (vector units, FMA); safe because the cache key holds the CPU.
 # No -ffast-math: it would let the compiler assume no NaN, and the divergence guard tests for NaN.
-DEFAULT_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-fno-math-errno")
+DEFAULT_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-fno-math-errno", "-ffp-contract=off")
 
 
 class CompileError(UarError):
@@ -193,28 +193,62 @@ def compile_functions(functions: Sequence[ca.Function], name: str, *, flags: Seq
         key.update(part.encode())
     for f in functions:
         key.update(f.serialize().encode())
-    digest = key.hexdigest()[:20]
+
+    def write(tmp: Path) -> list[Path]:
+        sources = [generate_c(functions, name, tmp, with_header=True)]
+        if extra_source:
+            sources.append(tmp / f"{name}_driver.c")
+            sources[-1].write_text(extra_source)
+        return sources
+
+    library = _build(name, key.hexdigest()[:20], write, cc, flags, verbose)
+    return {f.name(): CFunction(library, f) for f in functions}
+
+
+def _build(name: str, digest: str, write, cc: str, flags: Sequence[str], verbose: bool) -> Path:
+    """The library ``name`` of cache entry ``digest``: compiled from the sources ``write(folder)`` returns,
+    unless the cache holds it already. Returns its path."""
     folder = cache_dir() / f"{name}-{digest}"
     library = folder / f"{name}.so"
-    if not library.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            source = generate_c(functions, name, Path(tmp), with_header=True)
-            sources = [str(source)]
-            if extra_source:
-                (Path(tmp) / f"{name}_driver.c").write_text(extra_source)
-                sources.append(str(Path(tmp) / f"{name}_driver.c"))
-            built = Path(tmp) / f"{name}.so"
-            if verbose:
-                print(f"compiling {name} ({source.stat().st_size / 1e6:.1f} MB of C) with {cc} ...", flush=True)
-            run = subprocess.run([cc, *flags, "-I", tmp, *sources, "-o", str(built), "-lm"], capture_output=True,
-                                 text=True)
-            if run.returncode != 0:
-                raise CompileError(f"{cc} failed on the generated {source.name}: {run.stderr.strip()[:2000]}")
-            for produced in Path(tmp).glob(f"{name}*.[ch]"):
-                shutil.copy(produced, folder / produced.name)
-            os.replace(built, library)  # atomic: a concurrent reader never sees half a library
-    return {f.name(): CFunction(library, f) for f in functions}
+    if library.exists():
+        return library
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        sources = write(Path(tmp))
+        built = Path(tmp) / f"{name}.so"
+        if verbose:
+            size = sum(s.stat().st_size for s in sources) / 1e6
+            print(f"compiling {name} ({size:.1f} MB of C) with {cc} ...", flush=True)
+        run = subprocess.run([cc, *flags, "-I", tmp, *map(str, sources), "-o", str(built), "-lm"], capture_output=True,
+                             text=True)
+        if run.returncode != 0:
+            raise CompileError(f"{cc} failed on the generated {sources[0].name}: {run.stderr.strip()[:2000]}")
+        for produced in Path(tmp).glob(f"{name}*.[ch]"):
+            shutil.copy(produced, folder / produced.name)
+        os.replace(built, library)  # atomic: a concurrent reader never sees half a library
+    return library
+
+
+def compile_source(source: str, name: str, *, flags: Sequence[str] = DEFAULT_FLAGS, verbose: bool = False) -> Path:
+    """Compile one C ``source`` (text) into the shared library ``name`` (cached by the text, compiler, flags and
+    CPU, as :func:`compile_functions`); return the library's path (load it with ``ctypes.CDLL``).
+
+    Raises
+    ------
+    CompileError
+        No compiler, or compilation failed (the compiler's message is kept).
+    """
+    cc = find_compiler()
+    key = hashlib.sha256()
+    for part in (_compiler_version(cc), " ".join(flags), name, _cpu_identity(), source):
+        key.update(part.encode())
+
+    def write(tmp: Path) -> list[Path]:
+        path = tmp / f"{name}.c"
+        path.write_text(source)
+        return [path]
+
+    return _build(name, key.hexdigest()[:20], write, cc, flags, verbose)
 
 
 def load_library(functions: Sequence[ca.Function], name: str, **kwargs) -> tuple[ctypes.CDLL, dict[str, CFunction]]:

@@ -240,13 +240,23 @@ class CompiledRollout:
         ``in_bounds(x) -> 1.0`` when x is acceptable, else 0.0 (NaN-safe).
     name : str
         Library name in the compile cache.
+    cases : sequence of casadi.Function, optional
+        The step as cases ``case(x, u, p) -> x_next``, one of which runs at each step, and
+    case_of : casadi.Function, optional
+        ``case_of(x) -> k``, which (out of range: the last): for the lane-parallel batches
+        (:mod:`uar_pin.sim.lanes`), which run the cases of ``step`` rather than its switch. Default: ``step``
+        is the one case.
+    lanes : bool
+        Run batches of two or more rollouts lane-parallel (bitwise the scalar rollouts in float64); ``False``:
+        always the scalar loop.
 
     The loop calls the step with pointers into the caller's arrays -- no
     copies, no per-step Python -- checks the guard after every step, and
     stops at the first state that fails it.
     """
 
-    def __init__(self, step: ca.Function, in_bounds: ca.Function, name: str):
+    def __init__(self, step: ca.Function, in_bounds: ca.Function, name: str, cases=None, case_of=None,
+                 lanes: bool = True):
         self.nx = step.size1_in(0)
         self.nu = step.size1_in(1)
         self.np = step.size1_in(2) if step.n_in() > 2 else 0
@@ -260,6 +270,10 @@ class CompiledRollout:
         bounds = ca.Function(f"{name}_bounds", args, [in_bounds(*args)])
         lib, compiled = load_library([step, bounds], name, extra_source=driver_source(name, step, bounds))
         self._work = [compiled[step.name()], compiled[bounds.name()]]
+        self.name = name
+        self._lane_parts = (tuple(cases) if cases else (step,), case_of, bounds) if lanes else None
+        self._lane_engines: dict = {}
+        self._lane_lock = threading.Lock()
         self._fn = getattr(lib, f"{name}_rollout")
         dptr = ctypes.POINTER(ctypes.c_double)
         self._fn.argtypes = [dptr, dptr, dptr, ctypes.c_longlong, ctypes.c_int, dptr, dptr,
@@ -298,14 +312,31 @@ class CompiledRollout:
                                 None if P is None else np.asarray(P, dtype=float)[None])
         return X[0], int(bad[0])
 
+    def lane_engine(self, dtype=np.float64):
+        """The lane-parallel rollouts of this step in ``dtype`` (compiled on first use, cached on disk), or ``None``
+        when this rollout was made with ``lanes=False``."""
+        if self._lane_parts is None:
+            return None
+        dtype = np.dtype(dtype)
+        with self._lane_lock:
+            if dtype not in self._lane_engines:
+                from .lanes import LaneRollout
+
+                cases, case_of, bounds = self._lane_parts
+                sx = [c.expand() for c in cases]
+                self._lane_engines[dtype] = LaneRollout(self.name, sx, case_of.expand() if case_of else None,
+                                                        bounds.expand(), dtype=dtype)
+            return self._lane_engines[dtype]
+
     def run_batch(self, X0: np.ndarray, U: np.ndarray, P: np.ndarray | None = None,
-                  keep: str = "all", workers: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  keep: str = "all", workers: int | None = None, dtype=np.float64,
+                  lanes: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Many rollouts on all cores (or ``workers`` threads).
 
         Parameters
         ----------
         X0 : (b, nx)
-        U : (b, n, nu)
+        U : (b, n, nu), or (1, n, nu) for inputs every rollout shares (not copied)
         P : (b, np), optional
             Per-rollout parameters (gain sets, ...).
         keep : {"all", "final"}
@@ -313,6 +344,12 @@ class CompiledRollout:
             for tuning, where only a cost accumulated in the state matters.
         workers : int, optional
             Threads for this call (default :attr:`workers`, all cores); the object is not changed.
+        dtype : numpy dtype
+            ``float64``, or ``float32``: the whole step in single precision (lane-parallel, the states returned as
+            float32; accuracy: ``tests/sim/test_lanes.py``).
+        lanes : bool, optional
+            Lane-parallel (:mod:`uar_pin.sim.lanes`) or the scalar loop; default: lanes for two or more rollouts
+            (or float32), when the rollout has them. Both give bitwise the same float64 states.
 
         Returns
         -------
@@ -322,11 +359,13 @@ class CompiledRollout:
         """
         X0 = np.ascontiguousarray(X0, dtype=float)
         U = np.ascontiguousarray(U, dtype=float)
-        if U.ndim != 3 or X0.shape != (U.shape[0], self.nx) or U.shape[2] != self.nu:
-            raise ValueError(f"X0 {X0.shape} and U {U.shape}: expected (b, {self.nx}) and (b, n, {self.nu})")
+        if U.ndim != 3 or X0.ndim != 2 or X0.shape[1] != self.nx or U.shape[0] not in (1, X0.shape[0]) \
+                or U.shape[2] != self.nu:
+            raise ValueError(f"X0 {X0.shape} and U {U.shape}: expected (b, {self.nx}) and (b or 1, n, {self.nu})")
         if not np.all(np.isfinite(X0)):
             raise ValueError("initial state holds NaN or inf: expected finite values")
-        b, n, _ = U.shape
+        b = X0.shape[0]
+        n = U.shape[1]
         if P is None:
             if self.np:
                 raise ValueError(f"this rollout takes {self.np} parameters per rollout: expected P of shape (b, np)")
@@ -337,21 +376,39 @@ class CompiledRollout:
         keep_all = keep == "all"
         if keep not in ("all", "final"):
             raise ValueError(f"keep={keep!r}: expected 'all' or 'final'")
-        states = np.full((b, n + 1, self.nx) if keep_all else (b, self.nx), np.nan)
-        bad = np.full(b, -1, dtype=np.int64)
-
-        def one(i):
-            bad[i] = self._one(X0[i], U[i], P[i], states[i], keep_all)
-
+        dtype = np.dtype(dtype)
+        if dtype not in (np.float64, np.float32):
+            raise ValueError(f"dtype={dtype}: expected float64 or float32")
         workers = self.workers if workers is None else int(workers)
         if workers < 1:
             raise ValueError(f"workers={workers!r}: expected a number of threads >= 1")
-        if b == 1 or workers == 1:
-            for i in range(b):
-                one(i)
+        use_lanes = (b >= 2 or dtype == np.float32) if lanes is None else bool(lanes)
+        engine = self.lane_engine(dtype) if use_lanes else None
+        if engine is None and dtype != np.float64:
+            raise ValueError(f"dtype={dtype}: float32 rollouts are lane-parallel; this rollout has lanes=False")
+        states = np.full((b, n + 1, self.nx) if keep_all else (b, self.nx), np.nan, dtype=dtype)
+        bad = np.full(b, -1, dtype=np.int64)
+        w_stride = 0 if U.shape[0] == 1 else n * self.nu
+        if engine is not None:
+            groups = -(-b // engine.lanes)
+            per = -(-groups // (4 * workers)) * engine.lanes     # whole groups of lanes per task, 4 tasks per thread
+            ranges = [(a, min(a + per, b)) for a in range(0, b, per)]
+
+            def part(r):
+                engine.run_range(X0, U, w_stride, P, P.shape[1] if self.np else 0, n, r[0], r[1], keep_all, states, bad)
+
+            tasks, run_one = ranges, part
+        else:
+            def one(i):
+                bad[i] = self._one(X0[i], U[0 if w_stride == 0 else i], P[i], states[i], keep_all)
+
+            tasks, run_one = range(b), one
+        if len(tasks) == 1 or workers == 1:
+            for t in tasks:
+                run_one(t)
         else:
             with ThreadPoolExecutor(workers) as pool:
-                list(pool.map(one, range(b)))
+                list(pool.map(run_one, tasks))
         return states, bad
 
 
