@@ -274,6 +274,7 @@ class CompiledRollout:
         self._lane_parts = (tuple(cases) if cases else (step,), case_of, bounds) if lanes else None
         self._lane_engines: dict = {}
         self._lane_lock = threading.Lock()
+        self.lane_error: str | None = None      # why the lanes fell back to the scalar loop, if they did
         self._fn = getattr(lib, f"{name}_rollout")
         dptr = ctypes.POINTER(ctypes.c_double)
         self._fn.argtypes = [dptr, dptr, dptr, ctypes.c_longlong, ctypes.c_int, dptr, dptr,
@@ -314,7 +315,8 @@ class CompiledRollout:
 
     def lane_engine(self, dtype=np.float64):
         """The lane-parallel rollouts of this step in ``dtype`` (compiled on first use, cached on disk), or ``None``
-        when this rollout was made with ``lanes=False``."""
+        when this rollout was made with ``lanes=False`` or its step has a construct the lane translation does not
+        know (:attr:`lane_error` says which; the scalar loop then runs)."""
         if self._lane_parts is None:
             return None
         dtype = np.dtype(dtype)
@@ -322,10 +324,16 @@ class CompiledRollout:
             if dtype not in self._lane_engines:
                 from .lanes import LaneRollout
 
+                from .lanes import LaneError
+
                 cases, case_of, bounds = self._lane_parts
-                sx = [c.expand() for c in cases]
-                self._lane_engines[dtype] = LaneRollout(self.name, sx, case_of.expand() if case_of else None,
-                                                        bounds.expand(), dtype=dtype)
+                try:
+                    sx = [c.expand() for c in cases]
+                    self._lane_engines[dtype] = LaneRollout(self.name, sx, case_of.expand() if case_of else None,
+                                                            bounds.expand(), dtype=dtype)
+                except LaneError as e:      # a construct the translation does not know: the scalar loop runs
+                    self.lane_error = str(e)
+                    self._lane_engines[dtype] = None
             return self._lane_engines[dtype]
 
     def run_batch(self, X0: np.ndarray, U: np.ndarray, P: np.ndarray | None = None,

@@ -1,0 +1,164 @@
+"""Lane-parallel batches (uar_pin.sim.lanes): bitwise the scalar rollouts in float64, float32 within a stated
+tolerance, a diverging lane stopped on its own, every generated construct translated."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import uar_pin
+from uar_pin.control.gains import default_gains
+from uar_pin.core import ops
+from uar_pin.sim.closedloop import ClosedLoop
+from uar_pin.sim.lanes import LaneError, LaneRollout
+from uar_pin.sim.plant import PlantOptions
+from uar_pin.sim.rollout import CompiledRollout, Simulator
+
+from conftest import REPO
+
+ERRORS: dict[str, float] = {}
+ROBOTS = {"paper": None, "x8_arm3": REPO / "urdf" / "x8_arm3.toml"}
+# float32 batches against float64, a 5 s closed loop through position, altitude and yaw steps (measured on the
+# paper's robot: 4.1e-6 m, 1.7e-6 rad): single precision of a ~1 m state is 6e-8 m per rounding
+F32_POSITION_TOL = 2e-5     # m
+F32_ANGLE_TOL = 2e-5        # rad
+
+
+def _robot(name, root="euler"):
+    path = ROBOTS[name]
+    return uar_pin.load_robot(root=root) if path is None else uar_pin.load_robot(robot_file=path, root=root)
+
+
+@pytest.fixture(scope="module")
+def loops():
+    return {}
+
+
+def _loop(loops, name):
+    if name not in loops:
+        loops[name] = ClosedLoop(_robot(name), "ladrc", PlantOptions(dt=1e-3))
+    return loops[name]
+
+
+def _scenario(loop, b, n, rng, counters=None):
+    """``b`` closed-loop rollouts: reference steps in x, z and yaw, measurement noise, gains scaled by 0.8-1.2."""
+    L = loop.plant.layout
+    gains = default_gains(loop.plant.robot, "ladrc")
+    t = np.arange(n) * loop.dt
+    W = []
+    for _ in range(b):
+        ref = np.tile(L.hover_pose(), (n, 1))
+        ref[t >= 0.1 * n * loop.dt, 0] += rng.uniform(-0.5, 0.5)
+        ref[t >= 0.3 * n * loop.dt, 2] += rng.uniform(-0.3, 0.3)
+        ref[t >= 0.5 * n * loop.dt, 3] += rng.uniform(-0.3, 0.3)
+        W.append(loop.inputs(n, reference=ref, measurement_noise=rng.normal(0, 1e-3, (n, L.nq))))
+    X0 = np.stack([loop.initial_state(gains)] * b)
+    if counters is not None:
+        X0[:, L.nx + loop.cascade.index["counter"].start] = counters
+    P = np.stack([loop.parameters(gains)] * b) * rng.uniform(0.8, 1.2, (b, loop.cascade.n_param))
+    return X0, np.stack(W), P
+
+
+def _assert_same(engine, X0, W, P, what, keep="all"):
+    Xs, bs = engine.run_batch(X0, W, P, keep=keep, lanes=False)
+    Xl, bl = engine.run_batch(X0, W, P, keep=keep, lanes=True)
+    assert engine.lane_engine() is not None, engine.lane_error
+    np.testing.assert_array_equal(bl, bs, err_msg=f"{what}: first bad states")
+    assert np.array_equal(Xl, Xs, equal_nan=True), \
+        f"{what}: lanes differ from the scalar loop by {np.nanmax(np.abs(Xl - Xs)):.3e}"
+    ERRORS[f"lanes vs scalar, {what}"] = 0.0
+    return Xs, bs
+
+
+@pytest.mark.parametrize("name,root", [("paper", "euler"), ("paper", "freeflyer")])
+def test_plant_lanes_bitwise_equal_scalar(name, root, rng):
+    """A batch of 7 (not a multiple of the lanes: the last group padded) of excited plant rollouts, both roots."""
+    sim = Simulator(_robot(name, root), PlantOptions(dt=1e-3))
+    n, b = 400, 7
+    t = sim.times(n)
+    hover = sim.plant.hover_thrust(0.0)
+    U = np.stack([sim.inputs(n, thrust_cmd=hover + 0.3 * np.sin(2 * np.pi * np.outer(t, rng.uniform(0.5, 2.0, len(hover)))),
+                             tau_D=rng.normal(0, 0.02, sim.plant.layout.nv)) for _ in range(b)])
+    X0 = np.stack([sim.plant.hover_state()] * b)
+    for keep in ("all", "final"):
+        X, bad = _assert_same(sim.engine, X0, U, None, f"{name} {root} plant, keep={keep}", keep=keep)
+    assert (bad == -1).all() and np.ptp(X[:, 0]) > 0      # every rollout flew, and they differ
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_closed_loop_lanes_bitwise_equal_scalar(loops, name, rng):
+    """Perturbed gains, noise, steps; rollouts started at different counter phases, so that the lanes of one group
+    run different controller cases (position + attitude, attitude, hold) at the same step."""
+    loop = _loop(loops, name)
+    divider = loop.cascade.options.position_divider
+    counters = np.arange(6) % divider
+    X0, W, P = _scenario(loop, 6, 600, rng, counters=counters)
+    which = {int(loop.case_of(x)) for x in X0}
+    assert len(which) == 3, f"the counters {counters} should start lanes in all three cases, got {which}"
+    X, bad = _assert_same(loop.engine, X0, W, P, f"{name} closed loop")
+    assert (bad == -1).all()
+    W1 = W[:1]
+    _assert_same(loop.engine, X0, W1, P, f"{name} closed loop, inputs shared by the batch (1, n, nw)")
+
+
+def test_one_diverging_lane_stops_alone(loops, rng):
+    """A disturbance throws rollout 2 of 5 out of its bounds: its first bad state and the states before it are the
+    scalar loop's, and its neighbours in the same group of lanes run on unchanged (bitwise)."""
+    loop = _loop(loops, "paper")
+    X0, W, P = _scenario(loop, 5, 500, rng)
+    W[2, 200:, loop.w_index["tau_D"].start + 3] = 500.0       # N m on yaw: spins it out of its bounds
+    for keep in ("all", "final"):
+        X, bad = _assert_same(loop.engine, X0, W, P, f"one lane diverges, keep={keep}", keep=keep)
+        assert bad[2] > 200 and (np.delete(bad, 2) == -1).all(), bad
+    Xs, _ = loop.engine.run_batch(X0, W, P, lanes=True)
+    assert np.isnan(Xs[2, bad[2] + 1:]).all() and np.isfinite(Xs[2, :bad[2]]).all()
+
+
+def test_float32_batches_within_tolerance(loops, rng):
+    """float32 vs float64, 5 s closed loop, 8 rollouts: positions within F32_POSITION_TOL, angles F32_ANGLE_TOL."""
+    loop = _loop(loops, "paper")
+    X0, W, P = _scenario(loop, 8, 5000, rng)
+    X64, b64 = loop.engine.run_batch(X0, W, P)
+    X32, b32 = loop.engine.run_batch(X0, W, P, dtype=np.float32)
+    assert X32.dtype == np.float32 and (b32 == b64).all() and (b64 == -1).all()
+    q = loop.plant.layout.state["q"]
+    err = np.abs(X32[:, :, q].astype(float) - X64[:, :, q])
+    ERRORS["float32 vs float64 lanes: position, m"] = pos = float(err[:, :, :3].max())
+    ERRORS["float32 vs float64 lanes: angles and joints, rad"] = ang = float(err[:, :, 3:].max())
+    assert pos <= F32_POSITION_TOL and ang <= F32_ANGLE_TOL, (pos, ang)
+    assert np.abs(X64[:, -1, :3] - X64[:, 0, :3]).max() > 0.1       # it flew the steps
+
+
+def test_every_construct_translates_bitwise(rng):
+    """A step using every statement the translation knows -- arithmetic, comparisons, logic, selects, the
+    branch-free min/max of core/ops, fabs, sqrt, sin/cos (paired), tan, atan2, fmod, exp, log -- lanes vs the
+    scalar loop, including rollouts that leave their bounds (NaN from sqrt and log of negatives)."""
+    x, u, p = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("p", 2)
+    s, c = ca.sin(x[0]), ca.cos(x[0])
+    gate = ca.logic_and(x[1] < 0.5, ca.logic_or(x[2] >= -1.0, ca.logic_not(x[3] == 0)))
+    nxt = ca.vertcat(
+        x[0] + 0.01 * (s * c + ca.tan(0.1 * x[1]) + ca.atan2(x[2], 1.0 + ca.fabs(x[3]))),
+        ops.clip(x[1] + p[0] * u[0] - 0.2 * ca.sqrt(x[2] ** 2 + 1e-3), -2.0, 2.0),
+        ca.if_else(gate, x[2] * 0.99 + u[1], -x[2]) + ca.fmod(x[3], 0.7) * 1e-2,
+        ops.maximum(x[3] - 0.01 * ca.exp(-x[0] ** 2), ops.minimum(x[2], -3.0)) + 1e-3 * ca.log(x[1] + 2.1 + p[1]))
+    step = ca.Function("constructs_step", [x, u, p], [nxt])
+    xb = ca.SX.sym("x", 4)
+    bounds = ca.Function("constructs_bounds", [xb], [ca.logic_and(ca.fabs(xb[0]) < 50.0,
+                                                                     ca.fabs(xb[2]) + ca.fabs(xb[3]) < 50.0)])
+    engine = CompiledRollout(step, bounds, "uar_test_lane_constructs")
+    b, n = 9, 300
+    X0 = rng.uniform(-1, 1, (b, 4))
+    U = rng.normal(0, 0.3, (b, n, 2))
+    P = rng.uniform(0.5, 1.5, (b, 2))
+    P[4, 1] = -5.0                                    # log of a negative: NaN, guard stops the rollout
+    X, bad = _assert_same(engine, X0, U, P, "every construct")
+    assert bad[4] >= 0 and (np.delete(bad, 4) == -1).sum() >= 6
+
+
+def test_untranslatable_function_is_refused():
+    """An MX function (not expanded) has no lane program: a clear LaneError, never wrong code."""
+    x = ca.MX.sym("x", 2)
+    f = ca.Function("mx_step", [x, ca.MX.sym("u", 1), ca.MX.sym("p", 0)], [x * 2])
+    with pytest.raises(LaneError, match="expected an SX function"):
+        LaneRollout("uar_test_lane_mx", [f], None, f, lanes=4)
