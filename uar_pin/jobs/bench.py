@@ -43,7 +43,8 @@ from ..sim.rollout import CompiledRollout
 from ..dynamics.twin import dynamics_functions
 from ..core.files import write_atomic
 
-__all__ = ["run_benchmark", "allocated_step", "n_wrench_inputs"]
+__all__ = ["run_benchmark", "allocated_step", "n_wrench_inputs", "operation_count", "machine_peak",
+           "batched_throughput", "tuning_throughput"]
 
 
 def n_wrench_inputs(plant: Plant) -> int:
@@ -59,6 +60,105 @@ def allocated_step(plant: Plant) -> ca.Function:
     w = ca.SX.sym("w", n_wrench_inputs(plant))
     thrust, _ = alloc.expression(w[0:4])
     return ca.Function("allocated_plant_step", [x, w], [plant.step(x, ca.vertcat(thrust, w[4:]))])
+
+
+def operation_count(f: ca.Function) -> dict:
+    """Operations of an SX function (the generated C does exactly these, one statement each).
+
+    ``flops``: additions, subtractions, multiplications, divisions, negations and square roots (each one
+    floating-point operation); ``math_calls``: transcendental calls (``sin``, ``cos``, ... each a library call of
+    tens of operations, counted apart); ``selects``: comparisons, logic and ``if_else`` (bit operations);
+    ``moves``: inputs, outputs, constants, copies.
+    """
+    arith = {ca.OP_ADD, ca.OP_SUB, ca.OP_MUL, ca.OP_DIV, ca.OP_NEG, ca.OP_SQ, ca.OP_SQRT, ca.OP_TWICE, ca.OP_INV}
+    select = {ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_NOT, ca.OP_AND, ca.OP_OR, ca.OP_IF_ELSE_ZERO,
+              ca.OP_FABS, ca.OP_FMIN, ca.OP_FMAX}
+    moves = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_ASSIGN, ca.OP_PARAMETER}
+    f = f if f.is_a("SXFunction") else f.expand()
+    out = {"flops": 0, "math_calls": 0, "selects": 0, "moves": 0}
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        key = "flops" if op in arith else "selects" if op in select else "moves" if op in moves else "math_calls"
+        out[key] += 1
+    return out
+
+
+def machine_peak(lanes: int) -> dict:
+    """The double-precision peak assumed: cores x clock (``cpu MHz`` of /proc/cpuinfo) x lanes x 2 (an FMA is two
+    operations) -- an upper bound the generated code cannot reach (it is built without FMA contraction, so that
+    lanes and scalar round alike: half of it is the peak for separate multiplies and adds)."""
+    ghz = 0.0
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("cpu MHz"):
+                ghz = max(ghz, float(line.split(":")[1]) / 1e3)
+    except OSError:
+        pass
+    cores = os.cpu_count() or 1
+    return {"cores": cores, "ghz": ghz, "lanes": lanes, "flops_per_cycle_per_lane": 2,
+            "peak_gflops": cores * ghz * lanes * 2}
+
+
+def batched_throughput(engines: dict, x0s: dict, inputs: dict, params: dict, batch: int, repeats: int,
+                       progress=print) -> dict:
+    """Env-steps per second of each rollout engine for 1 and ``batch`` rollouts, float64 (lanes and the scalar
+    loop) and float32, interleaved (medians).
+
+    ``engines``: ``{label: CompiledRollout}``; ``x0s``, ``inputs`` (n, nu), ``params`` (np or None) by label.
+    Returns ``{label: {"float64_1_rollout", "float64_<batch>_rollouts", "scalar_<batch>_rollouts",
+    "float32_1_rollout", "float32_<batch>_rollouts", "lanes_float64", "lanes_float32"}}``.
+    """
+    fns, size = {}, {}
+    for label, engine in engines.items():
+        n = inputs[label].shape[0]
+        X0 = np.tile(x0s[label], (batch, 1))
+        U = inputs[label][None]                               # shared by the batch (not copied)
+        P = None if params[label] is None else np.tile(params[label], (batch, 1))
+        for dtype in ("float64", "float32"):
+            engine.lane_engine(np.dtype(dtype))               # compiled before anything is timed
+            for b in (1, batch):
+                key = f"{dtype}_{b}_rollout" + ("s" if b > 1 else "")
+                fns[(label, key)] = (lambda e=engine, b=b, dt=dtype, P=P, X0=X0, U=U:
+                                     e.run_batch(X0[:b], U, None if P is None else P[:b], keep="final", dtype=dt))
+                size[(label, key)] = b * n
+        fns[(label, f"scalar_{batch}_rollouts")] = (lambda e=engine, P=P, X0=X0, U=U:
+                                                    e.run_batch(X0, U, P, keep="final", lanes=False))
+        size[(label, f"scalar_{batch}_rollouts")] = batch * n
+    for fn in fns.values():
+        fn()
+    t = _interleaved(fns, repeats)
+    out: dict = {label: {"lanes_float64": e.lane_engine(np.float64).lanes,
+                         "lanes_float32": e.lane_engine(np.float32).lanes, "workers": e.workers}
+                 for label, e in engines.items()}
+    for (label, key), seconds in t.items():
+        out[label][key] = size[(label, key)] / seconds
+    for label, row in out.items():
+        progress(f"batched {label}: " + ", ".join(f"{k} {v / 1e6:.2f} M" for k, v in row.items()
+                                                  if isinstance(v, float)) + " env-steps/s")
+    return out
+
+
+def tuning_throughput(evaluations: int = 8000, loop_name: str = "attitude", robot=None, seed: int = 0,
+                      progress=print) -> dict:
+    """``evaluations`` cost evaluations of ``loop_name``'s tuning problem (default scenario) as ``uar tune`` does
+    them: random points of the box in colony batches (``food_sources`` at a time, the ABC's phases)."""
+    from ..tuning.config import load_config
+    from ..tuning.cost import tuning_problem
+
+    problem = tuning_problem(loop_name, "ladrc", None, robot)
+    batch = load_config(None, problem.robot).food_sources
+    problem.evaluate(np.full((batch, problem.space.dim), 0.5))      # warm: compiled, buffers allocated
+    U = np.random.default_rng(seed).uniform(size=(evaluations, problem.space.dim))
+    t0 = time.perf_counter()
+    for a in range(0, evaluations, batch):
+        problem.evaluate(U[a:a + batch])
+    seconds = time.perf_counter() - t0
+    out = {"tune_evaluations_per_s": evaluations / seconds, "tune_evaluations": evaluations,
+           "tune_evaluations_s": seconds, "tune_batch": batch, "tune_loop": loop_name,
+           "tune_steps_per_evaluation": problem.n}
+    progress(f"tuning: {evaluations} evaluations of the {loop_name} loop in {seconds:.1f} s "
+             f"({out['tune_evaluations_per_s']:.0f}/s, batches of {batch})")
+    return out
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -102,7 +202,7 @@ def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix, arm: slice) ->
 
 
 def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_steps: int = 1000,
-                  json_path: str | Path | None = None, progress=print, robot=None) -> dict:
+                  json_path: str | Path | None = None, progress=print, robot=None, tune_evaluations: int = 8000) -> dict:
     """Run the three comparisons and return (and optionally write) the results.
 
     Parameters
@@ -121,6 +221,8 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
         Receives one line per stage.
     robot : Robot, optional
         The robot whose plant is timed (Euler root; default: the paper's).
+    tune_evaluations : int
+        Tuning cost evaluations timed (:func:`tuning_throughput`; 0: skip).
 
     Returns
     -------
@@ -256,7 +358,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
              f"{step_us['uar_closed_loop_ladrc']:.2f} us/step -> {out['closed_loop_speedup_vs_mujoco_rk4']:.1f}x "
              "faster than MuJoCo's RK4 step alone")
 
-    # 4. batched throughput
+    # 4. batched throughput: the old keys (the plant, float64: lanes for the batch, the scalar loop for one)
     Wb = np.tile(W[:batch_steps], (batch, 1, 1))
     X0 = np.tile(x0, (batch, 1))
     one = _median_time(lambda: engine.run_batch(X0[:1], Wb[:1]), repeats)
@@ -265,6 +367,27 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
                                       "workers": engine.workers}
     progress(f"batched: 1 rollout {batch_steps / one / 1e6:.2f} M env-steps/s, {batch} rollouts "
              f"{batch * batch_steps / many / 1e6:.2f} M env-steps/s on {engine.workers} threads")
+    # ... and side by side: plant and closed loop, float64 lanes / scalar loop / float32, final state kept
+    rows = batched_throughput({"plant": engine, "closed_loop": loop.engine}, {"plant": x0, "closed_loop": x0_cl},
+                              {"plant": W[:batch_steps], "closed_loop": W_cl[:batch_steps]},
+                              {"plant": None, "closed_loop": P_cl}, batch, max(3, repeats // 2), progress)
+    for label, row in rows.items():
+        for key, value in row.items():
+            out["batched_env_steps_per_s"][f"{label}_{key}"] = value
+    mj_rate = 1e6 / step_us["mujoco_rk4_nstep"]
+    out["batched_speedup_vs_mujoco_rk4"] = {f"{label}_float64": rows[label][f"float64_{batch}_rollouts"] / mj_rate
+                                            for label in rows}
+    ops = operation_count(allocated_step(plant))
+    peak = machine_peak(rows["plant"]["lanes_float64"])
+    achieved = ops["flops"] * rows["plant"][f"float64_{batch}_rollouts"] / 1e9
+    out["plant_step_operations"] = {**ops, "machine": peak, "achieved_gflops": achieved,
+                                    "fraction_of_peak": achieved / peak["peak_gflops"] if peak["peak_gflops"] else None}
+    progress(f"plant step: {ops['flops']} flops + {ops['math_calls']} math calls + {ops['selects']} selects; "
+             f"{achieved:.1f} GFLOP/s batched = {100 * out['plant_step_operations']['fraction_of_peak'] or 0:.1f} % of "
+             f"{peak['peak_gflops']:.0f} GFLOP/s ({peak['cores']} cores x {peak['ghz']:.2f} GHz x {peak['lanes']} "
+             "lanes x 2)")
+    if tune_evaluations:
+        out.update(tuning_throughput(tune_evaluations, robot=robot, progress=progress))
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         write_atomic(Path(json_path), json.dumps(out, indent=2))

@@ -244,11 +244,12 @@ class ClosedLoop:
                            euler_view=self.plant.euler_states)
 
     def run_batch(self, X0: np.ndarray, W: np.ndarray, P: np.ndarray, t0: float = 0.0,
-                  workers: int | None = None) -> list[ClosedLoopResult]:
+                  workers: int | None = None, dtype=np.float64) -> list[ClosedLoopResult]:
         """Many closed-loop rollouts on all cores (or ``workers`` threads, for this call only): ``X0`` (b, nx),
-        ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM)."""
+        ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM); lane-parallel (:mod:`uar_pin.sim.lanes`), in ``dtype``
+        (``float32``: single-precision states, :meth:`CompiledRollout.run_batch`)."""
         W = np.asarray(W, dtype=float)
-        X, bad = self.engine.run_batch(X0, W, P, workers=workers)
+        X, bad = self.engine.run_batch(X0, W, P, workers=workers, dtype=dtype)
         return [make_result(X[i], bad[i], t0, self.dt, cls=ClosedLoopResult, W=W[i], loop=self, layout=self.plant.layout,
                             euler_view=self.plant.euler_states) for i in range(X.shape[0])]
 

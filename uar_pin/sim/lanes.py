@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import ctypes
 import re
+from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from importlib import resources
 
@@ -65,10 +66,11 @@ class LaneError(UarError):
 
 
 def default_lanes(dtype=np.float64) -> int:
-    """Lanes per call for this CPU: one 256-bit vector (4 doubles, 8 floats) -- measured the fastest on AVX2 and
-    AVX-512 machines alike (``uar bench`` reports both); 2 doubles (SSE2) when the CPU has no AVX."""
+    """Lanes per call for this CPU: one vector register of elements -- AVX-512: 8 doubles (16 floats), AVX: 4 (8),
+    else 2 (4), SSE2. Measured on a 2-core AVX-512 Xeon (``uar bench``): 8 double lanes ~1.5x faster than 4 per
+    core (the step is long enough to keep the wide registers busy)."""
     flags = _cpu_flags()
-    width = 32 if "avx" in flags else 16
+    width = 64 if "avx512f" in flags else 32 if "avx" in flags else 16
     return width // np.dtype(dtype).itemsize
 
 
@@ -329,3 +331,24 @@ class LaneRollout:
         dptr = ctypes.POINTER(ctypes.c_double)
         self._fn(X0.ctypes.data_as(dptr), W.ctypes.data_as(dptr), w_stride, P.ctypes.data_as(dptr), p_stride, n,
                  i0, i1, int(keep_all), states.ctypes.data, bad.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)))
+
+    def run(self, X0: np.ndarray, W: np.ndarray, w_stride: int, P: np.ndarray, p_stride: int, n: int,
+            keep_all: bool, states: np.ndarray, bad: np.ndarray, workers: int) -> None:
+        """All rollouts of a batch (``b = len(X0)``) on ``workers`` threads, into ``states`` and ``bad``
+        (:meth:`run_range`'s arrays): whole groups of lanes per task, several tasks per thread when the batch is
+        large (rollouts that stop early leave a thread idle otherwise)."""
+        b = X0.shape[0]
+        groups = -(-b // self.lanes)
+        tasks_per_thread = 4 if groups >= 16 * workers else 1
+        per = -(-groups // (tasks_per_thread * max(1, min(workers, groups)))) * self.lanes
+        ranges = [(a, min(a + per, b)) for a in range(0, b, per)]
+
+        def part(r):
+            self.run_range(X0, W, w_stride, P, p_stride, n, r[0], r[1], keep_all, states, bad)
+
+        if len(ranges) == 1 or workers == 1:
+            for r in ranges:
+                part(r)
+        else:
+            with ThreadPoolExecutor(workers) as pool:
+                list(pool.map(part, ranges))

@@ -398,25 +398,18 @@ class CompiledRollout:
         bad = np.full(b, -1, dtype=np.int64)
         w_stride = 0 if U.shape[0] == 1 else n * self.nu
         if engine is not None:
-            groups = -(-b // engine.lanes)
-            per = -(-groups // (4 * workers)) * engine.lanes     # whole groups of lanes per task, 4 tasks per thread
-            ranges = [(a, min(a + per, b)) for a in range(0, b, per)]
+            engine.run(X0, U, w_stride, P, P.shape[1] if self.np else 0, n, keep_all, states, bad, workers)
+            return states, bad
 
-            def part(r):
-                engine.run_range(X0, U, w_stride, P, P.shape[1] if self.np else 0, n, r[0], r[1], keep_all, states, bad)
+        def one(i):
+            bad[i] = self._one(X0[i], U[0 if w_stride == 0 else i], P[i], states[i], keep_all)
 
-            tasks, run_one = ranges, part
-        else:
-            def one(i):
-                bad[i] = self._one(X0[i], U[0 if w_stride == 0 else i], P[i], states[i], keep_all)
-
-            tasks, run_one = range(b), one
-        if len(tasks) == 1 or workers == 1:
-            for t in tasks:
-                run_one(t)
+        if b == 1 or workers == 1:
+            for i in range(b):
+                one(i)
         else:
             with ThreadPoolExecutor(workers) as pool:
-                list(pool.map(run_one, tasks))
+                list(pool.map(one, range(b)))
         return states, bad
 
 
@@ -459,8 +452,9 @@ class Simulator:
         X, bad = self.engine.run(x0, U)
         return make_result(X, bad, t0, self.dt, layout=self.plant.layout, euler_view=self.plant.euler_states)
 
-    def rollout_batch(self, X0: np.ndarray, U: np.ndarray, t0: float = 0.0) -> list[RolloutResult]:
-        """Many rollouts on all cores: ``X0`` (b, nx), ``U`` (b, n, nu), all starting at ``t0`` (s) -> results."""
-        X, bad = self.engine.run_batch(X0, U)
+    def rollout_batch(self, X0: np.ndarray, U: np.ndarray, t0: float = 0.0, dtype=np.float64) -> list[RolloutResult]:
+        """Many rollouts on all cores, lane-parallel (:mod:`uar_pin.sim.lanes`): ``X0`` (b, nx), ``U`` (b, n, nu), all
+        starting at ``t0`` (s) -> results; ``dtype=np.float32``: single-precision states."""
+        X, bad = self.engine.run_batch(X0, U, dtype=dtype)
         return [make_result(X[i], bad[i], t0, self.dt, layout=self.plant.layout, euler_view=self.plant.euler_states)
                 for i in range(X.shape[0])]
