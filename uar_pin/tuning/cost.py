@@ -147,10 +147,6 @@ class TuningProblem:
     batches of compiled closed loops on all cores (``engine.run_batch``).
     """
 
-    # every state of every rollout of one batch call is kept: below glibc's largest mmap threshold (32 MB) the
-    # buffer comes back from the heap on the next call instead of being page-faulted in anew (~2x slower)
-    MAX_CHUNK_BYTES = 24e6
-
     def __init__(self, loop, config: TuningConfig, loop_name: str, robot):
         if loop_name not in LOOPS:
             raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
@@ -175,10 +171,7 @@ class TuningProblem:
         self._u_col = [NX + idx["u_app"].start + j for j in self.cols]
         self._ref_att_col = NX + idx["ref_att"].start                      # pitch, roll commands of the position loop
         self._windows = self._step_windows()
-        bytes_per = (self.n + 1) * loop.nx * 8
-        chunk = int(max(2, min(64, self.MAX_CHUNK_BYTES // bytes_per)))
-        self.chunk = chunk - chunk % 2
-        self._W_tiled = None
+        self._accumulated = None
 
     # -- scenario --------------------------------------------------------------------------------------------------
     def _inputs(self) -> np.ndarray:
@@ -219,31 +212,21 @@ class TuningProblem:
     def initial_state(self, gains: CascadeGains) -> np.ndarray:
         return self.loop.initial_state(gains)          # at rest at the hover start
 
-    def _batch_inputs(self, m: int) -> np.ndarray:
-        if self._W_tiled is None:
-            self._W_tiled = np.ascontiguousarray(np.tile(self.W, (self.chunk, 1, 1)))
-        return self._W_tiled[:m]
-
     def simulate_states(self, gain_sets: list) -> tuple[np.ndarray, np.ndarray]:
         """Every state of the rollouts of ``gain_sets`` (list of :class:`CascadeGains`) in one batch call."""
         X0 = np.stack([self.initial_state(g) for g in gain_sets])
         P = np.stack([self.loop.parameters(g) for g in gain_sets])
-        return self.loop.engine.run_batch(X0, self._batch_inputs(len(gain_sets)), P, keep="all")
+        return self.loop.engine.run_batch(X0, self.W[None], P, keep="all")
 
     def evaluate(self, U: np.ndarray) -> np.ndarray:
-        """Costs (b,) of unit-cube points ``U`` (b, D): batches of compiled rollouts on all cores; always finite."""
+        """Costs (b,) of unit-cube points ``U`` (b, D): one batch of compiled rollouts on all cores, the cost summed
+        inside them (:meth:`cost_of_gains`); always finite."""
         U = np.atleast_2d(np.asarray(U, dtype=float))
-        out = np.empty(U.shape[0])
-        for a in range(0, U.shape[0], self.chunk):
-            gains = [self.space.gains(u) for u in U[a:a + self.chunk]]
-            states, bad = self.simulate_states(gains)
-            out[a:a + len(gains)] = [r["cost"] for r in self.cost_of_batch(states, bad)]
-        return out
+        return np.array([r["cost"] for r in self.cost_of_gains([self.space.gains(u) for u in U])])
 
     def evaluate_gains(self, gains: CascadeGains) -> dict:
-        """Cost and its terms (:meth:`cost_of_states`) of one full gain set."""
-        states, bad = self.simulate_states([gains])
-        return self.cost_of_batch(states, bad)[0]
+        """Cost and its terms (:meth:`cost_of_batch`'s dict) of one full gain set."""
+        return self.cost_of_gains([gains])[0]
 
     def simulate(self, gains: CascadeGains):
         """One rollout of the scenario with ``gains`` as a :class:`~uar_pin.sim.closedloop.ClosedLoopResult`."""
@@ -275,18 +258,8 @@ class TuningProblem:
         """
         from ..scenario.metrics import step_response
 
-        cfg = self.config
-        T = self.lc.duration
         first_bad = np.asarray(first_bad, dtype=np.int64).reshape(-1)
-        out: list = [None] * len(first_bad)
-        for i in np.flatnonzero(first_bad >= 0):
-            t_div = int(first_bad[i]) * self.dt
-            out[i] = {"cost": float(cfg.diverged_cost * (2.0 - min(t_div, T) / T)), "diverged": True,
-                      "diverged_at": float(t_div), "steps": []}
         flew = np.flatnonzero(first_bad < 0)
-        if flew.size == 0:
-            return out
-        c1, c2, c3, c4 = self.lc.weights
         m = flew.size
         X = states if m == len(first_bad) else states[flew]
         q = X[:, :, self.cols]                                              # (m, n + 1, k)
@@ -298,30 +271,74 @@ class TuningProblem:
         u = X[:, :, self._u_col]
         u = u - u[:, :1]
         e = np.abs(ref - q)
-        total = np.zeros(m)
-        terms = [[] for _ in range(m)]
+        terms = []
         for w in self._windows:
             i0, i1 = w["i0"], w["i1"]
             tw = self.t[i0:i1] - w["time"]
-            itae = np.sum((tw[None, :, None] * e[:, i0:i1]).reshape(m, -1), axis=1) * self.dt
-            effort = np.sum((u[:, i0:i1] ** 2).reshape(m, -1), axis=1) * self.dt
-            r = step_response(tw, q[:, i0:i1, w["col"]], w["target"], w["size"], cfg.band)
+            r = step_response(tw, q[:, i0:i1, w["col"]], w["target"], w["size"], self.config.band)
+            terms.append({"itae": np.sum((tw[None, :, None] * e[:, i0:i1]).reshape(m, -1), axis=1) * self.dt,
+                          "effort": np.sum((u[:, i0:i1] ** 2).reshape(m, -1), axis=1) * self.dt,
+                          "settled": r["settled"], "settling_time": r["settling_time"], "overshoot": r["overshoot"]})
+        return self._combine(first_bad, flew, terms)
+
+    def accumulated(self):
+        """The cost summed inside the compiled rollout (:class:`uar_pin.tuning.accumulate.AccumulatedCost`; compiled
+        on first use)."""
+        if self._accumulated is None:
+            from .accumulate import AccumulatedCost
+
+            self._accumulated = AccumulatedCost(self)
+        return self._accumulated
+
+    def cost_of_gains(self, gain_sets: list) -> list[dict]:
+        """Eq. 41 of each gain set (list of :class:`CascadeGains`), summed inside the compiled rollouts: the dicts
+        of :meth:`cost_of_batch`, equal to it up to the integrals' order of summation (``tests/tuning``)."""
+        acc = self.accumulated()
+        raw, first_bad = acc.terms(gain_sets)
+        flew = np.flatnonzero(first_bad < 0)
+        terms = []
+        for k, w in enumerate(self._windows):
+            last = raw["last"][flew, k]
+            settled = last < w["i1"] - 1
+            t_after = self.t[np.clip(last + 1, 0, self.n)] - w["time"]     # the first state after the last outside
+            terms.append({"itae": raw["itae"][flew, k], "effort": raw["effort"][flew, k], "settled": settled,
+                          "settling_time": np.where(settled, np.where(last < 0, 0.0, t_after), np.nan),
+                          "overshoot": np.maximum(0.0, raw["beyond"][flew, k]) / abs(w["size"]) * 100.0})
+        return self._combine(first_bad, flew, terms)
+
+    def _combine(self, first_bad: np.ndarray, flew: np.ndarray, terms: list[dict]) -> list[dict]:
+        """Eq. 41 from each window's terms over the rollouts that flew (``flew``: their indices), the divergence cost
+        for the others (module docstring)."""
+        cfg = self.config
+        T = self.lc.duration
+        out: list = [None] * len(first_bad)
+        for i in np.flatnonzero(first_bad >= 0):
+            t_div = int(first_bad[i]) * self.dt
+            out[i] = {"cost": float(cfg.diverged_cost * (2.0 - min(t_div, T) / T)), "diverged": True,
+                      "diverged_at": float(t_div), "steps": []}
+        if flew.size == 0:
+            return out
+        c1, c2, c3, c4 = self.lc.weights
+        m = flew.size
+        total = np.zeros(m)
+        rows = [[] for _ in range(m)]
+        for w, r in zip(self._windows, terms):
             settled = r["settled"]
-            ts = np.where(settled, r["settling_time"], (i1 - i0) * self.dt)     # unsettled: the whole window
-            f = c1 * itae + c2 * effort + c3 * ts + c4 * r["overshoot"] + np.where(settled, 0.0,
-                                                                                     cfg.unsettled_penalty)
+            ts = np.where(settled, r["settling_time"], (w["i1"] - w["i0"]) * self.dt)     # unsettled: the whole window
+            f = c1 * r["itae"] + c2 * r["effort"] + c3 * ts + c4 * r["overshoot"] + np.where(settled, 0.0,
+                                                                                             cfg.unsettled_penalty)
             for i in range(m):
-                terms[i].append({"channel": w["channel"], "time": w["time"], "itae": float(itae[i]),
-                                 "effort": float(effort[i]), "settling_time": float(ts[i]),
-                                 "overshoot": float(r["overshoot"][i]), "settled": bool(settled[i]),
-                                 "cost": float(f[i])})
+                rows[i].append({"channel": w["channel"], "time": w["time"], "itae": float(r["itae"][i]),
+                                "effort": float(r["effort"][i]), "settling_time": float(ts[i]),
+                                "overshoot": float(r["overshoot"][i]), "settled": bool(settled[i]),
+                                "cost": float(f[i])})
             total += f
         for i, row in enumerate(flew):
             if not math.isfinite(total[i]):
                 out[row] = {"cost": float(cfg.diverged_cost * 2.0), "diverged": True, "diverged_at": None,
-                            "steps": terms[i]}
+                            "steps": rows[i]}
             else:
-                out[row] = {"cost": float(min(total[i], cfg.diverged_cost)), "diverged": False, "steps": terms[i]}
+                out[row] = {"cost": float(min(total[i], cfg.diverged_cost)), "diverged": False, "steps": rows[i]}
         return out
 
 
