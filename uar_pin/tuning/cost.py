@@ -261,6 +261,8 @@ class TuningProblem:
         first_bad = np.asarray(first_bad, dtype=np.int64).reshape(-1)
         flew = np.flatnonzero(first_bad < 0)
         m = flew.size
+        if m == 0:
+            return self._combine(first_bad, flew, [])
         X = states if m == len(first_bad) else states[flew]
         q = X[:, :, self.cols]                                              # (m, n + 1, k)
         ref = np.broadcast_to(self.reference[:, self.cols], q.shape).copy()
