@@ -162,3 +162,30 @@ def test_untranslatable_function_is_refused():
     f = ca.Function("mx_step", [x, ca.MX.sym("u", 1), ca.MX.sym("p", 0)], [x * 2])
     with pytest.raises(LaneError, match="expected an SX function"):
         LaneRollout("uar_test_lane_mx", [f], None, f, lanes=4)
+
+
+def test_own_sin_cos_within_two_ulp_of_the_c_library(rng):
+    """The steps' sin and cos (templates/trig.h.in, vectorised in the lanes): 32,000 seeded angles up to 1e5 rad
+    within 2 ulp of NumPy's (the C library's); beyond its range, inf, NaN and -0 as the C library gives them."""
+    from uar_pin.sim.compile import compile_functions
+
+    n = 16
+    x = ca.SX.sym("x", n)
+    f = ca.Function("uar_test_trig", [x], [ca.vertcat(ca.sin(x), ca.cos(x))])
+    trig = compile_functions([f], "uar_test_trig")["uar_test_trig"]
+    worst = 0.0
+    for scale in (1e-6, 0.8, 4.0, 60.0, 1e5):
+        for _ in range(400):                    # 6,400 angles per scale
+            X = rng.uniform(-scale, scale, n)
+            (out,) = trig(X)
+            for got, ref in ((out[:n], np.sin(X)), (out[n:], np.cos(X))):
+                worst = max(worst, float(np.max(np.abs(got - ref) / np.spacing(np.abs(ref)))))
+    ERRORS["own sin/cos vs the C library, ulp"] = worst
+    assert worst <= 2.0, worst
+    special = np.zeros(n)
+    special[:6] = [-0.0, 0.0, 1e6, -3e7, np.inf, np.nan]
+    (out,) = trig(special)
+    with np.errstate(invalid="ignore"):                            # sin(inf): NaN, as it should
+        np.testing.assert_array_equal(out[:6], np.sin(special[:6]))
+        np.testing.assert_array_equal(out[n:n + 6], np.cos(special[:6]))
+    assert np.signbit(out[0]) and not np.signbit(out[1])          # sin(-0) = -0

@@ -29,11 +29,18 @@ import numpy as np
 
 from ..core.errors import UarError
 __all__ = ["CompileError", "CFunction", "cache_dir", "find_compiler", "compile_functions", "load_library",
-           "generate_c", "DEFAULT_FLAGS", "compile_source"]
+           "generate_c", "DEFAULT_FLAGS", "compile_source", "trig_header"]
 
-# -march=native: 2-2.5x on the RK4 step (vector units, FMA); safe because the cache key holds the CPU.
+# -march=native: 2-2.5x on the RK4 step (vector units); safe because the cache key holds the CPU.
 # No -ffast-math: it would let the compiler assume no NaN, and the divergence guard tests for NaN.
-DEFAULT_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-fno-math-errno", "-ffp-contract=off")
+# -ffp-contract=off: no fused multiply-adds the compiler forms in one library and not in another, so that the scalar
+# and the lane-parallel rollouts (uar_pin.sim.lanes) round alike. -fno-semantic-interposition: CasADi's helpers
+# (casadi_sq, casadi_fabs) are exported functions, which -fPIC would otherwise call through the PLT, never inlined.
+# -fno-tree-slp-vectorize: GCC 12's straight-line vectoriser still fuses add/sub pairs of products into vfmsubadd
+# under -ffp-contract=off (seen in the closed loop's MX code: one ulp apart from the same code without it); the
+# lane-parallel code is vector code by construction and does not need it.
+DEFAULT_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-fno-math-errno", "-ffp-contract=off",
+                 "-fno-tree-slp-vectorize", "-fno-semantic-interposition")
 
 
 class CompileError(UarError):
@@ -189,13 +196,15 @@ def compile_functions(functions: Sequence[ca.Function], name: str, *, flags: Seq
     """
     cc = find_compiler()
     key = hashlib.sha256()
-    for part in (ca.__version__, _compiler_version(cc), " ".join(flags), name, _cpu_identity(), extra_source):
+    for part in (ca.__version__, _compiler_version(cc), " ".join(flags), name, _cpu_identity(), extra_source,
+                 trig_header()):
         key.update(part.encode())
     for f in functions:
         key.update(f.serialize().encode())
 
     def write(tmp: Path) -> list[Path]:
         sources = [generate_c(functions, name, tmp, with_header=True)]
+        _use_own_trig(sources[0])
         if extra_source:
             sources.append(tmp / f"{name}_driver.c")
             sources[-1].write_text(extra_source)
@@ -203,6 +212,23 @@ def compile_functions(functions: Sequence[ca.Function], name: str, *, flags: Seq
 
     library = _build(name, key.hexdigest()[:20], write, cc, flags, verbose)
     return {f.name(): CFunction(library, f) for f in functions}
+
+
+def trig_header() -> str:
+    """The C of the steps' ``sin`` and ``cos`` (``templates/trig.h.in``): the same operations in the scalar
+    libraries and in the lane-parallel ones (:mod:`uar_pin.sim.lanes`), where they vectorise."""
+    from importlib import resources
+
+    return resources.files(__package__).joinpath("templates/trig.h.in").read_text()
+
+
+def _use_own_trig(source: Path) -> None:
+    """Make the generated ``source`` call :func:`trig_header`'s ``uar_sin``/``uar_cos`` for ``sin``/``cos``."""
+    text = source.read_text()
+    head = "#include <math.h>\n"
+    at = text.index(head) + len(head)
+    source.write_text(text[:at] + trig_header() + "#define sin(x) uar_sin(x)\n#define cos(x) uar_cos(x)\n"
+                      + text[at:])
 
 
 def _build(name: str, digest: str, write, cc: str, flags: Sequence[str], verbose: bool) -> Path:

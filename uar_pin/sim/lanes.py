@@ -47,7 +47,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.errors import UarError
-from .compile import DEFAULT_FLAGS, compile_source
+from .compile import DEFAULT_FLAGS, compile_source, trig_header
 
 __all__ = ["LaneError", "LaneRollout", "lane_program", "default_lanes", "LANE_FLAGS", "DTYPES"]
 
@@ -137,7 +137,6 @@ def _translate(f: ca.Function, c_name: str, suffix: str, math: set) -> str:
     lines = _function_body(f)
     starts, ends = _pair_sincos(lines)
     if starts:
-        math.add(("sincos", 3))
         out.append("  vreal " + ", ".join(f"sc{k}" for k in range(len(starts))) + ";")
     for i, line in enumerate(lines):
         if i in starts:            # sin(x) with a later cos(x) of the same x: one sincos for both (as GCC does)
@@ -192,7 +191,8 @@ def _translate(f: ca.Function, c_name: str, suffix: str, math: set) -> str:
         elif kind == "call1":
             if g[1] not in _UNARY:
                 raise LaneError(f"{f.name()}: generated call {line!r}: expected one of {_UNARY}")
-            math.add((g[1], 1))
+            if g[1] not in ("sin", "cos"):         # those two: the template's v_sin, v_cos (trig.h.in)
+                math.add((g[1], 1))
             stmt = f"{g[0]}=v_{g[1]}({_vec(g[2], op)});"
         elif kind == "call2":
             if g[1] not in _BINARY:
@@ -277,7 +277,7 @@ def lane_program(name: str, cases, case_of, bounds, lanes: int, dtype=np.float64
     dispatch += [f"  case {k}: lane_case{k}(arg, res); break;" for k in range(len(cases) - 1)]
     dispatch += [f"  default: lane_case{len(cases) - 1}(arg, res); break;", "  }", "}"]
     fn = (lambda base: base + "f") if suffix else (lambda base: base)
-    math_lines = [{1: "V_UNARY", 2: "V_BINARY", 3: "V_SINCOS"}[n] + f"(v_{m}, {fn(m)})" for m, n in sorted(math)]
+    math_lines = [{1: "V_UNARY", 2: "V_BINARY"}[n] + f"(v_{m}, {fn(m)})" for m, n in sorted(math)]
     splat = "static inline vreal v_splat(real c) { vreal r; for (int l = 0; l < LANES; ++l) r[l] = c; return r; }"
     template = resources.files(__package__).joinpath("templates/lanes.c.in").read_text()
     fields = {"NAME": name, "REAL": real, "MASKINT": maskint, "LANES": str(lanes),
@@ -285,7 +285,7 @@ def lane_program(name: str, cases, case_of, bounds, lanes: int, dtype=np.float64
               "FUNCTIONS": "\n\n".join(functions + ["\n".join(dispatch)]),
               "NX": str(cases[0].size1_in(0)), "NW": str(cases[0].size1_in(1)),
               "NP": str(cases[0].size1_in(2)), "NCASES": str(len(cases)),
-              "CASE_OF": "lane_case_of" if len(cases) > 1 else "", "BOUNDS": "lane_bounds"}
+              "CASE_OF": "lane_case_of" if len(cases) > 1 else "", "BOUNDS": "lane_bounds", "TRIG": trig_header()}
     return re.sub(r"@([A-Z_0-9]+)@", lambda m: fields[m.group(1)], template)
 
 
