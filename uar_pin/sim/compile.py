@@ -195,12 +195,8 @@ def compile_functions(functions: Sequence[ca.Function], name: str, *, flags: Seq
         No compiler, or compilation failed (the compiler's message is kept).
     """
     cc = find_compiler()
-    key = hashlib.sha256()
-    for part in (ca.__version__, _compiler_version(cc), " ".join(flags), name, _cpu_identity(), extra_source,
-                 trig_header()):
-        key.update(part.encode())
-    for f in functions:
-        key.update(f.serialize().encode())
+    key = _cache_key(cc, flags, name, ca.__version__, extra_source, trig_header(),
+                     *(f.serialize() for f in functions))
 
     def write(tmp: Path) -> list[Path]:
         sources = [generate_c(functions, name, tmp, with_header=True)]
@@ -210,7 +206,7 @@ def compile_functions(functions: Sequence[ca.Function], name: str, *, flags: Seq
             sources[-1].write_text(extra_source)
         return sources
 
-    library = _build(name, key.hexdigest()[:20], write, cc, flags, verbose)
+    library = _build(name, key, write, cc, flags, verbose)
     return {f.name(): CFunction(library, f) for f in functions}
 
 
@@ -229,6 +225,14 @@ def _use_own_trig(source: Path) -> None:
     at = text.index(head) + len(head)
     source.write_text(text[:at] + trig_header() + "#define sin(x) uar_sin(x)\n#define cos(x) uar_cos(x)\n"
                       + text[at:])
+
+
+def _cache_key(cc: str, flags: Sequence[str], name: str, *parts: str) -> str:
+    """The cache entry of a library: a hash of the compiler, its flags, the name, the CPU and ``parts``."""
+    key = hashlib.sha256()
+    for part in (_compiler_version(cc), " ".join(flags), name, _cpu_identity(), *parts):
+        key.update(part.encode())
+    return key.hexdigest()[:20]
 
 
 def _build(name: str, digest: str, write, cc: str, flags: Sequence[str], verbose: bool) -> Path:
@@ -265,16 +269,14 @@ def compile_source(source: str, name: str, *, flags: Sequence[str] = DEFAULT_FLA
         No compiler, or compilation failed (the compiler's message is kept).
     """
     cc = find_compiler()
-    key = hashlib.sha256()
-    for part in (_compiler_version(cc), " ".join(flags), name, _cpu_identity(), source):
-        key.update(part.encode())
+    key = _cache_key(cc, flags, name, source)
 
     def write(tmp: Path) -> list[Path]:
         path = tmp / f"{name}.c"
         path.write_text(source)
         return [path]
 
-    return _build(name, key.hexdigest()[:20], write, cc, flags, verbose)
+    return _build(name, key, write, cc, flags, verbose)
 
 
 def load_library(functions: Sequence[ca.Function], name: str, **kwargs) -> tuple[ctypes.CDLL, dict[str, CFunction]]:

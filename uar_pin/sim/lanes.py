@@ -167,11 +167,9 @@ def _translate(f: ca.Function, c_name: str, suffix: str, math: set) -> str:
             if not re.fullmatch(_VAR, g[1]) and not re.fullmatch(_VAR, g[3]):
                 stmt = f"{g[0]}=v_splat({op(g[1])}{g[2]}{op(g[3])});"
         elif kind == "compare":
-            a, b = (x if re.fullmatch(_VAR, x) else f"v_splat({op(x)})" for x in (g[1], g[3]))
-            stmt = f"{g[0]}=v_truth({a}{g[2]}{b});"
+            stmt = f"{g[0]}=v_truth({_vec(g[1], op)}{g[2]}{_vec(g[3], op)});"
         elif kind == "logic":
-            a, b = (x if re.fullmatch(_VAR, x) else f"v_splat({op(x)})" for x in (g[1], g[3]))
-            stmt = f"{g[0]}={'v_and' if g[2] == '&&' else 'v_or'}({a},{b});"
+            stmt = f"{g[0]}={'v_and' if g[2] == '&&' else 'v_or'}({_vec(g[1], op)},{_vec(g[3], op)});"
         elif kind == "not":
             stmt = f"{g[0]}=v_not({_vec(g[1], op)});"
         elif kind == "neg":
@@ -285,7 +283,8 @@ def lane_program(name: str, cases, case_of, bounds, lanes: int, dtype=np.float64
               "FUNCTIONS": "\n\n".join(functions + ["\n".join(dispatch)]),
               "NX": str(cases[0].size1_in(0)), "NW": str(cases[0].size1_in(1)),
               "NP": str(cases[0].size1_in(2)), "NCASES": str(len(cases)),
-              "CASE_OF": "lane_case_of" if len(cases) > 1 else "", "BOUNDS": "lane_bounds", "TRIG": trig_header()}
+              "CASE_OF": "lane_case_of" if len(cases) > 1 else "", "BOUNDS": "lane_bounds", "TRIG": trig_header(),
+              "FLUSH_DENORMALS": "1" if suffix and _cpu_flags() & {"sse", "sse2"} else "0"}
     return re.sub(r"@([A-Z_0-9]+)@", lambda m: fields[m.group(1)], template)
 
 
