@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import ctypes
 import re
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from importlib import resources
@@ -318,6 +319,8 @@ class LaneRollout:
         self._fn.argtypes = [dptr, dptr, ll, dptr, ll, ll, ll, ll, ctypes.c_int, ctypes.c_void_p,
                              ctypes.POINTER(ll)]
         self._fn.restype = None
+        self._pools: dict = {}
+        self._pools_lock = threading.Lock()
 
     def run_range(self, X0: np.ndarray, W: np.ndarray, w_stride: int, P: np.ndarray, p_stride: int, n: int,
                   i0: int, i1: int, keep_all: bool, states: np.ndarray, bad: np.ndarray) -> None:
@@ -349,5 +352,11 @@ class LaneRollout:
             for r in ranges:
                 part(r)
         else:
-            with ThreadPoolExecutor(workers) as pool:
-                list(pool.map(part, ranges))
+            list(self._pool(workers).map(part, ranges))
+
+    def _pool(self, workers: int) -> ThreadPoolExecutor:
+        """This engine's threads (kept: starting threads costs ~10 ms a call, the tuner calls thousands of times)."""
+        with self._pools_lock:
+            if workers not in self._pools:
+                self._pools[workers] = ThreadPoolExecutor(workers, thread_name_prefix="uar-lanes")
+            return self._pools[workers]
