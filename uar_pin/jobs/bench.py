@@ -16,7 +16,12 @@ noisy: a ratio measured in one run holds, a single time does not):
 3. **Closed loop**: the full step -- plant RK4, allocation, the robot's (8-channel for the paper's)
    LADRC cascade -- against the same MuJoCo step (which has no controller).
 4. **Batched throughput**: env-steps per second of 1 and of 1,000 rollouts
-   run together on all cores.
+   run together on all cores -- the old keys (``1_rollout``, ``1000_rollouts``: the plant, every state kept),
+   and, side by side in one interleaved measurement (:func:`batched_throughput`), the plant and the closed loop
+   in float64 lanes, float32 lanes and the scalar loop (:mod:`uar_pin.sim.lanes`), the final state kept.
+5. **The plant step's operations** (:func:`operation_count`) and the fraction of the machine's peak they reach
+   (:func:`machine_peak`: cores x clock x lanes x 2).
+6. **Tuning**: 8,000 cost evaluations of the attitude loop in colony batches (:func:`tuning_throughput`).
 
 Ratios ``> 1`` mean uar-pin is faster.
 """
