@@ -218,7 +218,8 @@ def _codegen(args) -> int:
 def _bench(args) -> int:
     from .jobs.bench import run_benchmark
 
-    run_benchmark(steps=args.steps, repeats=args.repeats, json_path=args.json, robot=_load_robot(args))
+    run_benchmark(steps=args.steps, repeats=args.repeats, json_path=args.json, robot=_load_robot(args),
+                  batch=args.batch, tune_evaluations=args.tune_evaluations)
     return 0
 
 
@@ -372,6 +373,9 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--json", default=None, help="also write the results to this JSON file")
     b.add_argument("--steps", type=_POSITIVE_INT, default=2000, help="steps per timed rollout (default 2000)")
     b.add_argument("--repeats", type=_POSITIVE_INT, default=7, help="interleaved repeats; medians are reported (default 7)")
+    b.add_argument("--batch", type=_POSITIVE_INT, default=1000, help="rollouts of the batched measurements (default 1000)")
+    b.add_argument("--tune-evaluations", type=_COUNT, default=8000,
+                   help="tuning cost evaluations timed, as `uar tune` does them (default 8000; 0: skip)")
     _robot_option(b, "the robot whose plant is timed")
     b.set_defaults(func=_bench)
     s = sub.add_parser("simulate", help="run a scenario file on the compiled closed loop")

@@ -69,11 +69,17 @@ def test_written_c_is_c99(kernels):
 def test_bench_smoke(tmp_path, capsys):
     """`uar bench` runs end to end and writes the documented keys (timings are not asserted)."""
     path = tmp_path / "bench.json"
-    assert main(["bench", "--json", str(path), "--steps", "1000", "--repeats", "1"]) == 0
+    assert main(["bench", "--json", str(path), "--steps", "1000", "--repeats", "1", "--batch", "16",
+                 "--tune-evaluations", "40"]) == 0
     out = json.loads(path.read_text())
     for key in ("speedup_vs_mujoco_rk4", "speedup_vs_python_pinocchio", "plant_step_us", "forward_dynamics",
-                "batched_env_steps_per_s"):
+                "batched_env_steps_per_s", "closed_loop_speedup_vs_mujoco_rk4", "tune_evaluations_per_s",
+                "plant_step_operations", "batched_speedup_vs_mujoco_rk4"):
         assert key in out
+    for label in ("plant", "closed_loop"):
+        for kind in ("float64_1_rollout", "float64_16_rollouts", "float32_1_rollout", "float32_16_rollouts",
+                     "scalar_16_rollouts"):
+            assert out["batched_env_steps_per_s"][f"{label}_{kind}"] > 0
     assert out["mujoco_model_check_relative"] < 1e-9
     assert out["forward_dynamics"]["relative_difference"] < 1e-9
     assert "faster than MuJoCo RK4" in capsys.readouterr().out

@@ -375,7 +375,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     # ... and side by side: plant and closed loop, float64 lanes / scalar loop / float32, final state kept
     rows = batched_throughput({"plant": engine, "closed_loop": loop.engine}, {"plant": x0, "closed_loop": x0_cl},
                               {"plant": W[:batch_steps], "closed_loop": W_cl[:batch_steps]},
-                              {"plant": None, "closed_loop": P_cl}, batch, max(3, repeats // 2), progress)
+                              {"plant": None, "closed_loop": P_cl}, batch, max(1, repeats // 2), progress)
     for label, row in rows.items():
         for key, value in row.items():
             out["batched_env_steps_per_s"][f"{label}_{key}"] = value
