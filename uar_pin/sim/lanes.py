@@ -14,12 +14,16 @@ function on each lane.
 **Exactness.** Each lane performs exactly the scalar code's operations in the
 same order: ``+ - * /`` and ``sqrt`` are correctly rounded in IEEE arithmetic
 whatever the vector width, comparisons and selects are bit operations on the
-same values, and math calls are the same library calls. Both libraries are
-compiled with ``-ffp-contract=off`` (no fused multiply-add the compiler might
-form in one and not the other), so in float64 a lane's rollout is *bitwise*
-the scalar rollout (tested). In float32 (``dtype=np.float32``) the whole
-step runs in single precision (a batch's state and inputs rounded to float on
-the way in, states returned as float32).
+same values, and math calls are the same library calls -- except ``sin`` and
+``cos``, which both the scalar steps and the lanes take from
+``templates/trig.h.in`` (selects and arithmetic only, so that they vectorise;
+within 2 ulp of the C library's). Every library is compiled with
+``-ffp-contract=off -fno-tree-slp-vectorize`` (:data:`uar_pin.sim.compile.DEFAULT_FLAGS`:
+no fused multiply-add the compiler might form in one and not the other), so in
+float64 a lane's rollout is *bitwise* the scalar rollout (tested). In float32
+(``dtype=np.float32``) the whole step runs in single precision (a batch's
+state and inputs rounded to float on the way in, states returned as float32,
+subnormals flushed to zero), ``sin``/``cos`` in double.
 
 **Cases.** A step given as several cases (the closed loop's controller
 updates: position + attitude, attitude, hold) with a selector ``case_of(x)``
@@ -52,7 +56,7 @@ from .compile import DEFAULT_FLAGS, compile_source, trig_header
 
 __all__ = ["LaneError", "LaneRollout", "lane_program", "default_lanes", "LANE_FLAGS", "DTYPES"]
 
-# no fused multiply-add formed by the compiler: the scalar and the lane code then round alike (bitwise equal)
+# the scalar libraries' flags: both round alike (bitwise equal), see the module docstring
 LANE_FLAGS = DEFAULT_FLAGS
 DTYPES = {np.dtype(np.float64): ("double", "long long", ""), np.dtype(np.float32): ("float", "int", "f")}
 
