@@ -34,7 +34,8 @@ __all__ = ["CompileError", "CFunction", "cache_dir", "find_compiler", "compile_f
 # -march=native: 2-2.5x on the RK4 step (vector units); safe because the cache key holds the CPU.
 # No -ffast-math: it would let the compiler assume no NaN, and the divergence guard tests for NaN.
 # -ffp-contract=off: no fused multiply-adds the compiler forms in one library and not in another, so that the scalar
-# and the lane-parallel rollouts (uar_pin.sim.lanes) round alike. -fno-semantic-interposition: CasADi's helpers
+# and the lane-parallel rollouts (uar_pin.sim.lanes) round alike (with GCC's default contraction they differ by
+# ~4e-15 after 300 steps: tried). It costs the single scalar rollout speed (FMA halves the RK4's roundings). -fno-semantic-interposition: CasADi's helpers
 # (casadi_sq, casadi_fabs) are exported functions, which -fPIC would otherwise call through the PLT, never inlined.
 # -fno-tree-slp-vectorize: GCC 12's straight-line vectoriser still fuses add/sub pairs of products into vfmsubadd
 # under -ffp-contract=off (seen in the closed loop's MX code: one ulp apart from the same code without it); the
