@@ -233,16 +233,18 @@ class ClosedLoop:
             sensors = [] if self.sensing is None else [xs_next]
             x_next = ca.vertcat(self.plant.step(xp, u), xc_next, *sensors, sat_count + sat)
             cases.append(ca.Function(f"closed_loop_{kind}_case{k}", [x, w, p], [x_next]))
+        self.cases = tuple(cases)
         switch = ca.Function.conditional(f"closed_loop_{kind}_switch", cases[:2], cases[2])
         xm, wm, pm = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
         which = self.cascade.case_index(xm[NX + self.cascade.index["counter"].start])
         self.step = ca.Function(f"closed_loop_{kind}_step", [xm, wm, pm], [switch(which, xm, wm, pm)],
                                 ["x", "w", "p"], ["x_next"])
+        self.case_of = ca.Function(f"closed_loop_{kind}_case_of", [xm], [which])
         in_bounds = ca.Function("closed_loop_in_bounds", [xm], [self.plant.in_bounds(xm[:NX])])
         name = f"uar_closed_loop_{kind}" if L.root == "euler" else f"uar_closed_loop_{kind}_freeflyer"
         if self.sensing is not None or plant_options is not None and plant_options.conditions:
             name += "_conditions"
-        self.engine = CompiledRollout(self.step, in_bounds, name)
+        self.engine = CompiledRollout(self.step, in_bounds, name, cases=self.cases, case_of=self.case_of)
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
         """Input array (n_steps, nw) from named signals (``self.w_index``); others take :data:`W_DEFAULTS` or 0."""
@@ -283,11 +285,12 @@ class ClosedLoop:
                            euler_view=self.plant.euler_states)
 
     def run_batch(self, X0: np.ndarray, W: np.ndarray, P: np.ndarray, t0: float = 0.0,
-                  workers: int | None = None) -> list[ClosedLoopResult]:
+                  workers: int | None = None, dtype=np.float64) -> list[ClosedLoopResult]:
         """Many closed-loop rollouts on all cores (or ``workers`` threads, for this call only): ``X0`` (b, nx),
-        ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM)."""
+        ``W`` (b, n, NW), parameters ``P`` (b, N_PARAM); lane-parallel (:mod:`uar_pin.sim.lanes`), in ``dtype``
+        (``float32``: single-precision states, :meth:`CompiledRollout.run_batch`)."""
         W = np.asarray(W, dtype=float)
-        X, bad = self.engine.run_batch(X0, W, P, workers=workers)
+        X, bad = self.engine.run_batch(X0, W, P, workers=workers, dtype=dtype)
         return [make_result(X[i], bad[i], t0, self.dt, cls=ClosedLoopResult, W=W[i], loop=self, layout=self.plant.layout,
                             euler_view=self.plant.euler_states) for i in range(X.shape[0])]
 
