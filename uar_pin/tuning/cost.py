@@ -147,6 +147,8 @@ class TuningProblem:
     batches of compiled closed loops on all cores (``engine.run_batch``).
     """
 
+    CLUSTER_CHUNK = 64
+
     def __init__(self, loop, config: TuningConfig, loop_name: str, robot):
         if loop_name not in LOOPS:
             raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
@@ -172,6 +174,9 @@ class TuningProblem:
         self._ref_att_col = NX + idx["ref_att"].start                      # pitch, roll commands of the position loop
         self._windows = self._step_windows()
         self._accumulated = None
+        # points per task when a batch runs on a cluster (uar_pin.tuning.distributed): a point's cost does not
+        # depend on how its batch is split -- lanes are bitwise the scalar loop (uar_pin.sim.lanes)
+        self.chunk = self.CLUSTER_CHUNK
 
     # -- scenario --------------------------------------------------------------------------------------------------
     def _inputs(self) -> np.ndarray:

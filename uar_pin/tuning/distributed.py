@@ -1,12 +1,13 @@
 """The colony's batches on a Dask cluster (``uar tune --scheduler ADDRESS``), with the local run's results.
 
 A phase of the bee colony (or a CMA-ES generation) is one batch of unit-cube points. Locally,
-:meth:`~uar_pin.tuning.cost.TuningProblem.evaluate` runs it as consecutive chunks of ``problem.chunk``
-compiled rollouts; on a cluster, :class:`ClusterEvaluator` sends the *same* chunks to the workers, one
-task each, and puts the costs back in the order of the points. Each worker builds the problem once per
-process from a :class:`ProblemSpec` -- the loop, the controller, the tuning config's text and the robot
-file -- so the same scenario, noise and compiled loop give every chunk the same costs, bit for bit, as
-the local run: a tuning run with the same seed ends at the same gains, wherever its batches ran.
+:meth:`~uar_pin.tuning.cost.TuningProblem.evaluate` runs it as one batch of compiled lane rollouts with
+the cost summed inside C; on a cluster, :class:`ClusterEvaluator` sends it to the workers in chunks of
+``problem.chunk`` points, one task each, and puts the costs back in the order of the points. Each worker
+builds the problem once per process from a :class:`ProblemSpec` -- the loop, the controller, the tuning
+config's text and the robot file -- and a point's cost does not depend on the batch it ran in (lanes are
+bitwise the scalar loop, :mod:`uar_pin.sim.lanes`), so the cluster's costs equal the local run's bit for
+bit: a tuning run with the same seed ends at the same gains, wherever its batches ran.
 """
 
 from __future__ import annotations
