@@ -344,21 +344,21 @@ class Cascade:
                 tau_B = ca.mtimes(ca.DM(I_B), ca.mtimes(W, ca.DM(D) * ca.vertcat(*u_att)))
                 thrust = clip(new_cmd[iz], 0.0, f_total_max)            # the position loop's held thrust
                 f_cmd, alloc_sat = alloc.expression(ca.vertcat(thrust, tau_B))
-                made = ca.mtimes(ca.DM(alloc.B), f_cmd)                 # the wrench the rotors will make
-                u_made = ca.mtimes(body_rate_matrix_inverse(psi, theta, phi),
-                                   ca.mtimes(ca.DM(np.linalg.inv(I_B)), made[1:4])) / ca.DM(D)
-                for k, i in enumerate(ATT):
-                    new_app[i] = u_made[k]
-                new_app[iz] = made[0]
+                def channel_inputs(f, into):
+                    """The thrust and the attitude channels' inputs that rotor thrusts ``f`` make, mapped back
+                    through the decoupling, written into the list ``into``."""
+                    wrench = ca.mtimes(ca.DM(alloc.B), f)
+                    u = ca.mtimes(body_rate_matrix_inverse(psi, theta, phi),
+                                  ca.mtimes(ca.DM(np.linalg.inv(I_B)), wrench[1:4])) / ca.DM(D)
+                    for k, i in enumerate(ATT):
+                        into[i] = u[k]
+                    into[iz] = wrench[0]
+
+                channel_inputs(f_cmd, new_app)                          # the wrench the rotors will make
                 if rotor_model_on:     # the observers are told the wrench the lagging rotors make, modelled
                     f_lagged = f_cmd + (rotor_model - f_cmd) * ca.DM(lag_c)      # the average over the period
                     rotor_model = ca.DM(lag_a) * rotor_model + (1.0 - ca.DM(lag_a)) * f_cmd   # at its end
-                    made_lagged = ca.mtimes(ca.DM(alloc.B), f_lagged)
-                    u_lagged = ca.mtimes(body_rate_matrix_inverse(psi, theta, phi),
-                                         ca.mtimes(ca.DM(np.linalg.inv(I_B)), made_lagged[1:4])) / ca.DM(D)
-                    for k, i in enumerate(ATT):
-                        new_in[i] = u_lagged[k]
-                    new_in[iz] = made_lagged[0]
+                    channel_inputs(f_lagged, new_in)
                 # arm
                 arm_tau, arm_sat = [], 0
                 for k, i in enumerate(ARM):

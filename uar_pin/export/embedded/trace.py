@@ -56,9 +56,9 @@ def write_trace(out_dir: str | Path, y0, Y, R, H, DT) -> list[Path]:
     ----------
     out_dir : str or Path
         Output folder (created).
-    y0 : array_like (8,)
-        The measurement the controller is initialised at, q = [x, y, z, psi, theta, phi, eps1, eps2] (m, rad).
-    Y : array_like (n, 8)
+    y0 : array_like (channels,)
+        The measurement the controller is initialised at, the robot's channels in q's order (m, rad).
+    Y : array_like (n, channels)
         The measurement of every tick (m, rad).
     R : array_like (n, nr)
         The step's ``r`` input of every tick: references and, with feed-forward, their rates and accelerations.
@@ -81,10 +81,10 @@ def write_trace(out_dir: str | Path, y0, Y, R, H, DT) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     Y, R = np.asarray(Y, dtype=float), np.asarray(R, dtype=float)
     H, DT = np.asarray(H, dtype=float).ravel(), np.asarray(DT, dtype=float).ravel()
-    n = Y.shape[0]
-    if R.ndim != 2 or Y.shape != (n, 8) or R.shape[0] != n or H.shape != (n,) or DT.shape != (n,):
-        raise ValueError(f"trace shapes Y {Y.shape}, R {R.shape}, H {H.shape}, DT {DT.shape}: expected (n, 8), "
-                         f"(n, nr), (n,), (n,)")
+    n, nc = Y.shape[0], np.ravel(y0).size          # ticks; the robot's channels
+    if R.ndim != 2 or Y.shape != (n, nc) or R.shape[0] != n or H.shape != (n,) or DT.shape != (n,):
+        raise ValueError(f"trace shapes y0 ({nc},), Y {Y.shape}, R {R.shape}, H {H.shape}, DT {DT.shape}: expected "
+                         f"(n, {nc}), (n, nr), (n,), (n,)")
     for name, a in (("y0", y0), ("Y", Y), ("R", R), ("H", H), ("DT", DT)):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"trace {name} has a non-finite entry")
@@ -95,16 +95,17 @@ def write_trace(out_dir: str | Path, y0, Y, R, H, DT) -> list[Path]:
         "#ifndef UAR_TRACE_H\n#define UAR_TRACE_H\n"
         f"#define UAR_TRACE_N {n}\n"
         f"#define UAR_TRACE_NR {R.shape[1]}\n"
-        "extern const double uar_trace_y0[8];\n"
-        "extern const double uar_trace_y[UAR_TRACE_N][8];\n"
+        f"#define UAR_TRACE_NC {nc}\n"
+        "extern const double uar_trace_y0[UAR_TRACE_NC];\n"
+        "extern const double uar_trace_y[UAR_TRACE_N][UAR_TRACE_NC];\n"
         "extern const double uar_trace_r[UAR_TRACE_N][UAR_TRACE_NR];\n"
         "extern const double uar_trace_h[UAR_TRACE_N];\n"
         "extern const double uar_trace_dt[UAR_TRACE_N];\n"
         "#endif\n")
     (out / "uar_trace.c").write_text(
         '#include "uar_trace.h"\n'
-        f"const double uar_trace_y0[8] = {{{', '.join(r(v) for v in np.ravel(y0))}}};\n"
-        f"const double uar_trace_y[UAR_TRACE_N][8] = {{\n{rows(Y)}\n}};\n"
+        f"const double uar_trace_y0[UAR_TRACE_NC] = {{{', '.join(r(v) for v in np.ravel(y0))}}};\n"
+        f"const double uar_trace_y[UAR_TRACE_N][UAR_TRACE_NC] = {{\n{rows(Y)}\n}};\n"
         f"const double uar_trace_r[UAR_TRACE_N][UAR_TRACE_NR] = {{\n{rows(R)}\n}};\n"
         f"const double uar_trace_h[UAR_TRACE_N] = {{{', '.join(r(v) for v in H)}}};\n"
         f"const double uar_trace_dt[UAR_TRACE_N] = {{{', '.join(r(v) for v in DT)}}};\n")
