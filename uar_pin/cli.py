@@ -228,7 +228,8 @@ def _bench(args) -> int:
     from .jobs.bench import run_benchmark
 
     run_benchmark(steps=args.steps, repeats=args.repeats, json_path=args.json, robot=_load_robot(args),
-                  startup=not args.no_startup, batch=args.batch, tune_evaluations=args.tune_evaluations)
+                  startup=not args.no_startup, batch=args.batch, tune_evaluations=args.tune_evaluations,
+                  montecarlo_trials=args.montecarlo_trials)
     return 0
 
 
@@ -441,6 +442,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--batch", type=_POSITIVE_INT, default=1000, help="rollouts of the batched measurements (default 1000)")
     b.add_argument("--tune-evaluations", type=_COUNT, default=8000,
                    help="tuning cost evaluations timed, as `uar tune` does them (default 8000; 0: skip)")
+    b.add_argument("--montecarlo-trials", type=_COUNT, default=16,
+                   help="Monte-Carlo trials per timed batch, the paper's robot flying the mission (default 16; 0: skip)")
     _robot_option(b, "the robot whose plant is timed")
     b.set_defaults(func=_bench)
     an = sub.add_parser("analyze", help="loop margins of every channel (gain, phase, delay margin, Ms, bandwidth), "

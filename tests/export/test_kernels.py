@@ -71,13 +71,14 @@ def test_bench_smoke(tmp_path, capsys):
     path = tmp_path / "bench.json"
     # --no-startup: the whole-process timings fly the mission several times (uar_pin/jobs/startup_bench.py)
     assert main(["bench", "--json", str(path), "--steps", "1000", "--repeats", "1", "--no-startup", "--batch", "16",
-                 "--tune-evaluations", "40"]) == 0
+                 "--tune-evaluations", "40", "--montecarlo-trials", "2"]) == 0
     out = json.loads(path.read_text())
     assert "mission_wall_s" not in out and "startup" not in out
     for key in ("speedup_vs_mujoco_rk4", "speedup_vs_python_pinocchio", "plant_step_us", "forward_dynamics",
                 "batched_env_steps_per_s", "closed_loop_speedup_vs_mujoco_rk4", "tune_evaluations_per_s",
                 "plant_step_operations", "batched_speedup_vs_mujoco_rk4"):
         assert key in out
+    assert out["montecarlo_trials_per_s"] > 0 and out["montecarlo_batch"] == 2
     for label in ("plant", "closed_loop"):
         for kind in ("float64_1_rollout", "float64_16_rollouts", "float32_1_rollout", "float32_16_rollouts",
                      "scalar_16_rollouts"):

@@ -170,6 +170,21 @@ def tuning_throughput(evaluations: int = 8000, loop_name: str = "attitude", robo
     return out
 
 
+def montecarlo_throughput(trials: int = 16, repeats: int = 3, progress=print) -> dict:
+    """Monte-Carlo trials per second (:func:`uar_pin.jobs.montecarlo.run_trials`: the 50 s mission, the paper's
+    robot, ideal conditions, LADRC), one batch of ``trials`` on all cores; the median of ``repeats`` batches
+    after a warm one (compiled, buffers allocated)."""
+    from .montecarlo import load_mc_config, run_trials
+
+    cfg = load_mc_config()
+    cfg["conditions"] = "ideal"
+    run_trials("ladrc", range(trials), cfg)
+    seconds = _median_time(lambda: run_trials("ladrc", range(trials), cfg), repeats)
+    out = {"montecarlo_trials_per_s": trials / seconds, "montecarlo_batch": trials}
+    progress(f"Monte-Carlo: {trials} trials of the mission in {seconds:.2f} s ({trials / seconds:.1f} trials/s)")
+    return out
+
+
 def _median_time(fn, repeats: int) -> float:
     times = []
     for _ in range(repeats):
@@ -249,7 +264,7 @@ def _check_mujoco_model(robot, mj, mujoco, rng, full_mass_matrix, arm: slice) ->
 
 def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_steps: int = 1000,
                   json_path: str | Path | None = None, progress=print, robot=None, startup: bool = True,
-                  tune_evaluations: int = 8000) -> dict:
+                  tune_evaluations: int = 8000, montecarlo_trials: int = 16) -> dict:
     """Run the three comparisons and return (and optionally write) the results.
 
     Parameters
@@ -273,6 +288,8 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
         ``fresh_cache_first_mission_s``, ``uar --help``), some 40 s; always on the paper's mission.
     tune_evaluations : int
         Tuning cost evaluations timed (:func:`tuning_throughput`; 0: skip).
+    montecarlo_trials : int
+        Monte-Carlo trials per timed batch (:func:`montecarlo_throughput`: ``montecarlo_trials_per_s``; 0: skip).
 
     Returns
     -------
@@ -440,6 +457,8 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     if tune_evaluations:
         out.update(tuning_throughput(tune_evaluations, robot=robot, progress=progress))
     out.update(conditions_step_cost(robot, steps, repeats, progress))
+    if montecarlo_trials:
+        out.update(montecarlo_throughput(montecarlo_trials, max(1, repeats // 2), progress))
     if startup:
         from .startup_bench import startup_benchmark
 

@@ -287,36 +287,98 @@ def mission_scenario(path: str | Path | None = None, kind: str | None = None, ro
     return scn
 
 
+_PLACEMENTS: dict = {}      # the payload frame's placement function of the last few robots (built once each)
+
+
 def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
     """World positions (n, 3) of the payload frame for the configurations ``q`` (n, nq) on the Euler root, one
     vectorized call."""
-    f = frame_functions(robot, robot.payload_frame)["placement"]
-    _, p = f.map(q.shape[0])(ca.DM(q.T))
+    key = (robot.urdf_text, repr(robot.spec), robot.root, robot.payload_frame)      # all the kinematics reads
+    if key not in _PLACEMENTS:
+        if len(_PLACEMENTS) >= 4:
+            _PLACEMENTS.pop(next(iter(_PLACEMENTS)))
+        _PLACEMENTS[key] = frame_functions(robot, robot.payload_frame)["placement"]
+    _, p = _PLACEMENTS[key].map(q.shape[0])(ca.DM(q.T))
     return np.asarray(p).T
 
 
 def evaluate_mission(result, scn: Scenario, robot, path: bool = True) -> dict:
     """Success criteria (module docstring) and the mission metrics of one run.
 
-    ``path``: also return the end effector's whole path (``"ee_path"``, m (n + 1, 3), for the figures);
-    without it the end effector is placed at the grasp and release times alone (what the criteria read,
-    the same numbers; a Monte-Carlo trial needs no more).
+    ``result``: a :class:`~uar_pin.sim.closedloop.ClosedLoopResult`, or the
+    :class:`~uar_pin.scenario.summary.RunSummary` a Monte-Carlo trial keeps instead of its trajectory (the same
+    dict: the criteria and failure equal, the integrals to their summation order).
+    ``path``: also return the end effector's whole path (``"ee_path"``, m (n + 1, 3), for the figures; a
+    trajectory's only); without it the end effector is placed at the grasp and release times alone (what the
+    criteria read, the same numbers).
     """
-    m = scn.mission
+    from ..scenario.summary import RunSummary
+
+    if isinstance(result, RunSummary):
+        if path:
+            raise ValueError("path=True: a run summary keeps no end-effector path (expected path=False)")
+        return _evaluate_summary(result, scn, robot)
     t, q, v = result.t, result.q, result.v
-    out = {"criteria": {}, "success": False}
-
-    def at(time_s):
-        k = int(np.searchsorted(t, time_s))
-        return None if k >= len(t) else k
-
-    needed = [k for k in (at(scn.grasp_time), at(scn.release_time)) if k is not None]
+    needed = [k for k in (_row_at(t, scn.grasp_time), _row_at(t, scn.release_time)) if k is not None]
     if path:
         ee_path = end_effector_positions(robot, q)
         ee = {k: ee_path[k] for k in needed}
     else:
         ee = dict(zip(needed, end_effector_positions(robot, q[needed]))) if needed else {}
-    k = at(scn.grasp_time)
+    ref = tracked_reference(result)
+    dt = np.diff(t, prepend=t[0])
+    u_app = result.xc[:, result.loop.cascade.index["u_app"]]
+    out = _mission_verdict(
+        scn, robot, t, ee, result.diverged, q[-1], v[-1], float(np.abs(q[:, Q_INDEX["tilt"]]).max()),
+        assess(result, scn.failure_rule, reference=ref), result.divergence_time,
+        {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(result.loop.channels)},
+        {"thrust_impulse_N_s": float(np.sum(result.thrust.sum(axis=1) * dt)),
+         "joint_torque_sq_integral": float(np.sum((result.arm_torque ** 2).sum(axis=1) * dt)),
+         "body_torque_sq_integral": float(np.sum((u_app[:, Q_INDEX["attitude"]] ** 2).sum(axis=1) * dt))})
+    if path:
+        out["ee_path"] = ee_path
+    return out
+
+
+def _row_at(t: np.ndarray, time_s: float) -> int | None:
+    """The first row of ``t`` at or after ``time_s`` (s), or None past the run's end."""
+    k = int(np.searchsorted(t, time_s))
+    return None if k >= len(t) else k
+
+
+def _evaluate_summary(s, scn: Scenario, robot) -> dict:
+    """:func:`evaluate_mission` from a run summary (:mod:`uar_pin.scenario.summary`)."""
+    t = s.t
+    ee = {}
+    for which, time_s in (("grasp", scn.grasp_time), ("release", scn.release_time)):
+        k = _row_at(t, time_s)
+        if k is not None:
+            if int(s.acc[f"{which}_k"][0]) != k:
+                raise ValueError(f"the run summary kept the {which} state at step {int(s.acc[f'{which}_k'][0])}, "
+                                 f"the mission places it at step {k}: expected the scenario it was flown with")
+            ee[k] = s.euler(s.state_at(which))[0]
+    needed = sorted(ee)
+    if needed:
+        ee = dict(zip(needed, end_effector_positions(robot, np.array([ee[k] for k in needed]))))
+    q_last, v_last = s.last
+    a = s.acc
+    return _mission_verdict(
+        scn, robot, t, ee, s.diverged, q_last, v_last, float(a["tilt"][0]), s.assess(scn.failure_rule),
+        s.divergence_time, s.tracking(),
+        {"thrust_impulse_N_s": float(a["thrust_impulse"][0]),
+         "joint_torque_sq_integral": float(a["joint_torque_sq"][0]),
+         "body_torque_sq_integral": float(a["body_torque_sq"][0])})
+
+
+def _mission_verdict(scn: Scenario, robot, t: np.ndarray, ee: dict, diverged: bool, q_last: np.ndarray,
+                     v_last: np.ndarray, tilt: float, failure, divergence_time, tracking: dict, effort: dict) -> dict:
+    """The criteria (module docstring) and metrics from what they read: the run's times ``t`` (s), the end
+    effector ``ee`` at the grasp's and release's rows (m), the last state's Euler ``q``, ``v``, the largest
+    ``|pitch|``, ``|roll|`` (rad), the first failure (:func:`uar_pin.scenario.health.assess`), the tracking
+    metrics per channel and the control-effort integrals."""
+    m = scn.mission
+    out = {"criteria": {}, "success": False}
+    k = _row_at(t, scn.grasp_time)
     bottle = np.asarray(m["bottle"], dtype=float)
     offset = None
     if not scn.conditions.ideal:            # the bottle is where the conditions put it, not where it was planned
@@ -327,33 +389,23 @@ def evaluate_mission(result, scn: Scenario, robot, path: bool = True) -> dict:
                                 "distance_m": grasp_error, "tolerance_m": m["grasp_tolerance"]}
     if offset is not None:
         out["criteria"]["grasp"]["bottle_offset_m"] = [float(x) for x in offset]
-    k = at(scn.release_time)
+    k = _row_at(t, scn.release_time)
     drop_error = None if k is None else float(np.linalg.norm(ee[k][0:2] - np.asarray(m["drop_center"])))
     out["criteria"]["release"] = {"ok": drop_error is not None and drop_error <= m["drop_radius"],
                                   "distance_m": drop_error, "radius_m": m["drop_radius"]}
-    end_ok = not result.diverged and abs(t[-1] - (scn.n_steps * scn.dt)) < 1.5 * scn.dt
-    height_error = float(abs(q[-1, 2] - m["ground_height"]))
-    speed = float(np.linalg.norm(v[-1, Q_INDEX["position"]]))
+    end_ok = not diverged and abs(t[-1] - (scn.n_steps * scn.dt)) < 1.5 * scn.dt
+    height_error = float(abs(q_last[2] - m["ground_height"]))
+    speed = float(np.linalg.norm(v_last[Q_INDEX["position"]]))
     out["criteria"]["landed"] = {"ok": end_ok and height_error <= m["landing_tolerance"] and
                                  speed <= m["landing_speed"], "height_error_m": height_error, "speed_m_s": speed}
-    tilt = float(np.degrees(np.abs(q[:, Q_INDEX["tilt"]]).max()))
+    tilt = float(np.degrees(tilt))
     out["criteria"]["attitude"] = {"ok": tilt < m["max_tilt_deg"], "max_tilt_deg": tilt,
                                    "limit_deg": m["max_tilt_deg"]}
-    ref = tracked_reference(result)
-    failure = assess(result, scn.failure_rule, reference=ref)
-    out["criteria"]["in_control"] = {"ok": failure is None, "failure": failure,
-                                     "diverged_at": result.divergence_time}
+    out["criteria"]["in_control"] = {"ok": failure is None, "failure": failure, "diverged_at": divergence_time}
     out["failed"] = [c for c in CRITERIA if not out["criteria"][c]["ok"]]
     out["success"] = not out["failed"]
-    out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(result.loop.channels)}
-    dt = np.diff(t, prepend=t[0])
-    u_app = result.xc[:, result.loop.cascade.index["u_app"]]
-    out["control_effort"] = {
-        "thrust_impulse_N_s": float(np.sum(result.thrust.sum(axis=1) * dt)),
-        "joint_torque_sq_integral": float(np.sum((result.arm_torque ** 2).sum(axis=1) * dt)),
-        "body_torque_sq_integral": float(np.sum((u_app[:, Q_INDEX["attitude"]] ** 2).sum(axis=1) * dt))}
-    if path:
-        out["ee_path"] = ee_path
+    out["tracking"] = tracking
+    out["control_effort"] = effort
     return out
 
 

@@ -48,7 +48,7 @@ from ..scenario.spec import Gust, check_gains, robot_file_of, with_conditions
 from ..core.files import write_atomic
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "replay_one_trial", "run_campaign",
-           "wilson"]
+           "wilson", "same_trial", "SAME_TRIAL_RTOL"]
 
 MC_CONFIG = '''\
 # uar-pin Monte-Carlo campaign over the mission (uar montecarlo --config THIS.toml). SI units.
@@ -143,36 +143,60 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     Self-contained (builds its robot -- ``cfg["robot"]``, a robot file, or the mission's -- and compiled loop),
     so that it also runs on a Dask worker. ``cfg["workers"]``: threads for this batch (``None``: all cores),
     passed to the call -- the compiled loop, shared by the process, is not changed.
+
+    No trajectory is kept: the metrics and criteria accumulate inside the compiled rollout
+    (:mod:`uar_pin.scenario.summary`), and the inputs, initial states and summaries live in buffers kept from
+    batch to batch.
     """
     from ..scenario.run import closed_loop
+    from ..scenario.summary import summary_loop
 
     robot = _campaign_robot(cfg)
     base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
                            cfg.get("conditions") or None)
     gains = check_gains(base, robot)
     loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)   # shared by the process: the worker count goes with the call
-    scns, draws, X0, Ws = [], [], [], []
-    for i in indices:
-        scn, d, x0, W = _trial_start(base, cfg, i, loop, gains)
+    summ = summary_loop(loop)
+    indices = [int(i) for i in indices]
+    b, n = len(indices), base.n_steps
+    W = summ.acc.input_buffer(b, n)
+    X0 = np.empty((b, loop.nx))
+    scns, draws = [], []
+    for j, i in enumerate(indices):
+        scn, d, X0[j] = _trial_start(base, cfg, i, loop, gains, inputs=j == 0, out=W[j])[:3]   # the first's inputs
+                                                                    # here: the shared template made once
         scns.append(scn)
         draws.append(d)
-        Ws.append(W)
-        X0.append(x0)
-    P = np.tile(loop.parameters(gains), (len(scns), 1))
-    results = loop.run_batch(np.array(X0), np.array(Ws), P, workers=cfg.get("workers") or None)
-    return [_trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))   # no ee path
+    workers = cfg.get("workers") or loop.engine.workers
+    if b > 1:             # the other trials' inputs on the rollout's threads (NumPy's draws and copies let go of the GIL)
+        list(summ.acc.engine.pool(workers).map(lambda j: build_inputs(scns[j], loop, out=W[j]), range(1, b)))
+    P = np.broadcast_to(loop.parameters(gains), (b, loop.cascade.n_param))
+    t = 0.0 + np.arange(n + 1) * base.dt                      # the times of a run's states (make_result's)
+
+    def step_at(time_s):                                      # the state the mission's criteria read, if flown
+        k = int(np.searchsorted(t, time_s))
+        return k if k <= n else -1
+
+    results = summ.run(X0, W, P, [step_at(scn.grasp_time) for scn in scns],
+                       [step_at(scn.release_time) for scn in scns], [scn.failure_rule for scn in scns],
+                       workers=cfg.get("workers") or None)
+    return [_trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))
             for i, scn, d, res in zip(indices, scns, draws, results)]
 
 
-def _trial_start(base, cfg: dict, index: int, loop, gains):
-    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them)."""
+def _trial_start(base, cfg: dict, index: int, loop, gains, inputs: bool = True, out=None):
+    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them;
+    written into ``out`` (n, nw) when given; ``inputs=False``: without them -- three values returned)."""
     scn, d = trial_scenario(base, cfg, index)
     if not scn.conditions.ideal:              # what the conditions drew for this trial, for the record
         drawn = conditions_constants(scn.conditions, scn.seed, loop.plant.robot.rotors.count)
         d["conditions"] = {"rotor_thrust_coefficient": drawn["thrust_coefficient"].tolist(),
                            "bottle_offset_m": drawn["bottle_offset"].tolist()}
-    _, W = build_inputs(scn, loop)
-    return scn, d, loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale), W
+    x0 = loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale)
+    if not inputs:
+        return scn, d, x0
+    _, W = build_inputs(scn, loop, out=out)
+    return scn, d, x0, W
 
 
 def _trial_row(kind: str, index: int, scn, draws: dict, res, ev: dict) -> dict:
@@ -205,6 +229,26 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     info = write_run_replay(path, res, robot, scn, ev["ee_path"],
                             title=f"Monte-Carlo trial {index} ({kind}): {'success' if ev['success'] else 'FAILED'}")
     return _trial_row(kind, index, scn, d, res, ev), info
+
+
+SAME_TRIAL_RTOL = 1e-9    # the integrals of a trial summed in C (a running sum) against NumPy's (pairwise)
+
+
+def same_trial(a: dict, b: dict, rtol: float = SAME_TRIAL_RTOL) -> bool:
+    """Whether two rows of ``trials.jsonl`` record the same flight: every verdict, draw, failed criterion and
+    maximum equal, the numbers that are sums (RMSE) within ``rtol`` (relative) -- the row of a trial's summary
+    (:mod:`uar_pin.scenario.summary`) against the row of its whole trajectory differ by their summation
+    order only."""
+    if set(a) != set(b):
+        return False
+    for key in a:
+        if key == "rmse":
+            if set(a[key]) != set(b[key]) or not all(
+                    math.isclose(a[key][c], b[key][c], rel_tol=rtol, abs_tol=0.0) for c in a[key]):
+                return False
+        elif json.dumps(a[key], sort_keys=True, default=float) != json.dumps(b[key], sort_keys=True, default=float):
+            return False
+    return True
 
 
 def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -424,7 +468,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         for kind in kinds:
             row, info = replay_one_trial(kind, replay_trial, cfg, out / f"replay_trial{replay_trial}_{kind}.html")
             recorded = next(r for r in rows if r["controller"] == kind and r["trial"] == replay_trial)
-            replays[kind] = (info.path.name, row["success"] == recorded["success"] and row["rmse"] == recorded["rmse"])
+            replays[kind] = (info.path.name, same_trial(row, recorded))
     _report(out, summary, kinds, replay_trial, replays)
     return summary
 

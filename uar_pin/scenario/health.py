@@ -73,7 +73,9 @@ from ..core.errors import UarError
 from ..control.schedule import LoopSchedule
 
 __all__ = ["FailureRule", "FAILURE_CONFIG", "FAILURE_KEYS", "DEFAULT_FAILURE_RULE", "REASONS", "parse_failure_rule",
-           "assess", "tracking_bounds", "update_rows", "limited_inputs", "saturation_windows", "saturation_causes"]
+           "assess", "tracking_bounds", "update_rows", "limited_inputs", "saturation_windows", "saturation_causes",
+           "CUT_RELATIVE", "CUT_ABSOLUTE", "cut_channels", "tracking_failure", "saturation_failure", "first_failure",
+           "divergence"]
 
 REASONS = ("diverged", "tracking", "saturation")   # in the order used when two happen at one time
 
@@ -182,6 +184,17 @@ def update_rows(result) -> np.ndarray:
     return np.flatnonzero(LoopSchedule.of(cascade.options).case_index_numpy(counter) < 2)
 
 
+# an input counts as cut when |u_cmd - u_app| > CUT_RELATIVE max(|u_cmd|, |u_app|) + CUT_ABSOLUTE
+CUT_RELATIVE, CUT_ABSOLUTE = 1e-6, 1e-9
+
+
+def cut_channels(loop) -> list[str]:
+    """The channels whose input a limit can cut (:func:`limited_inputs`' keys without tilt): all but the position
+    loop's horizontal ones (x, y have no actuator of their own), in the loop's channel order."""
+    horizontal = [c for c in loop.cascade.robot.loops["position"] if c != "z"]
+    return [c for c in loop.channels if c not in horizontal]
+
+
 def limited_inputs(result, rows: np.ndarray, tilt: bool = False) -> dict[str, np.ndarray]:
     """Which channel's input a limit cut, at the rows just after attitude updates (bool (len(rows),) per channel).
 
@@ -197,7 +210,7 @@ def limited_inputs(result, rows: np.ndarray, tilt: bool = False) -> dict[str, np
     horizontal = [c for c in cascade.robot.loops["position"] if c != "z"]
     xc = result.xc[rows]
     cmd, app = xc[:, cascade.index["u_cmd"]], xc[:, cascade.index["u_app"]]
-    cut = np.abs(cmd - app) > 1e-6 * np.maximum(np.abs(cmd), np.abs(app)) + 1e-9
+    cut = np.abs(cmd - app) > CUT_RELATIVE * np.maximum(np.abs(cmd), np.abs(app)) + CUT_ABSOLUTE
     out = {c: cut[:, i] for i, c in enumerate(channels) if c not in horizontal}
     if tilt:
         at_limit = np.abs(xc[:, cascade.index["ref_att"]]) >= cascade.options.max_tilt - 1e-12
@@ -225,13 +238,24 @@ def saturation_windows(result, window: float) -> tuple[np.ndarray, np.ndarray, i
         The row of ``result.t`` just after the last update of each window.
     n_w : int
     """
-    n_w = max(1, int(round(window / result.loop.cascade.options.h_attitude)))
+    n_w = _window_updates(window, result.loop.cascade.options.h_attitude)
     k = update_rows(result)
     if len(k) < n_w:
         return np.zeros(0), np.zeros(0, dtype=int), n_w
-    flags = np.logical_or.reduce(list(limited_inputs(result, k + 1).values()))
+    fraction, rows = _sliding(k, np.logical_or.reduce(list(limited_inputs(result, k + 1).values())), n_w)
+    return fraction, rows, n_w
+
+
+def _window_updates(window: float, h_attitude: float) -> int:
+    """Attitude updates in a window of ``window`` s (at least one)."""
+    return max(1, int(round(window / h_attitude)))
+
+
+def _sliding(k: np.ndarray, flags: np.ndarray, n_w: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fraction of flagged updates over every whole window of ``n_w`` updates, and the row just after each
+    window's last update (``k``: the update rows, ``len(k) >= n_w``)."""
     csum = np.concatenate([[0.0], np.cumsum(flags)])
-    return (csum[n_w:] - csum[:-n_w]) / n_w, k[n_w - 1:] + 1, n_w
+    return (csum[n_w:] - csum[:-n_w]) / n_w, k[n_w - 1:] + 1
 
 
 def _held(result) -> np.ndarray:
@@ -252,20 +276,33 @@ def _held(result) -> np.ndarray:
 def _first_tracking(result, rule: FailureRule, reference: np.ndarray):
     """Earliest tracking failure: (row, channel, detail) or None."""
     channels = result.loop.channels
-    loops = result.loop.cascade.robot.loops
-    floors = rule.floors(loops)
+    floors = rule.floors(result.loop.cascade.robot.loops)
     err = np.abs(reference - result.q)
     bound = tracking_bounds(reference, np.array([floors[c] for c in channels]), rule.tracking_factor)
     over = (err > bound) & _held(result)
     if not over.any():
         return None
-    first = np.where(over.any(axis=0), np.argmax(over, axis=0), len(result.t))
-    i = int(np.argmin(first))
+    first = np.where(over.any(axis=0), np.argmax(over, axis=0), -1)
+    cols = np.arange(len(channels))
+    return tracking_failure(result.loop, rule, first, err[first, cols], bound[first, cols])
+
+
+def tracking_failure(loop, rule: FailureRule, first: np.ndarray, err_at: np.ndarray, bound_at: np.ndarray):
+    """The earliest tracking failure -- (row, channel, detail) or None -- from each channel's first failing row
+    ``first`` (-1: none) and its ``|error|`` and bound there (m or rad): the earliest row wins, at one row the
+    channel first in the loop's order."""
+    first = np.asarray(first)
+    if not np.any(first >= 0):
+        return None
+    channels = loop.channels
+    loops = loop.cascade.robot.loops
+    floors = rule.floors(loops)
+    i = int(np.argmin(np.where(first >= 0, first, np.iinfo(np.int64).max)))
     k = int(first[i])
     c = channels[i]
     unit = "m" if c in loops["position"] else "rad"
-    span = (bound[k, i] - floors[c]) / rule.tracking_factor if rule.tracking_factor else 0.0
-    return k, c, (f"|error| = {err[k, i]:.3g} {unit} > bound {bound[k, i]:.3g} {unit} (floor {floors[c]:g} {unit} + "
+    span = (bound_at[i] - floors[c]) / rule.tracking_factor if rule.tracking_factor else 0.0
+    return k, c, (f"|error| = {err_at[i]:.3g} {unit} > bound {bound_at[i]:.3g} {unit} (floor {floors[c]:g} {unit} + "
                   f"{rule.tracking_factor:g} x reference range {span:.3g} {unit})")
 
 
@@ -298,18 +335,30 @@ def saturation_causes(limited: dict[str, np.ndarray]) -> dict[str, int]:
 
 def _first_saturation(result, rule: FailureRule):
     """Earliest saturation failure: (row, channel, detail) or None."""
-    fraction, rows, n_w = saturation_windows(result, rule.saturation_window)
+    k = update_rows(result)
+    return saturation_failure(k, limited_inputs(result, k + 1), result.loop.cascade.options.h_attitude, result.t,
+                              rule)
+
+
+def saturation_failure(k: np.ndarray, limited: dict[str, np.ndarray], h_attitude: float, t: np.ndarray,
+                       rule: FailureRule):
+    """The earliest saturation failure -- (row, channel, detail) or None -- from the attitude updates' rows ``k``
+    (:func:`update_rows`), the inputs cut just after each (:func:`limited_inputs` at ``k + 1``), the attitude
+    period ``h_attitude`` (s) and the run's times ``t`` (s)."""
+    n_w = _window_updates(rule.saturation_window, h_attitude)
+    if len(k) < n_w:
+        return None
+    fraction, rows = _sliding(k, np.logical_or.reduce(list(limited.values())), n_w)
     bad = np.flatnonzero(fraction > rule.saturation_limit)
     if not bad.size:
         return None
     j = int(bad[0])
     end = int(rows[j])
-    window = update_rows(result)[j:j + n_w] + 1                # rows just after each update of the window
-    limited = limited_inputs(result, window)
-    causes = saturation_causes(limited)
+    window = k[j:j + n_w] + 1                                  # rows just after each update of the window
+    cut_in = {c: v[j:j + n_w] for c, v in limited.items()}
+    causes = saturation_causes(cut_in)
     channel = max(causes, key=causes.get)
-    t = result.t
-    cut = ", ".join(f"{c} {100 * np.mean(v):.0f} %" for c, v in sorted(limited.items(), key=lambda kv: -kv[1].sum())
+    cut = ", ".join(f"{c} {100 * np.mean(v):.0f} %" for c, v in sorted(cut_in.items(), key=lambda kv: -kv[1].sum())
                     if v.any())
     return end, channel, (f"{100 * fraction[j]:.1f} % of the {n_w} attitude updates in {t[window[0] - 1]:.3f}-"
                           f"{t[end]:.3f} s hit an actuator limit (> {100 * rule.saturation_limit:g} %); inputs cut: "
@@ -337,27 +386,34 @@ def assess(result, rule: FailureRule | None = None, reference: np.ndarray | None
 
     rule = rule or DEFAULT_FAILURE_RULE
     ref = tracked_reference(result) if reference is None else reference
+    diverged = divergence(result.loop, result.divergence_state, len(result.t)) if result.diverged else None
+    return first_failure(result.divergence_time, diverged, _first_tracking(result, rule, ref),
+                         _first_saturation(result, rule), result.t)
+
+
+def first_failure(divergence_time, diverged, tracking, saturation, t: np.ndarray) -> dict | None:
+    """:func:`assess`'s answer from its three findings: ``diverged`` ((channel, detail) or None, at
+    ``divergence_time`` s), ``tracking`` and ``saturation`` ((row, channel, detail) or None; ``t`` the rows' times)."""
     events = []
-    if result.diverged:
-        channel, detail = _divergence(result)
-        events.append((result.divergence_time, 0, channel, "diverged", detail))
-    for order, found in ((1, _first_tracking(result, rule, ref)), (2, _first_saturation(result, rule))):
+    if diverged is not None:
+        events.append((divergence_time, 0, diverged[0], "diverged", diverged[1]))
+    for order, found in ((1, tracking), (2, saturation)):
         if found is not None:
             k, channel, detail = found
-            events.append((float(result.t[k]), order, channel, REASONS[order], detail))
+            events.append((float(t[k]), order, channel, REASONS[order], detail))
     if not events:
         return None
     time, _, channel, reason, detail = min(events, key=lambda e: (e[0], e[1]))
     return {"time": float(time), "channel": channel, "reason": reason, "detail": detail}
 
 
-def _divergence(result) -> tuple[str, str]:
+def divergence(loop, s: np.ndarray, kept: int) -> tuple[str, str]:
     """The channel whose coordinate or rate was farthest outside the plant's bounds
-    (:class:`~uar_pin.sim.plant.PlantOptions`) at divergence, a non-finite one first; and a one-line detail."""
-    channels = result.loop.channels
-    o = result.loop.plant.options
-    s = result.divergence_state
-    L = result.loop.plant.layout
+    (:class:`~uar_pin.sim.plant.PlantOptions`) in the first bad state ``s`` of a run of ``loop`` that kept
+    ``kept`` states before it, a non-finite one first; and a one-line detail."""
+    channels = loop.channels
+    o = loop.plant.options
+    L = loop.plant.layout
     q, v = s[L.state["q"]], s[L.state["v"]]
     pos, th = L.q["position"], L.q["theta"]
     # the bounds of uar_pin.sim.plant.Plant.build's in_bounds guard (1e3 on the free angles and the joints)
@@ -370,7 +426,7 @@ def _divergence(result) -> tuple[str, str]:
         ratio = np.fmax(np.abs(q) / q_bound, np.abs(v) / v_bound)
     ratio = np.where(np.isfinite(q) & np.isfinite(v), ratio, np.inf)
     i = int(np.argmax(ratio))
-    unit = "m" if channels[i] in result.loop.cascade.robot.loops["position"] else "rad"
+    unit = "m" if channels[i] in loop.cascade.robot.loops["position"] else "rad"
     return channels[i], (f"the state left the plant's bounds: {channels[i]} = {q[i]:.4g} {unit} "
                          f"(bound {q_bound[i]:.4g}), its rate {v[i]:.4g} {unit}/s (bound {v_bound[i]:.4g}); "
-                         f"kept {len(result.t) - 1} steps")
+                         f"kept {kept - 1} steps")

@@ -13,6 +13,7 @@ noise), the rotors' thrust scales, and the wind's velocity (mean wind and Dryden
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -29,8 +30,7 @@ def _grid_references(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
     Keyed by everything :func:`reference_signals` reads; the arrays are read-only (shared).
     """
-    key = (tuple(scn.q0()), scn.position_hold, scn.waypoints, scn.joints, tuple(sorted(scn.steps, key=repr)),
-           tuple(scn.channels), float(t[0]) if len(t) else 0.0, len(t), float(t[1] - t[0]) if len(t) > 1 else 0.0)
+    key = _reference_key(scn, t)
     if key not in _GRID_REFERENCES:
         if len(_GRID_REFERENCES) >= 4:
             _GRID_REFERENCES.pop(next(iter(_GRID_REFERENCES)))
@@ -39,6 +39,12 @@ def _grid_references(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
             a.setflags(write=False)
         _GRID_REFERENCES[key] = signals
     return _GRID_REFERENCES[key]
+
+
+def _reference_key(scn: Scenario, t: np.ndarray) -> tuple:
+    """Everything :func:`reference_signals` reads of a scenario on the grid ``t``."""
+    return (tuple(scn.q0()), scn.position_hold, scn.waypoints, scn.joints, tuple(sorted(scn.steps, key=repr)),
+            tuple(scn.channels), float(t[0]) if len(t) else 0.0, len(t), float(t[1] - t[0]) if len(t) > 1 else 0.0)
 
 
 def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -81,39 +87,106 @@ def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndar
     return ref, rate, accel
 
 
-def build_inputs(scn: Scenario, loop) -> tuple[np.ndarray, np.ndarray]:
-    """Time grid (n,) and closed-loop inputs (n, nw) of a scenario on ``loop`` (:mod:`uar_pin.sim.closedloop`)."""
+def build_inputs(scn: Scenario, loop, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Time grid (n,) and closed-loop inputs (n, nw) of a scenario on ``loop`` (:mod:`uar_pin.sim.closedloop`).
+
+    ``out``: a C-contiguous (n, nw) float64 array to write the inputs into (a Monte-Carlo batch's kept buffer;
+    nothing of the size of the inputs is allocated then) -- the same numbers, bitwise. What the trials of a
+    campaign share (references, disturbances, constants: :func:`_input_template`) is copied from one template;
+    the trial's own block (wind and gusts, payload, scales, noise: next to each other in every row) is made in a
+    kept scratch array and copied in one pass; the noise is drawn as ``standard_normal`` and scaled as
+    ``normal`` scales it.
+    """
     from ..sim.rollout import payload_schedule
 
     if tuple(loop.channels) != tuple(scn.channels):
         raise ValueError(f"{scn.source}: its channels {list(scn.channels)} are not the loop's {list(loop.channels)}")
-    channels, noise = loop.channels, loop.noise_index
-
+    channels, noise, wi = loop.channels, loop.noise_index, loop.w_index
     n = scn.n_steps
     t = np.arange(n) * scn.dt
-    ref, ref_rate, ref_accel = _grid_references(scn, t)
-    wind = np.tile(np.asarray(scn.wind, dtype=float), (n, 1))
-    for gust in scn.gusts:
-        wind[(t >= gust.time) & (t < gust.time + gust.duration)] += gust.force
-    tau_D = np.zeros((n, len(channels)))
-    for d in scn.disturbances:
-        tau_D[(t >= d.time) & (t < d.time + d.duration), channels.index(d.channel)] += d.value
+    W = np.empty((n, loop.nw)) if out is None else out
+    if W.shape != (n, loop.nw) or W.dtype != np.float64 or not W.flags.c_contiguous:
+        raise ValueError(f"out {W.shape} {W.dtype}: expected a C-contiguous ({n}, {loop.nw}) float64 array")
+    # the trial's own block, contiguous in every row: wind, payload, scales, input and measurement noise
+    lo, hi = wi["wind"].start, wi["measurement_noise"].stop
+    if any(not lo <= wi[k].start < hi for k in _OWN):
+        raise ValueError(f"the loop's inputs {list(wi)}: expected {_OWN} next to each other")
+    own = _scratch("own", n, hi - lo)
+    at = {k: slice(wi[k].start - lo, wi[k].stop - lo) for k in _OWN}
+    wind = own[:, at["wind"]]
+    wind[:] = np.asarray(scn.wind, dtype=float)
+    for gust in scn.gusts:                  # the rows with gust.time <= t < its end (t is increasing)
+        wind[np.searchsorted(t, gust.time):np.searchsorted(t, gust.time + gust.duration)] += gust.force
+    own[:, at["payload_mass"].start] = payload_schedule(t, scn.payload_mass, scn.grasp_time, scn.release_time)
+    own[:, at["mass_scale"].start] = scn.mass_scale
+    own[:, at["inertia_scale"].start] = scn.inertia_scale
     rng = np.random.default_rng(scn.seed)
-    noise_in = np.zeros((n, loop.w_index["input_noise"].stop - loop.w_index["input_noise"].start))
-    wrench, arm = noise["wrench"], noise["arm_torque"]
-    noise_in[:, wrench] = rng.normal(0.0, math.sqrt(scn.input_variance), (n, wrench.stop - wrench.start))
-    noise_in[:, arm] = rng.normal(0.0, math.sqrt(scn.arm_input_variance), (n, arm.stop - arm.start))
-    noise_meas = rng.normal(0.0, scn.measurement_std, (n, len(channels)))
-    extra = {}
+    cols = at["input_noise"].start
+    for block, std in ((noise["wrench"], math.sqrt(scn.input_variance)), (noise["arm_torque"],
+                                                                          math.sqrt(scn.arm_input_variance))):
+        own[:, cols + block.start:cols + block.stop] = _normal(rng, n, block.stop - block.start, std)
+    z = _normal(rng, n, len(channels), scn.measurement_std)
+    np.copyto(W, _input_template(scn, loop, t))
     if not scn.conditions.ideal:                  # its own random streams: the noise above is unchanged
         from .conditions import realise
 
         series = realise(scn.conditions, scn.seed, n, scn.dt, len(channels), loop.plant.layout.n_rotors)
-        noise_meas = noise_meas + series["measurement_noise"]
-        extra = {k: series[k] for k in ("thrust_scale", "wind_velocity") if k in loop.w_index}
-    W = loop.inputs(n, **extra, reference=ref, reference_rate=ref_rate, reference_accel=ref_accel, tau_D=tau_D,
-                    wind=wind,
-                    payload_mass=payload_schedule(t, scn.payload_mass, scn.grasp_time, scn.release_time),
-                    mass_scale=scn.mass_scale, inertia_scale=scn.inertia_scale, input_noise=noise_in,
-                    measurement_noise=noise_meas, horizontal=1.0 if scn.position_hold == "xyz" else 0.0)
+        z += series["measurement_noise"]
+        for k in ("thrust_scale", "wind_velocity"):
+            if k in wi:
+                W[:, wi[k]] = series[k]
+    own[:, at["measurement_noise"]] = z
+    W[:, lo:hi] = own
     return t, W
+
+
+_OWN = ("wind", "payload_mass", "mass_scale", "inertia_scale", "input_noise", "measurement_noise")
+
+
+_SCRATCH = threading.local()        # each thread's noise array, kept from call to call
+
+
+def _scratch(name: str, n: int, width: int) -> np.ndarray:
+    """This thread's kept (n, width) scratch array ``name`` (valid until its next use)."""
+    buf = getattr(_SCRATCH, name, None)
+    if buf is None or buf.size < n * width:
+        buf = np.empty(max(n * width, 8 * n))
+        setattr(_SCRATCH, name, buf)
+    return buf[:n * width].reshape(n, width)
+
+
+def _normal(rng, n: int, width: int, std: float) -> np.ndarray:
+    """``rng.normal(0.0, std, (n, width))``, bitwise (``0 + std z`` per draw, in the same order), drawn into this
+    thread's kept scratch array (valid until the next call)."""
+    z = _scratch("noise", n, width)
+    rng.standard_normal(out=z)
+    np.multiply(z, std, out=z)
+    np.add(z, 0.0, out=z)             # as normal's 0 + std z: a -0.0 becomes 0.0
+    return z
+
+
+_TEMPLATES: dict = {}       # the last few scenarios' shared inputs (the trials of a campaign share one)
+
+
+def _input_template(scn: Scenario, loop, t: np.ndarray) -> np.ndarray:
+    """The inputs a campaign's trials share, (n, nw), read-only: references with their rates and accelerations,
+    the disturbances ``tau_D``, ``horizontal``, every other input at its default (:data:`W_DEFAULTS`) or 0 --
+    :meth:`ClosedLoop.inputs` of those signals. Keyed by all it reads (the scenario's references,
+    disturbances and hold, the loop's input layout)."""
+    from ..sim.closedloop import W_DEFAULTS
+
+    key = (_reference_key(scn, t), scn.disturbances, scn.position_hold,
+           tuple((k, s.start, s.stop) for k, s in loop.w_index.items()))
+    if key not in _TEMPLATES:
+        if len(_TEMPLATES) >= 2:
+            _TEMPLATES.pop(next(iter(_TEMPLATES)))
+        channels = loop.channels
+        ref, ref_rate, ref_accel = _grid_references(scn, t)
+        tau_D = np.zeros((len(t), len(channels)))
+        for d in scn.disturbances:
+            tau_D[(t >= d.time) & (t < d.time + d.duration), channels.index(d.channel)] += d.value
+        W = loop.inputs(len(t), reference=ref, reference_rate=ref_rate, reference_accel=ref_accel, tau_D=tau_D,
+                        horizontal=1.0 if scn.position_hold == "xyz" else 0.0)
+        W.setflags(write=False)
+        _TEMPLATES[key] = W
+    return _TEMPLATES[key]

@@ -64,6 +64,8 @@ DTYPES = {np.dtype(np.float64): ("double", "long long", ""), np.dtype(np.float32
 _UNARY = ("sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "exp",
           "log", "log10", "log1p", "expm1", "sqrt", "cbrt", "floor", "ceil", "fabs", "erf", "erfc", "round", "trunc")
 _BINARY = ("fmod", "atan2", "pow", "fmin", "fmax", "copysign", "hypot", "remainder")
+# CasADi's own helpers that are a C library function in C99 (its generated code: ``return fmax(x, y);``)
+_CASADI_MATH = {"casadi_fmax": "fmax", "casadi_fmin": "fmin"}
 
 
 class LaneError(UarError):
@@ -198,6 +200,7 @@ def _translate(f: ca.Function, c_name: str, suffix: str, math: set) -> str:
                 math.add((g[1], 1))
             stmt = f"{g[0]}=v_{g[1]}({_vec(g[2], op)});"
         elif kind == "call2":
+            g = (*g[:1], _CASADI_MATH.get(g[1], g[1]), *g[2:])
             if g[1] not in _BINARY:
                 raise LaneError(f"{f.name()}: generated call {line!r}: expected one of {_BINARY}")
             math.add((g[1], 2))
@@ -321,27 +324,32 @@ class LaneRollout:
         dptr = ctypes.POINTER(ctypes.c_double)
         ll = ctypes.c_longlong
         self._fn.argtypes = [dptr, dptr, ll, dptr, ll, ll, ll, ll, ctypes.c_int, ctypes.c_void_p,
-                             ctypes.POINTER(ll)]
+                             ctypes.POINTER(ll), ll, ctypes.c_void_p]
         self._fn.restype = None
         self._pools: dict = {}
         self._pools_lock = threading.Lock()
 
     def run_range(self, X0: np.ndarray, W: np.ndarray, w_stride: int, P: np.ndarray, p_stride: int, n: int,
-                  i0: int, i1: int, keep_all: bool, states: np.ndarray, bad: np.ndarray) -> None:
+                  i0: int, i1: int, keep_all: bool, states: np.ndarray, bad: np.ndarray,
+                  trace: tuple[int, np.ndarray] | None = None) -> None:
         """Rollouts ``i0 .. i1 - 1`` of a batch into ``states`` and ``bad`` (the driver's contract, lanes.c.in).
 
         ``X0`` (b, nx), ``W`` and ``P`` float64 C-contiguous (rollout i's inputs at ``W.flat[i * w_stride]``, its
         parameters at ``P.flat[i * p_stride]``); ``states`` of :attr:`dtype`, (b, n + 1, nx) or (b, nx);
-        ``bad`` (b,) int64.
+        ``bad`` (b,) int64; ``trace``: ``(col, T)``, T of :attr:`dtype` C-contiguous (b, n), filled with entry
+        ``col`` of state ``k + 1`` at every step ``k`` a rollout takes (the rest of its row is left as it was).
         """
         dptr = ctypes.POINTER(ctypes.c_double)
+        col, T = trace if trace is not None else (0, None)
         self._fn(X0.ctypes.data_as(dptr), W.ctypes.data_as(dptr), w_stride, P.ctypes.data_as(dptr), p_stride, n,
-                 i0, i1, int(keep_all), states.ctypes.data, bad.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)))
+                 i0, i1, int(keep_all), states.ctypes.data, bad.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+                 int(col), None if T is None else T.ctypes.data)
 
     def run(self, X0: np.ndarray, W: np.ndarray, w_stride: int, P: np.ndarray, p_stride: int, n: int,
-            keep_all: bool, states: np.ndarray, bad: np.ndarray, workers: int) -> None:
-        """All rollouts of a batch (``b = len(X0)``) on ``workers`` threads, into ``states`` and ``bad``
-        (:meth:`run_range`'s arrays): whole groups of lanes per task, several tasks per thread when the batch is
+            keep_all: bool, states: np.ndarray, bad: np.ndarray, workers: int,
+            trace: tuple[int, np.ndarray] | None = None) -> None:
+        """All rollouts of a batch (``b = len(X0)``) on ``workers`` threads, into ``states``, ``bad`` and
+        ``trace`` (:meth:`run_range`'s arrays): whole groups of lanes per task, several tasks per thread when the batch is
         large (rollouts that stop early leave a thread idle otherwise)."""
         b = X0.shape[0]
         groups = -(-b // self.lanes)
@@ -350,16 +358,17 @@ class LaneRollout:
         ranges = [(a, min(a + per, b)) for a in range(0, b, per)]
 
         def part(r):
-            self.run_range(X0, W, w_stride, P, p_stride, n, r[0], r[1], keep_all, states, bad)
+            self.run_range(X0, W, w_stride, P, p_stride, n, r[0], r[1], keep_all, states, bad, trace)
 
         if len(ranges) == 1 or workers == 1:
             for r in ranges:
                 part(r)
         else:
-            list(self._pool(workers).map(part, ranges))
+            list(self.pool(workers).map(part, ranges))
 
-    def _pool(self, workers: int) -> ThreadPoolExecutor:
-        """This engine's threads (kept: starting threads costs ~10 ms a call, the tuner calls thousands of times)."""
+    def pool(self, workers: int) -> ThreadPoolExecutor:
+        """This engine's ``workers`` threads (kept: starting threads costs ~10 ms a call, the tuner calls thousands
+        of times); also for work around the rollouts (a Monte-Carlo batch's inputs)."""
         with self._pools_lock:
             if workers not in self._pools:
                 self._pools[workers] = ThreadPoolExecutor(workers, thread_name_prefix="uar-lanes")

@@ -18,8 +18,8 @@ NumPy with the same formulas. Settling time and overshoot then equal
 :meth:`TuningProblem.cost_of_batch`'s exactly (the same comparisons and maxima); the integrals differ by the
 order of summation only (a running sum against NumPy's pairwise sum: relative ~1e-14; the test states 1e-9).
 
-The rollouts run lane-parallel (:mod:`uar_pin.sim.lanes`); the buffers (initial states, parameters, final
-states, first bad states) are kept and reused from call to call.
+The extended loop, its lane-parallel rollouts and its reused buffers are
+:class:`uar_pin.sim.accumulating.AccumulatingLoop` (shared with the Monte-Carlo trials' summaries).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..sim.lanes import LaneRollout
+from ..sim.accumulating import AccumulatingLoop
 
 __all__ = ["AccumulatedCost"]
 
@@ -67,18 +67,12 @@ class AccumulatedCost:
             extra[:, c + 3] = p.config.band * abs(w["size"])
             extra[:, c + 4] = np.sign(w["size"])
         self.W = np.ascontiguousarray(np.hstack([p.W, extra])[None])          # (1, n, nw + n_extra), shared
-        xa, wa = ca.SX.sym("x", self.nx + self.n_acc), ca.SX.sym("w", nw + self.n_extra)
-        pa = ca.SX.sym("p", loop.cascade.n_param)
-        x, acc, w, ex = xa[:self.nx], xa[self.nx:], wa[:nw], wa[nw:]
-        acc_next = self._increments(x, acc, w[loop.w_index["reference"]], ex, NX + idx["ref_att"].start)
-        cases = [ca.Function(f"{c.name()}_cost", [xa, wa, pa], [ca.vertcat(c(x, w, pa), acc_next)]).expand()
-                 for c in loop.cases]
-        xs = ca.SX.sym("x", self.nx + self.n_acc)
-        case_of = ca.Function("cost_case_of", [xs], [loop.case_of(xs[:self.nx])]).expand()
-        bounds = ca.Function("cost_bounds", [xs], [loop.plant.in_bounds(xs[:NX])]).expand()
+        ref, ref_att = loop.w_index["reference"], NX + idx["ref_att"].start
         root = "" if loop.plant.layout.root == "euler" else "_freeflyer"
-        self.engine = LaneRollout(f"uar_tune_{p.loop_name}_{loop.kind}{root}", cases, case_of, bounds)
-        self._capacity = 0
+        self.loop = AccumulatingLoop(
+            loop, f"uar_tune_{p.loop_name}_{loop.kind}{root}", self.n_acc,
+            lambda x, x_next, acc, w, wx, px: self._increments(x, acc, w[ref], wx, ref_att), n_extra_w=self.n_extra)
+        self.engine = self.loop.engine
 
     def _increments(self, x, acc, ref_w, ex, ref_att_col: int):
         """The accumulators after state ``x`` (SX): module docstring."""
@@ -107,16 +101,6 @@ class AccumulatedCost:
             out += [itae, effort, last, top]
         return ca.vertcat(*out, u0)
 
-    def _buffers(self, m: int):
-        if m > self._capacity:
-            cap = max(m, 2 * self._capacity)
-            self._X0 = np.empty((cap, self.nx + self.n_acc))
-            self._P = np.empty((cap, self.problem.loop.cascade.n_param))
-            self._final = np.empty((cap, self.nx + self.n_acc))
-            self._bad = np.empty(cap, dtype=np.int64)
-            self._capacity = cap
-        return self._X0[:m], self._P[:m], self._final[:m], self._bad[:m]
-
     def terms(self, gain_sets: list, workers: int | None = None) -> tuple[dict, np.ndarray]:
         """Window terms of each gain set's rollout and the first bad states.
 
@@ -130,15 +114,14 @@ class AccumulatedCost:
         """
         p = self.problem
         m = len(gain_sets)
-        X0, P, final, bad = self._buffers(m)
+        X0, P, final, bad = self.loop.buffers(m)
         for i, g in enumerate(gain_sets):
             X0[i, :self.nx] = p.initial_state(g)
             P[i] = p.loop.parameters(g)
         k = N_PER_WINDOW * self.n_win
         X0[:, self.nx:self.nx + k] = np.tile([0.0, 0.0, -1.0, _LOWEST], self.n_win)
         X0[:, self.nx + k:] = X0[:, p._u_col]
-        workers = p.loop.engine.workers if workers is None else int(workers)
-        self.engine.run(X0, self.W, 0, P, P.shape[1], p.n, False, final, bad, workers)
+        self.loop.run(X0, self.W, 0, P, p.n, final, bad, workers)
         acc = final[:, self.nx:].copy()
         self._add_final_state(final, acc)
         a = acc[:, :k].reshape(m, self.n_win, N_PER_WINDOW)
