@@ -159,3 +159,18 @@ def test_inputs_into_a_kept_buffer_are_bitwise_the_inputs(tmp_path):
         wind[(t >= g.time) & (t < g.time + g.duration)] += g.force
     assert len(scn.gusts) == 2 and np.array_equal(W[:, wi["wind"]], wind)
     assert np.all(W[:, wi["mass_scale"]] == scn.mass_scale) and np.all(W[:, wi["horizontal"]] == 1.0)
+
+
+def test_batches_reuse_their_buffers(tmp_path):
+    """A batch no larger than the last reuses its inputs, states, parameters and trace (no big allocation)."""
+    from uar_pin.scenario.summary import summary_loop
+
+    cfg = load_mc_config()
+    cfg["conditions"] = ""
+    run_trials("ladrc", [0, 1], cfg)
+    base = mission_scenario(None, "ladrc")
+    acc = summary_loop(closed_loop(_campaign_robot(cfg), "ladrc", base.dt)).acc
+    ids = [id(a) for a in (acc._inputs, acc._trace, acc._X0, acc._final, acc._bad, acc._P)]
+    again = run_trials("ladrc", [1], cfg)
+    assert [id(a) for a in (acc._inputs, acc._trace, acc._X0, acc._final, acc._bad, acc._P)] == ids
+    assert again[0]["rmse"] == run_trials("ladrc", [0, 1], cfg)[1]["rmse"]     # a trial whatever its batch

@@ -57,7 +57,7 @@ def test_buffers_are_reused(attitude, rng):
     p = attitude
     sets = _gain_sets(p, rng)[:6]
     p.cost_of_gains(sets)
-    acc = p.accumulated()
+    acc = p.accumulated().loop           # the buffers: uar_pin.sim.accumulating.AccumulatingLoop's
     ids = (id(acc._X0), id(acc._final), id(acc._bad), id(acc._P))
     first = [r["cost"] for r in p.cost_of_gains(sets)]
     again = [r["cost"] for r in p.cost_of_gains(sets[:3])]
