@@ -136,9 +136,9 @@ def test_inputs_into_a_kept_buffer_are_bitwise_the_inputs(tmp_path):
     loop = closed_loop(robot, "ladrc", base.dt, base.conditions, base.observer_lag)
     gains = check_gains(base, robot)
     buf = np.full((base.n_steps, loop.nw), np.nan)
-    for i in (3, 5):
+    for i, shared in ((3, False), (5, False), (6, True)):       # 6: the shared inputs left in buf by 5
         scn, _, _, fresh = _trial_start(base, cfg, i, loop, gains)
-        _, W = build_inputs(scn, loop, out=buf)
+        _, W = build_inputs(scn, loop, out=buf, shared_in_out=shared)
         assert W is buf and np.array_equal(W, fresh) and not np.signbit(W[W == 0.0]).any()
     ideal = with_conditions(mission_scenario(None, "ladrc"), "ideal")
     loop = closed_loop(robot, "ladrc", ideal.dt)

@@ -41,7 +41,7 @@ from ..core.config import Checker, parse_toml, read_toml
 from ..core.errors import UarError
 from ..control.kinds import KIND_NAMES
 from .mission import CRITERIA, evaluate_mission, mission_scenario
-from ..scenario.inputs import build_inputs
+from ..scenario.inputs import build_inputs, shared_inputs_key
 from ..core.cluster import connect
 from ..scenario.conditions import conditions_constants
 from ..scenario.spec import Gust, check_gains, robot_file_of, with_conditions
@@ -159,17 +159,24 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     summ = summary_loop(loop)
     indices = [int(i) for i in indices]
     b, n = len(indices), base.n_steps
-    W = summ.acc.input_buffer(b, n)
+    W, tags = summ.acc.input_buffer(b, n)
     X0 = np.empty((b, loop.nx))
     scns, draws = [], []
     for j, i in enumerate(indices):
-        scn, d, X0[j] = _trial_start(base, cfg, i, loop, gains, inputs=j == 0, out=W[j])[:3]   # the first's inputs
-                                                                    # here: the shared template made once
+        scn, d, X0[j] = _trial_start(base, cfg, i, loop, gains, inputs=False)
         scns.append(scn)
         draws.append(d)
+    shared = shared_inputs_key(base, loop)      # what a row holds from the last batch need not be written again
+
+    def inputs(j):
+        holds, tags[j] = tags[j] == shared, None
+        build_inputs(scns[j], loop, out=W[j], shared_in_out=holds)
+        tags[j] = shared
+
+    inputs(0)                                   # here: the shared template is made once, then
     workers = cfg.get("workers") or loop.engine.workers
-    if b > 1:             # the other trials' inputs on the rollout's threads (NumPy's draws and copies let go of the GIL)
-        list(summ.acc.engine.pool(workers).map(lambda j: build_inputs(scns[j], loop, out=W[j]), range(1, b)))
+    if b > 1:             # the other trials' on the rollout's threads (NumPy's draws and copies let go of the GIL)
+        list(summ.acc.engine.pool(workers).map(inputs, range(1, b)))
     P = np.broadcast_to(loop.parameters(gains), (b, loop.cascade.n_param))
     t = 0.0 + np.arange(n + 1) * base.dt                      # the times of a run's states (make_result's)
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from .spec import Scenario
 
-__all__ = ["reference_signals", "build_inputs"]
+__all__ = ["reference_signals", "build_inputs", "shared_inputs_key"]
 
 _GRID_REFERENCES: dict = {}     # the last few scenarios' references on their whole grid (Monte-Carlo trials share one)
 
@@ -87,12 +87,15 @@ def reference_signals(scn: Scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndar
     return ref, rate, accel
 
 
-def build_inputs(scn: Scenario, loop, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def build_inputs(scn: Scenario, loop, out: np.ndarray | None = None,
+                 shared_in_out: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Time grid (n,) and closed-loop inputs (n, nw) of a scenario on ``loop`` (:mod:`uar_pin.sim.closedloop`).
 
     ``out``: a C-contiguous (n, nw) float64 array to write the inputs into (a Monte-Carlo batch's kept buffer;
     nothing of the size of the inputs is allocated then) -- the same numbers, bitwise. What the trials of a
-    campaign share (references, disturbances, constants: :func:`_input_template`) is copied from one template;
+    campaign share (references, disturbances, constants: :func:`_input_template`) is copied from one template --
+    or, with ``shared_in_out``, is already in ``out`` (the caller wrote it there for a scenario of the same
+    :func:`shared_inputs_key`, and nothing changed it since): only the trial's own inputs are written then;
     the trial's own block (wind and gusts, payload, scales, noise: next to each other in every row) is made in a
     kept scratch array and copied in one pass; the noise is drawn as ``standard_normal`` and scaled as
     ``normal`` scales it.
@@ -126,7 +129,8 @@ def build_inputs(scn: Scenario, loop, out: np.ndarray | None = None) -> tuple[np
                                                                           math.sqrt(scn.arm_input_variance))):
         own[:, cols + block.start:cols + block.stop] = _normal(rng, n, block.stop - block.start, std)
     z = _normal(rng, n, len(channels), scn.measurement_std)
-    np.copyto(W, _input_template(scn, loop, t))
+    if not shared_in_out:
+        np.copyto(W, _input_template(scn, loop, t))
     if not scn.conditions.ideal:                  # its own random streams: the noise above is unchanged
         from .conditions import realise
 
@@ -168,6 +172,14 @@ def _normal(rng, n: int, width: int, std: float) -> np.ndarray:
 _TEMPLATES: dict = {}       # the last few scenarios' shared inputs (the trials of a campaign share one)
 
 
+def shared_inputs_key(scn: Scenario, loop) -> tuple:
+    """What the inputs a scenario shares with the trials of its campaign depend on (:func:`_input_template`):
+    equal keys, equal shared inputs."""
+    t = np.arange(scn.n_steps) * scn.dt
+    return (_reference_key(scn, t), scn.disturbances, scn.position_hold, scn.conditions.ideal,
+            tuple((k, s.start, s.stop) for k, s in loop.w_index.items()))
+
+
 def _input_template(scn: Scenario, loop, t: np.ndarray) -> np.ndarray:
     """The inputs a campaign's trials share, (n, nw), read-only: references with their rates and accelerations,
     the disturbances ``tau_D``, ``horizontal``, every other input at its default (:data:`W_DEFAULTS`) or 0 --
@@ -175,8 +187,7 @@ def _input_template(scn: Scenario, loop, t: np.ndarray) -> np.ndarray:
     disturbances and hold, the loop's input layout)."""
     from ..sim.closedloop import W_DEFAULTS
 
-    key = (_reference_key(scn, t), scn.disturbances, scn.position_hold,
-           tuple((k, s.start, s.stop) for k, s in loop.w_index.items()))
+    key = shared_inputs_key(scn, loop)
     if key not in _TEMPLATES:
         if len(_TEMPLATES) >= 2:
             _TEMPLATES.pop(next(iter(_TEMPLATES)))

@@ -79,6 +79,7 @@ class AccumulatingLoop:
         self._capacity = 0
         self._trace = np.empty(0)
         self._inputs = np.empty(0)
+        self._row, self._tags = None, []
 
     def buffers(self, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(X0 (m, nx + n_acc), P (m, n_param + n_extra_p), final (m, nx + n_acc), bad (m,) int64)``: views of
@@ -92,12 +93,18 @@ class AccumulatingLoop:
             self._capacity = cap
         return self._X0[:m], self._P[:m], self._final[:m], self._bad[:m]
 
-    def input_buffer(self, m: int, n: int) -> np.ndarray:
-        """A kept (m, n, nw + n_extra_w) buffer for ``m`` rollouts' own inputs (grown when needed)."""
+    def input_buffer(self, m: int, n: int) -> tuple[np.ndarray, list]:
+        """A kept (m, n, nw + n_extra_w) buffer for ``m`` rollouts' own inputs (grown when needed), and the
+        caller's tags of its rows (a list of m, kept with it; all None when the buffer is new or its row length
+        changed): what a caller last wrote into each row, for it to know what it need not write again."""
         width = self.nw + self.n_extra_w
-        if self._inputs.size < m * n * width:
-            self._inputs = np.empty(max(m * n * width, int(1.25 * self._inputs.size)))
-        return self._inputs[:m * n * width].reshape(m, n, width)
+        if self._inputs.size < m * n * width or self._row != (n, width):
+            if self._inputs.size < m * n * width:
+                self._inputs = np.empty(max(m * n * width, int(1.25 * self._inputs.size)))
+            self._row = (n, width)
+            self._tags = []
+        self._tags += [None] * (m - len(self._tags))
+        return self._inputs[:m * n * width].reshape(m, n, width), self._tags
 
     def trace_buffer(self, m: int, n: int) -> np.ndarray:
         """A kept (m, n) buffer for :meth:`run`'s trace (grown when needed)."""
