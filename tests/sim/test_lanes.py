@@ -189,3 +189,37 @@ def test_own_sin_cos_within_two_ulp_of_the_c_library(rng):
         np.testing.assert_array_equal(out[:6], np.sin(special[:6]))
         np.testing.assert_array_equal(out[n:n + 6], np.cos(special[:6]))
     assert np.signbit(out[0]) and not np.signbit(out[1])          # sin(-0) = -0
+
+
+def test_short_path_of_sin_cos_is_the_full_body_bit_for_bit(rng):
+    """trig.h.in's short path (the quadrant is 0: the polynomials on x alone) gives the same bits as the full body
+    (range reduction, polynomials, quadrant selects) -- what keeps the scalar step, which takes it, and the lanes,
+    which do not, bitwise equal. 20,000 seeded angles around the boundary pi/4 and
+    within it, and the signed zeros."""
+    import ctypes
+
+    from uar_pin.sim.compile import compile_source, trig_header
+
+    source = trig_header() + r"""
+void both(const double* x, double* short_s, double* short_c, double* body_s, double* body_c, int* k0, int n) {
+    for (int i = 0; i < n; ++i) {
+        k0[i] = UAR_QUADRANT(x[i]) == 0.0;
+        UAR_SINCOS_KERNEL(double, UAR_SEL_SCALAR, x[i], short_s[i], short_c[i]);
+        UAR_SINCOS_BODY(double, UAR_SEL_SCALAR, x[i], body_s[i], body_c[i]);
+    }
+}
+"""
+    lib = ctypes.CDLL(str(compile_source(source, "uar_test_trig_short")))
+    x = np.concatenate([rng.uniform(-np.pi / 4, np.pi / 4, 10_000),
+                        np.pi / 4 + rng.uniform(-1e-9, 1e-9, 5_000),
+                        -np.pi / 4 + rng.uniform(-1e-9, 1e-9, 5_000), [0.0, -0.0]])
+    n = len(x)
+    outs = [np.empty(n) for _ in range(4)]
+    k0 = np.empty(n, dtype=np.int32)
+    ptr = lambda a: a.ctypes.data_as(ctypes.c_void_p)   # noqa: E731
+    lib.both(ptr(x), *map(ptr, outs), ptr(k0), ctypes.c_int(n))
+    short = k0.astype(bool)
+    assert 10_000 <= short.sum() < n                    # both sides of the boundary were drawn
+    for fast, full in ((outs[0], outs[2]), (outs[1], outs[3])):
+        assert np.array_equal(fast[short].view(np.int64), full[short].view(np.int64))
+    assert np.signbit(outs[0][-1]) and np.signbit(outs[2][-1])      # sin(-0) = -0 on both paths
