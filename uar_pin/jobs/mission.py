@@ -359,7 +359,9 @@ def evaluate_mission(result, scn: Scenario, robot, path: bool = True) -> dict:
 
 _FIGURES = (("path3d.png", "3D path"), ("position.png", "positions (Fig. 13)"), ("attitude.png", "attitude (Fig. 14)"),
             ("velocity.png", "linear velocities (Fig. 15)"), ("angular_velocity.png", "angular velocities (Fig. 16)"),
-            ("joints.png", "joint angles and torques (Fig. 17)"), ("actuators.png", "rotors"),
+            ("joints.png", "joint angles and torques (Fig. 17)"), ("arm.png", "arm joints against their references"),
+            ("actuators.png", "rotors"), ("observer.png", "LESO disturbance estimates"),
+            ("conditions.png", "flight conditions: true against measured, wind, rotor scales"),
             ("replay.gif", "3D replay (GIF)"))
 
 
