@@ -313,7 +313,7 @@ def _montecarlo(args) -> int:
     if args.print_config:
         print(MC_CONFIG, end="")
         return 0
-    kinds = KIND_NAMES if args.controller == "both" else (args.controller,)
+    kinds = KIND_NAMES if args.controller in ("all", "both") else (args.controller,)
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
                            scheduler=args.scheduler, workers=args.workers, robot=args.robot,
                            scheduler_timeout=args.scheduler_timeout, replay_trial=args.replay_trial,
@@ -484,7 +484,7 @@ def _parser() -> argparse.ArgumentParser:
     mi = sub.add_parser("mission", help="fly the pick-and-place mission: metrics, plots, 3D replay, report")
     mi.add_argument("--config", default=None, help="mission TOML (default: the built-in mission; see --print-config)")
     mi.add_argument("--controller", choices=KIND_NAMES, default="ladrc", help="controller (default ladrc)")
-    mi.add_argument("--compare", action="store_true", help="fly it with LADRC and with PID, side by side")
+    mi.add_argument("--compare", action="store_true", help="fly it with every controller (LADRC, PID, geometric SE(3)), side by side")
     mi.add_argument("--out", default="mission_out", help="output folder (default mission_out)")
     _replay_option(mi)
     mi.add_argument("--no-gif", action="store_true", help="deprecated: write no GIF (--replay html, the default, "
@@ -497,7 +497,8 @@ def _parser() -> argparse.ArgumentParser:
     mi.set_defaults(func=_mission)
     mc = sub.add_parser("montecarlo", help="the mission under random uncertainty: success rate and error spread")
     mc.add_argument("--trials", type=_POSITIVE_INT, default=20, help="trials per controller (default 20)")
-    mc.add_argument("--controller", choices=(*KIND_NAMES, "both"), default="both")
+    mc.add_argument("--controller", choices=(*KIND_NAMES, "all", "both"), default="all",
+                    help="one controller, or all of them (default; 'both' is the old name of 'all')")
     mc.add_argument("--config", default=None, help="Monte-Carlo TOML (see --print-config)")
     mc.add_argument("--out", default=None, help="output folder (trials.jsonl, summary.json, distributions.png)")
     mc.add_argument("--resume", action="store_true", help="continue the campaign already in --out")

@@ -73,7 +73,7 @@ def test_pid_poles_at_minus_wc():
 
 def test_gains_file_round_trip_and_errors(tmp_path):
     robot = uar_pin.load_robot()
-    for kind in ("ladrc", "pid"):
+    for kind in ("ladrc", "pid", "geometric"):
         g = default_gains(robot, kind)
         path = tmp_path / f"{kind}.toml"
         path.write_text(g.to_toml())
@@ -81,7 +81,7 @@ def test_gains_file_round_trip_and_errors(tmp_path):
         np.testing.assert_array_equal(back.matrix(), g.matrix())
     bad = tmp_path / "bad.toml"
     for text, message in (
-        ('kind = "lqr"\n', r"kind = 'lqr': expected 'ladrc' or 'pid'"),
+        ('kind = "lqr"\n', r"kind = 'lqr': expected 'ladrc' or 'pid' or 'geometric'"),
         ('kind = "ladrc"\n[rol]\nwo = 1.0\n', r"\[rol\]: unknown channel"),
         ('kind = "ladrc"\n[roll]\nwo = -5.0\n', r"\[roll\] wo = -5.0: expected a finite number > 0"),
         ('kind = "ladrc"\n[roll]\nkp = 5.0\n', r"\[roll\] kp = 5.0: unknown key for ladrc"),

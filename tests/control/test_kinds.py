@@ -12,8 +12,8 @@ from uar_pin.control.gains import CascadeGains, default_gains, load_gains
 from uar_pin.control.kinds import KIND_NAMES, GainsError, controller_kind
 
 
-def test_the_registry_holds_ladrc_and_pid():
-    assert KIND_NAMES == ("ladrc", "pid")
+def test_the_registry_holds_ladrc_pid_and_geometric():
+    assert KIND_NAMES == ("ladrc", "pid", "geometric")
     for name in KIND_NAMES:
         kind = controller_kind(name)
         assert kind.name == name
@@ -23,9 +23,9 @@ def test_the_registry_holds_ladrc_and_pid():
 
 
 def test_an_unknown_kind_is_one_clear_line():
-    with pytest.raises(GainsError, match=r"^kind = 'lqr': expected 'ladrc' or 'pid'$"):
+    with pytest.raises(GainsError, match=r"^kind = 'lqr': expected 'ladrc' or 'pid' or 'geometric'$"):
         controller_kind("lqr")
-    with pytest.raises(GainsError, match="expected 'ladrc' or 'pid'"):
+    with pytest.raises(GainsError, match="expected 'ladrc' or 'pid' or 'geometric'"):
         default_gains(uar_pin.load_robot(), "lqr")
 
 
@@ -77,5 +77,5 @@ def test_a_registered_kind_is_accepted_by_scenario_files(pd_registered):
     text = '[controller]\nkind = "pd"\n'
     assert parse_scenario(text, "pd.toml").kind == "pd"
     kinds._MODULES.pop("pd")
-    with pytest.raises(ScenarioError, match=r"pd.toml: controller.kind = 'pd': expected one of \['ladrc', 'pid'\]"):
+    with pytest.raises(ScenarioError, match=r"pd.toml: controller.kind = 'pd': expected one of \['ladrc', 'pid', 'geometric'\]"):
         parse_scenario(text, "pd.toml")

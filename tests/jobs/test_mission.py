@@ -24,7 +24,7 @@ def robot():
     return uar_pin.load_robot()
 
 
-@pytest.fixture(scope="module", params=["ladrc", "pid"])
+@pytest.fixture(scope="module", params=["ladrc", "pid", "geometric"])
 def flown(request, robot):
     scn = mission_scenario(None, request.param)
     result, _ = run_scenario(scn, robot)

@@ -77,7 +77,7 @@ from ..dynamics.kinematics import body_rate_matrix, body_rate_matrix_inverse
 from ..dynamics.twin import Model, crba, gravity_torque
 from ..core.ops import clip
 from .gains import CHANNELS, LOOPS, CascadeGains, GainsError
-from .kinds import N_DER, N_GAIN, N_OBS, controller_kind
+from .kinds import N_DER, N_GAIN, N_OBS, HubModel, controller_kind
 from .schedule import LoopSchedule
 
 __all__ = ["CascadeOptions", "Cascade", "N_OBS", "N_GAIN", "N_PARAM", "n_param"]
@@ -98,7 +98,7 @@ class CascadeOptions:
     Attributes
     ----------
     kind : str
-        A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`: "ladrc", "pid").
+        A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`: "ladrc", "pid", "geometric").
     dt : float
         Plant step, s (the controller's clock).
     attitude_divider, position_divider : int
@@ -138,13 +138,15 @@ class CascadeOptions:
         return self.h_position if channel in LOOPS["position"] else self.h_attitude
 
 
-def _layout(NC: int, N_ROTORS: int, N_JOINTS: int, n_rotor_model: int = 0) -> dict[str, slice]:  # noqa: N803
+def _layout(NC: int, N_ROTORS: int, N_JOINTS: int, n_rotor_model: int = 0, n_hub: int = 0) -> dict[str, slice]:  # noqa: N803
     """The controller state: per channel the kind's states, commanded and applied inputs; the attitude
     references; the held actuator commands; the rotor-lag model's thrusts (``n_rotor_model``: the rotors with
     :attr:`CascadeOptions.observer_lag`, else none) and the inputs the observers are then told per channel
-    (``u_app`` stays what the allocation lets through); the step counter."""
+    (``u_app`` stays what the allocation lets through); a hub law's own states (``n_hub``, the kind's
+    ``hub.n_state``: the geometric kind's held force ``F_des``; none for per-channel kinds); the step counter."""
     sizes = [("obs", NC * N_OBS), ("u_cmd", NC), ("u_app", NC), ("ref_att", 2), ("hold", N_ROTORS + N_JOINTS),
-             ("rotor_model", n_rotor_model), ("u_obs", NC if n_rotor_model else 0), ("counter", 1)]
+             ("rotor_model", n_rotor_model), ("u_obs", NC if n_rotor_model else 0), ("hub", n_hub),
+             ("counter", 1)]
     out, k = {}, 0
     for name, n in sizes:
         out[name] = slice(k, k + n)
@@ -213,7 +215,8 @@ class Cascade:
         N_PARAM = n_param(NC)                                                             # noqa: N806
         # the rotor-lag model feeds observers; a kind without one (PID: its anti-windup is told the command) has none
         rotor_model_on = options.observer_lag and kind.disturbance_state is not None
-        idx = _layout(NC, N_ROTORS, N_JOINTS, N_ROTORS if rotor_model_on else 0)
+        hub = kind.hub          # a hub law replacing the per-channel position and attitude laws, or None
+        idx = _layout(NC, N_ROTORS, N_JOINTS, N_ROTORS if rotor_model_on else 0, hub.n_state if hub else 0)
         # the rotor-lag model (observer_lag): over an attitude period h with the command f held, a first-order
         # lag of time constant tau goes from f0 to f + (f0 - f) a, a = exp(-h/tau), and makes on average
         # f + (f0 - f) c, c = (tau/h)(1 - a) -- the input the observers' ZOH model holds over the period
@@ -240,6 +243,9 @@ class Cascade:
         M_arm = M0[np.ix_(ARM, ARM)] if ARM else np.zeros((0, 0))
         D_arm = 1.0 / np.diag(M_arm) if ARM else np.zeros(0)
         decouple_arm = bool(ARM)
+        hub_model = HubModel(pos=tuple(POS), att=tuple(ATT), weight=float(weight), f_total_max=float(f_total_max),
+                             max_tilt=options.max_tilt, inertia=I_B, b0_attitude=D, b0_nominal=b0_nominal,
+                             h_position=options.h_position, h_attitude=options.h_attitude)
         arm_model = Model(robot.model) if ARM else None
 
         def arm_inertia(eps):
@@ -268,9 +274,12 @@ class Cascade:
             held = ca.solve(arm_inertia(y0[ARM[0]:ARM[-1] + 1]), g_arm) / ca.DM(D_arm)
             for k, i in enumerate(ARM):
                 hover_u[i] = held[k]
+        held = hover_u          # what each channel's states hold at rest (a hub law may feed some of it forward)
+        if hub:
+            held, hub0 = hub.rest(hub_model, hover_u)
         obs = []
         for i in range(NC):
-            obs += kind.initial(y0[i], hover_u[i], gains[:, i])   # at rest, holding hover_u
+            obs += kind.initial(y0[i], held[i], gains[:, i])   # at rest, holding hover_u
         xc = ca.SX.zeros(idx["counter"].stop, 1)
         xc[idx["obs"]] = ca.vertcat(*obs)
         xc[idx["u_cmd"]] = ca.vertcat(*hover_u)
@@ -279,6 +288,8 @@ class Cascade:
         if rotor_model_on:
             xc[idx["rotor_model"]] = ca.DM(nominal.hover_thrust)
             xc[idx["u_obs"]] = ca.vertcat(*hover_u)
+        if hub:
+            xc[idx["hub"]] = ca.vertcat(*hub0)
         init = ca.Function("cascade_init", [y0, p], [xc], ["y0", "p"], ["xc0"])
 
         # ---- step -------------------------------------------------------------------------
@@ -312,10 +323,24 @@ class Cascade:
             ref_att = x[idx["ref_att"]]                 # pitch, roll references held from the last position update
             hold = x[idx["hold"]]
             rotor_model = x[idx["rotor_model"]]
+            hub_state = x[idx["hub"]]
             saturated = ca.SX(0.0)
+
+            def to_channels(tau):
+                """The attitude channels' inputs (yaw, pitch, roll) whose decoupled torque is the body torque
+                ``tau`` (3, N m): ``u = D^-1 W^-1 I_B^-1 tau``, the decoupling inverted."""
+                return ca.mtimes(body_rate_matrix_inverse(psi, theta, phi),
+                                 ca.mtimes(ca.DM(np.linalg.inv(I_B)), tau)) / ca.DM(D)
             ix, iy, iz = POS
 
-            if pos_update:
+            if pos_update and hub:
+                states, commands, applied, hub_state = hub.position(hub_model, obs, y, r, r_dot, r_ddot, gains, der,
+                                                                    u_cmd, u_in, hub_state)
+                for i in POS:
+                    new_obs[i], new_cmd[i] = states[i], commands[i]
+                for i, a in applied.items():
+                    new_app[i] = new_in[i] = a
+            elif pos_update:
                 # inputs applied over the last period: the thrust the rotors made and, for x and y, the forces it
                 # makes at the measured attitude (Eq. 22) -- the attitude loop's lag is then plant to the
                 # observer, not an error in what it is told was applied
@@ -333,23 +358,28 @@ class Cascade:
 
             if att_update:
                 # attitude: references from the position loop plus the reference input
-                iyaw, ipitch, iroll = ATT
-                refs = {iyaw: r[iyaw], ipitch: ref_att[0] + r[ipitch], iroll: ref_att[1] + r[iroll]}
-                u_att = []
-                for i in ATT:
-                    new_obs[i], new_cmd[i] = channel(i, refs[i], u_in[i], r_dot[i], r_ddot[i])
-                    u_att.append(new_cmd[i])
-                # decoupled through the nominal inertia: tau_B = I_B W D u (module docstring)
-                W = body_rate_matrix(psi, theta, phi)
-                tau_B = ca.mtimes(ca.DM(I_B), ca.mtimes(W, ca.DM(D) * ca.vertcat(*u_att)))
+                if hub:        # the hub law: thrust, body torque and the attitude it holds, from its own states
+                    states, commands, new_cmd[iz], tau_B, ref_att = hub.attitude(
+                        hub_model, obs, y, r, r_dot, r_ddot, gains, der, u_cmd, u_in, hub_state, horizontal, to_channels)
+                    for i in ATT:
+                        new_obs[i], new_cmd[i] = states[i], commands[i]
+                else:
+                    iyaw, ipitch, iroll = ATT
+                    refs = {iyaw: r[iyaw], ipitch: ref_att[0] + r[ipitch], iroll: ref_att[1] + r[iroll]}
+                    u_att = []
+                    for i in ATT:
+                        new_obs[i], new_cmd[i] = channel(i, refs[i], u_in[i], r_dot[i], r_ddot[i])
+                        u_att.append(new_cmd[i])
+                    # decoupled through the nominal inertia: tau_B = I_B W D u (module docstring)
+                    W = body_rate_matrix(psi, theta, phi)
+                    tau_B = ca.mtimes(ca.DM(I_B), ca.mtimes(W, ca.DM(D) * ca.vertcat(*u_att)))
                 thrust = clip(new_cmd[iz], 0.0, f_total_max)            # the position loop's held thrust
                 f_cmd, alloc_sat = alloc.expression(ca.vertcat(thrust, tau_B))
                 def channel_inputs(f, into):
                     """The thrust and the attitude channels' inputs that rotor thrusts ``f`` make, mapped back
                     through the decoupling, written into the list ``into``."""
                     wrench = ca.mtimes(ca.DM(alloc.B), f)
-                    u = ca.mtimes(body_rate_matrix_inverse(psi, theta, phi),
-                                  ca.mtimes(ca.DM(np.linalg.inv(I_B)), wrench[1:4])) / ca.DM(D)
+                    u = to_channels(wrench[1:4])
                     for k, i in enumerate(ATT):
                         into[i] = u[k]
                     into[iz] = wrench[0]
@@ -384,7 +414,7 @@ class Cascade:
                                                    ca.logic_or(tilt_sat, thrust_sat)), 1.0, 0.0)
 
             x_next = ca.vertcat(ca.vertcat(*new_obs), ca.vertcat(*new_cmd), ca.vertcat(*new_app), ref_att, hold,
-                                rotor_model, ca.vertcat(*new_in) if rotor_model_on else ca.SX(0, 1),
+                                rotor_model, ca.vertcat(*new_in) if rotor_model_on else ca.SX(0, 1), hub_state,
                                 ca.fmod(x[idx["counter"]] + 1, options.position_divider))
             return ca.Function(name, [x, y, r_all, horizontal, p], [x_next, hold[0:N_ROTORS], hold[N_ROTORS:], saturated],
                                ["xc", "y", "r", "horizontal", "p"],

@@ -4,11 +4,20 @@ A kind is everything the rest of the toolkit needs to know about a channel
 controller of the cascade: its gain set (a frozen dataclass with units), its
 default gains for a channel of bandwidth ``wc``, the three states it keeps
 per channel, the constants derived from its gains for the loop's period, its
-update law, and how a tuner moves its gains. :mod:`uar_pin.control.ladrc`
-and :mod:`uar_pin.control.pid` are the two kinds; **adding a controller is
+update law, and how a tuner moves its gains. :mod:`uar_pin.control.ladrc`,
+:mod:`uar_pin.control.pid` and :mod:`uar_pin.control.geometric` are the kinds shipped; **adding a controller is
 one file defining** ``KIND = ControllerKind(...)`` **and one line in**
 :data:`_MODULES` (or, from outside the package, :func:`register_kind`). Nothing else branches on a
 kind's name.
+
+**The hub law.** By default (``hub = None``) every channel runs the kind's own ``update`` and the cascade joins
+them as the paper does (the position loop's forces through Eq. 22 into thrust and tilt references, the
+attitude channels' torques decoupled through the nominal inertia: :mod:`uar_pin.control.cascade`). A kind
+whose law is not per channel -- the geometric SE(3) controller, which works on the rotation matrix and the
+body rates -- gives a ``hub`` object instead, which replaces the hub's channels (position and attitude) in
+the same slot of the cascade (:class:`HubModel` is what it is told of the robot; the protocol is written at
+:attr:`ControllerKind.hub`). The arm's channels always run the kind's ``update``, and ``update`` stays the
+per-channel law the hub law linearises to at hover, which is what the margins and the tuner work on.
 
 This module imports nothing heavy, so the ``uar`` command can list the kinds
 (:data:`KIND_NAMES`) before it loads CasADi.
@@ -23,13 +32,14 @@ from typing import Callable
 from ..core.config import Checker
 from ..core.errors import UarError
 
-__all__ = ["GainsError", "ControllerKind", "KIND_NAMES", "kind_names", "register_kind", "controller_kind", "positive_gain", "POSITIVE_GAIN",
+__all__ = ["GainsError", "ControllerKind", "HubModel", "KIND_NAMES", "kind_names", "register_kind", "controller_kind", "positive_gain", "POSITIVE_GAIN",
            "N_OBS", "N_GAIN", "N_DER"]
 
 # the registry: kind name -> module that defines ``KIND`` (imported when the kind is first used)
 _MODULES = {
     "ladrc": ".ladrc",
     "pid": ".pid",
+    "geometric": ".geometric",
 }
 KIND_NAMES = tuple(_MODULES)   # the kinds shipped (the CLI's choices); kind_names() adds any registered later
 
@@ -91,6 +101,23 @@ class ControllerKind:
         Which of the channel's states estimates the lumped disturbance (LADRC's ``z3``), if any.
     state_doc, gain_doc, gain_names_doc, derived_doc : str
         What the states, gain entries and derived constants are (generated C comments).
+    hub : object or None
+        None: the hub's channels run ``update`` and the cascade joins them (module docstring). Otherwise the
+        hub law, an object with
+
+        * ``n_state`` (int): states of its own in the controller state (``index["hub"]``);
+        * ``rest(model, hover_u) -> (held, hub0)``: the inputs each channel's ``initial`` must hold at rest
+          (a list, NC) given the cascade's hover inputs, and its own states at rest (``n_state``);
+        * ``position(model, s, y, r, r_dot, r_ddot, g, d, u_cmd, u_in, hub) -> (states, commands, applied,
+          hub_next)``: the position update (the first three dicts by channel index over ``model.pos``);
+        * ``attitude(model, s, y, r, r_dot, r_ddot, g, d, u_cmd, u_in, hub, horizontal, to_channels) ->
+          (states, commands, thrust, tau_B, ref_att)``: the attitude update -- states and commands by channel
+          index over ``model.att``, the total thrust (N) and body torque ``tau_B`` (3, N m, body x, y, z) the
+          allocation gets, the pitch and roll the desired attitude holds (rad, ``index["ref_att"]``);
+          ``to_channels(tau_B)`` maps a body torque to the attitude channels' inputs as the cascade does.
+
+        ``s``, ``g``, ``d``: every channel's states (N_OBS x NC), gain rows (N_GAIN x NC) and derived constants
+        (N_DER x NC); ``u_cmd``, ``u_in``: the last commanded and applied inputs (NC); CasADi expressions.
     """
 
     name: str
@@ -111,10 +138,47 @@ class ControllerKind:
     gain_doc: str
     gain_names_doc: str
     derived_doc: str
+    hub: object | None = None
 
     def gain_fields(self) -> tuple[str, ...]:
         """The gain set's field names, in file order."""
         return tuple(f.name for f in fields(self.gains))
+
+
+@dataclass(frozen=True)
+class HubModel:
+    """What a hub law (:attr:`ControllerKind.hub`) is told of the robot and the loops by the cascade.
+
+    Attributes
+    ----------
+    pos, att : tuple of int
+        Channel indices of ``x, y, z`` and of ``yaw, pitch, roll``.
+    weight : float
+        Nominal weight, N (``robot.nominal.weight``).
+    f_total_max : float
+        Largest total thrust, N.
+    max_tilt : float
+        Limit on the pitch and roll the position loop may ask for, rad.
+    inertia : ndarray (3, 3)
+        Nominal rotational inertia in body axes at hover, kg m^2 (``I_B`` of the cascade).
+    b0_attitude : ndarray (3,)
+        The attitude channels' nominal ``b0`` (yaw, pitch, roll), 1/(kg m^2): ``D`` of the cascade's decoupling.
+    b0_nominal : ndarray (NC,)
+        ``1 / M_jj`` per channel (the acceleration feed-forward's), 1/kg or 1/(kg m^2).
+    h_position, h_attitude : float
+        The loops' periods, s.
+    """
+
+    pos: tuple
+    att: tuple
+    weight: float
+    f_total_max: float
+    max_tilt: float
+    inertia: object
+    b0_attitude: object
+    b0_nominal: object
+    h_position: float
+    h_attitude: float
 
 
 def kind_names() -> tuple[str, ...]:

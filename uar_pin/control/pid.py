@@ -23,7 +23,7 @@ import casadi as ca
 from ..core.ops import maximum
 from .kinds import ControllerKind, positive_gain
 
-__all__ = ["PidGains", "KIND", "PID_FILTER_RATIO"]
+__all__ = ["PidGains", "KIND", "PID_FILTER_RATIO", "filtered_rate", "integrated"]
 
 PID_FILTER_RATIO = 10.0  # derivative filter pole at this multiple of wc
 
@@ -49,15 +49,26 @@ class PidGains:
         return [self.kp, self.ki, self.kd, self.tf]
 
 
-def _update(s, y, applied, ref, ref_dot, ref_ddot, g, d, h, u_cmd, b0_nominal):
-    kp, ki, kd = g[0], g[1], g[2]
-    integral, deriv, y_prev = s[0], s[1], s[2]
-    e = ref - y
-    deriv = d[0] * deriv + d[1] * (y - y_prev)                         # filtered dy/dt (backward Euler)
+def filtered_rate(s, y, d):
+    """The filtered ``dy/dt`` (backward Euler of ``s / (tf s + 1)``) from the states ``s`` = [integral,
+    filtered derivative, last y], the new measurement ``y`` and the derived constants ``d`` of the gain row."""
+    return d[0] * s[1] + d[1] * (y - s[2])
+
+
+def integrated(integral, e, u_cmd, applied, h):
+    """``integral + h e`` unless clamped: frozen while a limit cut the last command (``u_cmd`` against the
+    ``applied`` input, a relative dead band of 1e-6) and the error ``e`` pushes further into it."""
     excess = u_cmd - applied
     band = 1e-6 * maximum(1.0, ca.fabs(applied))
     frozen = ca.logic_or(ca.logic_and(excess > band, e > 0), ca.logic_and(excess < -band, e < 0))
-    integral = ca.if_else(frozen, integral, integral + h * e)
+    return ca.if_else(frozen, integral, integral + h * e)
+
+
+def _update(s, y, applied, ref, ref_dot, ref_ddot, g, d, h, u_cmd, b0_nominal):
+    kp, ki, kd = g[0], g[1], g[2]
+    e = ref - y
+    deriv = filtered_rate(s, y, d)                                     # filtered dy/dt (backward Euler)
+    integral = integrated(s[0], e, u_cmd, applied, h)
     u = kp * e + ki * integral + kd * (ref_dot - deriv) + ref_ddot / b0_nominal
     return ca.vertcat(integral, deriv, y), u
 

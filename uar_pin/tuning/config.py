@@ -61,7 +61,8 @@ sigma = 0.25                # initial step size, fraction of the (log-scaled) bo
 # ---- one table per loop: scenario, weights, search box -----------------------------------------
 # channels: which of the loop's channels are tuned (the others, and the other loops, keep defaults).
 # Box, per tuned channel, as factors: LADRC wc (x default wc), wo_ratio (wo / wc), b0 (x nominal b0);
-# PID kp, ki, kd (x the bandwidth-matched default; tf stays at its default 1 / (10 wc)).
+# PID kp, ki, kd (x the bandwidth-matched default; tf stays at its default 1 / (10 wc)); geometric SE(3) the same
+# (its gains are the PID's per channel, k_x/k_R, integral, k_v/k_Omega: uar_pin.control.geometric).
 
 [attitude]
 channels = ["yaw", "pitch", "roll"]
@@ -77,6 +78,7 @@ noise_seed = 0              # without noise nothing penalises a fast observer: w
                             # measurement_std = 0.001 makes the observer's noise cost part of c2's effort term
 ladrc = { wc = [0.3, 3.0], wo_ratio = [2.0, 30.0], b0 = [0.5, 2.0] }
 pid = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
+geometric = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
 
 [[attitude.steps]]
 channel = "roll"            # one of the loop's channels
@@ -106,6 +108,7 @@ input_variance = 0.0
 noise_seed = 0
 ladrc = { wc = [0.3, 3.0], wo_ratio = [2.0, 30.0], b0 = [0.5, 2.0] }
 pid = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
+geometric = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
 
 [[position.steps]]
 channel = "x"
@@ -135,6 +138,7 @@ input_variance = 0.0
 noise_seed = 0
 ladrc = { wc = [0.3, 3.0], wo_ratio = [2.0, 30.0], b0 = [0.5, 2.0] }
 pid = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
+geometric = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
 
 [[arm.steps]]
 channel = "eps1"
