@@ -19,8 +19,8 @@ import pytest
 
 from conftest import REPO
 from uar_pin.jobs.mission import evaluate_mission, mission_scenario
-from uar_pin.jobs.montecarlo import (SAME_TRIAL_RTOL, _campaign_robot, _trial_row, _trial_start, load_mc_config,
-                                     run_trials, same_trial)
+from uar_pin.jobs.montecarlo import (SAME_TRIAL_RTOL, _campaign_robot, _trial_row, _trial_start, campaign_setup,
+                                     load_mc_config, run_trials, same_trial)
 from uar_pin.scenario.inputs import build_inputs, reference_signals
 from uar_pin.scenario.run import closed_loop
 from uar_pin.scenario.spec import check_gains, with_conditions
@@ -41,11 +41,7 @@ def _config(tmp_path, name: str, text: str = "", robot: str | None = None, condi
 
 def _reference(kind: str, indices, cfg: dict):
     """The trials' rows and mission evaluations from whole trajectories (the scalar compiled loop, NumPy)."""
-    robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
-    gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
+    robot, base, gains, loop = campaign_setup(kind, cfg)
     rows, evs = [], []
     for i in indices:
         scn, d, x0, W = _trial_start(base, cfg, i, loop, gains)
@@ -65,11 +61,7 @@ def _fast_evaluations(kind: str, indices, cfg: dict):
     """The mission evaluations of ``run_trials``' summaries (flown again the same way, kept)."""
     from uar_pin.scenario.summary import summary_loop
 
-    robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
-    gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
+    robot, base, gains, loop = campaign_setup(kind, cfg)
     starts = [_trial_start(base, cfg, i, loop, gains) for i in indices]
     t = np.arange(base.n_steps + 1) * base.dt
     step = lambda s: int(np.searchsorted(t, s))  # noqa: E731

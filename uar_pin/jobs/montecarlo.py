@@ -61,7 +61,7 @@ payload_mass = [0.25, 0.35]  # kg, the bottle, uniform
 gusts = 2                    # wind gusts per trial
 gust_force = 3.0             # N, largest gust (horizontal, random direction)
 gust_duration = [0.5, 2.0]   # s, uniform
-batch = 4                    # trials per compiled batch
+batch = 16                   # trials per compiled batch (16: two threads of 8 SIMD lanes)
 conditions = ""              # flight conditions profile ("ideal", "lab", "outdoor" or a file; "" = the mission's)
 '''
 
@@ -137,6 +137,32 @@ def _campaign_robot(cfg: dict):
     return mission_scenario(cfg["mission"] or None).robot()
 
 
+_SETUPS: dict = {}      # the last few campaigns' robot, mission and gains (a batch need not parse its files again)
+
+
+def campaign_setup(kind: str, cfg: dict):
+    """``(robot, base mission, gains, compiled loop)`` of a campaign's trials with controller ``kind``: the
+    robot (:func:`_campaign_robot`), the mission under the campaign's conditions, its gains checked, the loop
+    of :func:`uar_pin.scenario.run.closed_loop`. Kept for the next batch of the same settings, files unchanged
+    (keyed by their paths and modification times)."""
+    from ..scenario.run import closed_loop
+
+    def stamp(path):
+        p = Path(path) if path else None
+        return (str(p), p.stat().st_mtime_ns) if p is not None and p.is_file() else path
+
+    key = (kind, stamp(cfg["mission"]), stamp(cfg.get("robot")), stamp(cfg.get("conditions")))
+    if key not in _SETUPS:
+        robot = _campaign_robot(cfg)
+        base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
+                               cfg.get("conditions") or None)
+        if len(_SETUPS) >= 4:
+            _SETUPS.pop(next(iter(_SETUPS)))
+        _SETUPS[key] = (robot, base, check_gains(base, robot))
+    robot, base, gains = _SETUPS[key]
+    return robot, base, gains, closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
+
+
 def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict per trial.
 
@@ -148,14 +174,9 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     (:mod:`uar_pin.scenario.summary`), and the inputs, initial states and summaries live in buffers kept from
     batch to batch.
     """
-    from ..scenario.run import closed_loop
     from ..scenario.summary import summary_loop
 
-    robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
-    gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)   # shared by the process: the worker count goes with the call
+    robot, base, gains, loop = campaign_setup(kind, cfg)   # the loop is shared by the process: the worker count goes with the call
     summ = summary_loop(loop)
     indices = [int(i) for i in indices]
     b, n = len(indices), base.n_steps
@@ -223,13 +244,8 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     loop as its batch, so the same flight), and write its 3D replay (:mod:`uar_pin.scenario.replay3d`) to
     ``path``. Returns the trial's row (as in ``trials.jsonl``) and the replay's :class:`ReplayInfo`."""
     from ..scenario.replay3d import write_run_replay
-    from ..scenario.run import closed_loop
 
-    robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
-    gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
+    robot, base, gains, loop = campaign_setup(kind, cfg)
     scn, d, x0, W = _trial_start(base, cfg, index, loop, gains)
     res = loop.run(x0, W, gains)
     ev = evaluate_mission(res, scn, robot)

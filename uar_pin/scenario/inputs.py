@@ -182,11 +182,9 @@ def shared_inputs_key(scn: Scenario, loop) -> tuple:
 
 def _input_template(scn: Scenario, loop, t: np.ndarray) -> np.ndarray:
     """The inputs a campaign's trials share, (n, nw), read-only: references with their rates and accelerations,
-    the disturbances ``tau_D``, ``horizontal``, every other input at its default (:data:`W_DEFAULTS`) or 0 --
+    the disturbances ``tau_D``, ``horizontal``, every other input at its default (:data:`uar_pin.sim.closedloop.W_DEFAULTS`) or 0 --
     :meth:`ClosedLoop.inputs` of those signals. Keyed by all it reads (the scenario's references,
     disturbances and hold, the loop's input layout)."""
-    from ..sim.closedloop import W_DEFAULTS
-
     key = shared_inputs_key(scn, loop)
     if key not in _TEMPLATES:
         if len(_TEMPLATES) >= 2:

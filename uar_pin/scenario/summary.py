@@ -30,7 +30,6 @@ sums by their order only (relative ~1e-13; ``tests/jobs/test_montecarlo_fast.py`
 
 from __future__ import annotations
 
-import math
 import weakref
 from dataclasses import dataclass, field
 

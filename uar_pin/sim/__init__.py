@@ -1,6 +1,7 @@
 """Simulation: the plant as one CasADi definition (``plant``: exact actuation, payload, disturbances,
 RK4), the compile cache (``compile``), chunked and batched C rollouts (``rollout``), the cascade and
-plant compiled as one closed loop (``closedloop``), the sensors' latency and rates inside it
+plant compiled as one closed loop (``closedloop``), that loop extended by running sums updated inside the
+compiled rollout (``accumulating``: the tuning cost, the Monte-Carlo summaries), the sensors' latency and rates inside it
 (``sensing``), Dryden turbulence series (``turbulence``), and a NumPy + Pinocchio reference plant for the
 tests and the benchmark (``reference_plant``).
 

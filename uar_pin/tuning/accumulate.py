@@ -51,7 +51,7 @@ class AccumulatedCost:
         self.n_win = len(p._windows)
         self.n_cols = len(p.cols)
         self.n_acc = N_PER_WINDOW * self.n_win + self.n_cols       # + the initial u of each channel
-        n, nw = p.n, loop.nw
+        n = p.n
         idx = loop.cascade.index
         NX = loop.plant.layout.nx                                             # noqa: N806
         # extra inputs per step: k, then per window in_w, t', target, band |size|, sign(size)
