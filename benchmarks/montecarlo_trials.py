@@ -34,16 +34,17 @@ run_trials("ladrc", range(batch), cfg)                      # warm: compiled, bu
 t0 = time.perf_counter()
 rows = [r for a in range(batch, batch + trials, batch) for r in run_trials("ladrc", range(a, a + batch), cfg)]
 seconds = time.perf_counter() - t0
+import uar_pin
 print(json.dumps({"trials_per_s": len(rows) / seconds, "successes": sum(r["success"] for r in rows),
-                  "trials": len(rows), "batch": batch}))
+                  "trials": len(rows), "batch": batch, "package": uar_pin.__file__}))
 """
 
 
 def measure(tree: Path, trials: int, batch: int, conditions: str) -> dict:
     """One process on ``tree``: its trials per second."""
     env = dict(os.environ, PYTHONPATH=str(tree))
-    run = subprocess.run([sys.executable, "-c", _CHILD, str(trials), str(batch), conditions], env=env,
-                         capture_output=True, text=True, check=True)
+    run = subprocess.run([sys.executable, "-c", _CHILD, str(trials), str(batch), conditions], env=env, cwd=tree,
+                         capture_output=True, text=True, check=True)      # cwd: `-c` puts it first on the path
     return json.loads(run.stdout.strip().splitlines()[-1])
 
 
@@ -71,6 +72,8 @@ def main(argv=None) -> int:
                 m = measure(tree, args.trials, args.batch, conditions)
                 rates[label].append(m["trials_per_s"])
                 batches[label] = m["batch"]
+                if not m["package"].startswith(str(tree)):
+                    raise SystemExit(f"{label}: imported {m['package']}, not the tree {tree}")
         med = {k: statistics.median(v) for k, v in rates.items()}
         out["profiles"][conditions] = {"trials_per_s": rates, "median": med, "speedup": med["after"] / med["before"],
                                        "batch": batches}
