@@ -337,7 +337,7 @@ def test_library_is_strict_c99_without_heap_or_mutable_globals(emb, precision):
 # host
 
 
-@pytest.mark.parametrize("kind", ["ladrc", "pid"])
+@pytest.mark.parametrize("kind", ["ladrc", "pid", "geometric"])
 def test_host_double_equals_the_python_controller(emb, kind):
     s = emb.scenario(kind)
     status, values = parse(run_host(emb.harness(kind, "double") / "harness", "replay"), "double")
@@ -355,7 +355,7 @@ def test_host_double_equals_the_python_controller(emb, kind):
                                                                                           errs.items())}
 
 
-@pytest.mark.parametrize("kind", ["ladrc", "pid"])
+@pytest.mark.parametrize("kind", ["ladrc", "pid", "geometric"])
 def test_host_float_within_the_derived_bound(emb, kind):
     s = emb.scenario(kind)
     status, values = parse(run_host(emb.harness(kind, "float") / "harness", "replay"), "float")
@@ -457,19 +457,20 @@ def count_instructions(elf: Path, machine: str, n: int, workdir: Path):
     return total, calls
 
 
-@pytest.mark.parametrize("target", ["cortex-m7", "cortex-m4f"])
-def test_cortex_m_under_qemu_equals_the_host(emb, target):
+@pytest.mark.parametrize("target,kind", [("cortex-m7", "ladrc"), ("cortex-m4f", "ladrc"), ("cortex-m7", "geometric")])
+def test_cortex_m_under_qemu_equals_the_host(emb, target, kind):
     """M7 (mps2-an500) double and M4F (mps2-an386) float: replay and faults under QEMU, compared with the host
-    build; flash/RAM from arm-none-eabi-size; instructions per tick from QEMU's execution trace."""
+    build; flash/RAM from arm-none-eabi-size; instructions per tick from QEMU's execution trace. LADRC on both,
+    the geometric SE(3) kind on the M7 (double: its PID-style anti-windup is verified in double, as the PID's)."""
     machine, precision = MACHINES[target]
-    s = emb.scenario("ladrc")
-    out = emb.harness("ladrc", precision, target)
+    s = emb.scenario(kind)
+    out = emb.harness(kind, precision, target)
     elf, minimal = out / "harness.elf", out / "minimal.elf"
 
     run = run_qemu(elf, machine, "replay")
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr
     status_t, values_t = parse(run.stdout, precision)
-    status_h, values_h = parse(run_host(emb.harness("ladrc", precision) / "harness", "replay"), precision)
+    status_h, values_h = parse(run_host(emb.harness(kind, precision) / "harness", "replay"), precision)
     np.testing.assert_array_equal(status_t, status_h)
     ref = s["reference"][:, 1:]
     vs_host, vs_python = rel_errors(values_t, values_h), rel_errors(values_t, ref)
@@ -478,12 +479,12 @@ def test_cortex_m_under_qemu_equals_the_host(emb, target):
             assert_rel(values_t[:, sl], values_h[:, sl], rtol=1e-12, what=f"{target} vs host {g}")
             assert_rel(values_t[:, sl], ref[:, sl], rtol=1e-9, what=f"{target} vs Python {g}")
     else:
-        model = emb.float_bound("ladrc")
+        model = emb.float_bound(kind)
         for g in GROUPS:
             assert vs_host[g] <= model[g]["bound"], f"{target} vs host float {g}: {vs_host[g]:.2e}"
             assert vs_python[g] <= model[g]["bound"], f"{target} vs Python {g}: {vs_python[g]:.2e}"
     for g in GROUPS:
-        ERRORS[f"embedded {target} {precision} {g}: target vs host"] = vs_host[g]
+        ERRORS[f"embedded {target} {kind} {precision} {g}: target vs host"] = vs_host[g]
     bitwise = float(np.mean(values_t == values_h))
     differs = np.flatnonzero(np.any(values_t != values_h, axis=1))
 
@@ -531,7 +532,7 @@ def test_cortex_m_under_qemu_equals_the_host(emb, target):
     # conversions in software) and the call
     assert 0 <= per_tick_diff - mean_call < 1000, (per_tick_diff, mean_call)
 
-    REPORT[f"{target}-{precision}"] = {
+    REPORT[f"{target}-{precision}" + ("" if kind == "ladrc" else f"-{kind}")] = {
         "machine": machine, "qemu": _run([_tool("qemu-system-arm"), "--version"]).stdout.split("\n")[0],
         "compiler": _run([_tool("arm-none-eabi-gcc"), "--version"]).stdout.split("\n")[0],
         "cflags": TARGETS[target] + " -O2 -ffp-contract=off", "max_rel_error_vs_host": vs_host,

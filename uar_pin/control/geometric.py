@@ -195,7 +195,11 @@ class GeometricHub:
         # the body axes in the attitude channels' order (yaw, pitch, roll) <-> (z, y, x): P = W(0, 0, 0)
         P = np.asarray(ca.DM(body_rate_matrix(0.0, 0.0, 0.0)))
         e_R_ch, e_W_ch = ca.mtimes(ca.DM(P.T), e_R), ca.mtimes(ca.DM(P.T), e_W)
-        integrals = [integrated(s[0, i], -e_R_ch[k], u_cmd[i], u_in[i], model.h_attitude) for k, i in enumerate(att)]
+        # conditional integration: the integral holds slow torques (the arm's centre of mass), not an upset --
+        # frozen while the attitude error is beyond what the position loop may ask (|e_R| >= sin(max_tilt))
+        upset = ca.dot(e_R, e_R) >= np.sin(model.max_tilt) ** 2
+        integrals = [ca.if_else(upset, s[0, i], integrated(s[0, i], -e_R_ch[k], u_cmd[i], u_in[i], model.h_attitude))
+                     for k, i in enumerate(att)]
         accel_ch = [model.b0_attitude[k] * (-g[0, i] * e_R_ch[k] - g[2, i] * e_W_ch[k] + g[1, i] * integrals[k])
                     for k, i in enumerate(att)]
         accel = ca.mtimes(ca.DM(P), ca.vertcat(*accel_ch))                       # body x, y, z
