@@ -277,6 +277,22 @@ def test_mission_on_every_example_robot(tmp_path, capsys):
     assert outcome == expected, f"mission successes {outcome}, expected {expected}; wall times {WALL} s"
 
 
+def test_geometric_mission_on_every_example_robot():
+    """The geometric SE(3) kind with its default gains flies every example robot's mission (the API of
+    `uar mission --robot urdf/NAME.toml --controller geometric`, without the figures)."""
+    failed = {}
+    for name in EXAMPLES:
+        robot = uar_pin.load_robot(robot_file=REPO / "urdf" / f"{name}.toml")
+        scn = mission_scenario(None, "geometric", robot)
+        result, _ = run_scenario(scn, robot)
+        ev = evaluate_mission(result, scn, robot, path=False)
+        for c in ("x", "y", "z"):
+            ERRORS[f"mission geometric {name}: {c} RMSE (m)"] = ev["tracking"][c]["rmse"]
+        if not ev["success"]:
+            failed[name] = ev["failed"]
+    assert not failed, failed
+
+
 def test_campaign_for_a_robot(tmp_path):
     quad = REPO / "urdf" / "quad_arm1.toml"
     summary = run_campaign(2, tmp_path / "quad", kinds=("ladrc",), robot=quad, progress=False)

@@ -151,7 +151,7 @@ def test_a_diverged_run_fails_with_the_channel_that_left_its_bounds(tmp_path, ro
 
 # -- runs that fly --------------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("kind", ["ladrc", "pid"])
+@pytest.mark.parametrize("kind", ["ladrc", "pid", "geometric"])
 def test_hover_and_a_step_on_every_channel_are_not_failures(tmp_path, robot, kind):
     gains = default_gains(robot, kind)
     for text in ("[sim]\nduration = 3.0\n", "[sim]\nduration = 6.0\n" + EVERY_STEP):
@@ -167,7 +167,7 @@ def test_hover_and_a_step_on_every_channel_are_not_failures(tmp_path, robot, kin
         assert np.max(np.abs(ref - res.q) / bound) < 0.7
 
 
-@pytest.mark.parametrize("kind", ["ladrc", "pid"])
+@pytest.mark.parametrize("kind", ["ladrc", "pid", "geometric"])
 def test_the_mission_is_not_a_failure(robot, kind):
     scn = mission_scenario(None, kind)
     res, m = run_scenario(scn, robot)
@@ -198,9 +198,12 @@ def test_a_mission_that_loses_control_fails_in_control(robot):
 
 def test_the_reconstructed_flags_are_the_cascades_saturation_flag(tmp_path, robot):
     """The union of the inputs cut by a limit (and the tilt limit) is the cascade's ``saturated`` flag, update for
-    update, on runs that hit the tilt limit, the total thrust, the allocation and a joint's effort."""
+    update, on runs that hit the tilt limit (the PID's and the geometric kind's), the total thrust, the allocation and
+    a joint's effort."""
     cases = [("[sim]\nduration = 4.0\n[[reference.steps]]\nchannel = \"x\"\ntime = 0.5\nvalue = 3.0\n",
               default_gains(robot, "pid")),
+             ("[sim]\nduration = 4.0\n[[reference.steps]]\nchannel = \"x\"\ntime = 0.5\nvalue = 3.0\n",
+              default_gains(robot, "geometric")),
              ("[sim]\nduration = 2.0\n", _scaled_gains(robot, "ladrc", "roll", 0.05)),
              ("[sim]\nduration = 2.0\n[[reference.steps]]\nchannel = \"eps1\"\ntime = 0.2\nvalue = -0.5\n",
               _scaled_gains(robot, "ladrc", "eps1", 0.05))]

@@ -41,7 +41,7 @@ def test_print_config(capsys):
     assert capsys.readouterr().out == DEFAULT_CONFIG
 
 
-@pytest.mark.parametrize("kind", ["ladrc", "pid"])
+@pytest.mark.parametrize("kind", ["ladrc", "pid", "geometric"])
 def test_simulate_writes_metrics_trajectory_and_plots(tmp_path, capsys, kind):
     config = tmp_path / "step.toml"
     config.write_text(STEP.format(kind=kind))
