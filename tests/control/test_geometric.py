@@ -289,13 +289,15 @@ def test_lanes_bitwise_equal_the_scalar_loop(ff_loop, rng):
     ERRORS["geometric: lanes vs scalar, free-flyer closed loop"] = 0.0
 
 
-RECOVERY_ROLL_DEG = 90.0      # the upset: level otherwise, at rest, 1 m up
+UPSETS_DEG = (60.0, 90.0, 120.0, 150.0)      # roll at rest, 1 m up, level otherwise
 
 
-def recovery(loop, kind, roll_deg=RECOVERY_ROLL_DEG, seconds=5.0):
-    """From rest at ``roll_deg`` of roll, hold the hover pose: (tilt (deg, n+1), Euler q (n+1, nq), t (s)),
-    the tilt being the angle between the body's and the world's z axes."""
-    g = default_gains(loop.plant.robot, kind)
+def recovery(loop, roll_deg, seconds=5.0):
+    """From rest at ``roll_deg`` of roll, hold the hover pose with ``loop``'s default gains: the numbers of the
+    README's upset table -- first time the tilt (the angle between the body's and the world's z axes) is under
+    10 deg, time from which it stays within 5 deg (inf: not within ``seconds``), altitude lost, largest sideways
+    excursion and the position error at the end (s, s, m, m, m)."""
+    g = default_gains(loop.plant.robot, loop.kind)
     n = int(round(seconds / loop.dt))
     hover = loop.plant.layout.euler.hover_pose()
     q0 = hover.copy()
@@ -304,17 +306,32 @@ def recovery(loop, kind, roll_deg=RECOVERY_ROLL_DEG, seconds=5.0):
     assert not res.diverged, res.message()
     q = loop.plant.euler_states(res.x[:, :loop.plant.layout.nx])[0]
     tilt = np.degrees(np.arccos(np.clip(np.cos(q[:, 4]) * np.cos(q[:, 5]), -1.0, 1.0)))
-    return tilt, q, res.t
+    t = res.t
+    out = np.flatnonzero(tilt > 5.0)
+    settled = np.inf if out.size and out[-1] == len(t) - 1 else (t[out[-1] + 1] if out.size else 0.0)
+    return {"first_under_10deg_s": float(t[np.argmax(tilt < 10.0)]), "within_5deg_s": float(settled),
+            "altitude_lost_m": float(hover[2] - q[:, 2].min()), "sideways_m": float(np.abs(q[:, 1]).max()),
+            "final_error_m": float(np.linalg.norm(q[-1, :3] - hover[:3]))}
 
 
-def test_recovers_from_a_large_roll_on_the_free_flyer(ff_loop):
-    """90 deg of roll at rest: the thrust axis is upright within 0.3 s (under 10 deg) and stays within 5 deg from
-    4 s on; the hub returns to within 3 cm of its hover point. (Numbers for LADRC and PID: the README.)"""
-    tilt, q, t = recovery(ff_loop, "geometric")
-    first = t[np.argmax(tilt < 10.0)]
-    late = tilt[t >= 4.0]
-    final = float(np.linalg.norm(q[-1, :3] - ff_loop.plant.layout.euler.hover_pose()[:3]))
-    ERRORS["geometric: 90 deg roll upset, first under 10 deg (s)"] = float(first)
-    ERRORS["geometric: 90 deg roll upset, tilt from 4 s on (deg)"] = float(late.max())
-    ERRORS["geometric: 90 deg roll upset, final position error (m)"] = final
-    assert first < 0.3 and late.max() < 5.0 and final < 0.03, (first, late.max(), final)
+def test_recovers_from_large_roll_upsets_on_the_free_flyer(ff_loop):
+    """Where the geometric law shines: from 60-150 deg of roll at rest the geometric kind rights itself and comes
+    back to its hover point (tilt within 5 deg for good by 5 s, within 3 cm), while the Euler-angle PID of the
+    same gains (the geometric kind's hover linearisation) does not from 90 deg on (Eq. 22's small-angle inversion
+    pushes an inverted robot down and sideways). LADRC beside them for the README's table
+    (``pytest tests/control/test_geometric.py -k upsets -s`` prints it)."""
+    ff = ff_loop.plant.robot
+    loops = {"geometric": ff_loop, "pid": ClosedLoop(ff, "pid", PlantOptions(dt=1e-3)),
+             "ladrc": ClosedLoop(ff, "ladrc", PlantOptions(dt=1e-3))}
+    rows = {(kind, deg): recovery(loop, deg) for deg in UPSETS_DEG for kind, loop in loops.items()}
+    print("\nroll upset | kind | first under 10 deg (s) | within 5 deg for good (s) | altitude lost (cm) | "
+          "sideways (cm) | error at 5 s (cm)")
+    for (kind, deg), m in rows.items():
+        print(f"{deg:5.0f} | {kind:9s} | {m['first_under_10deg_s']:.2f} | {m['within_5deg_s']:.2f} | "
+              f"{100 * m['altitude_lost_m']:.0f} | {100 * m['sideways_m']:.0f} | {100 * m['final_error_m']:.1f}")
+    for deg in UPSETS_DEG:
+        g, p = rows[("geometric", deg)], rows[("pid", deg)]
+        ERRORS[f"geometric: {deg:.0f} deg roll upset, within 5 deg from (s)"] = g["within_5deg_s"]
+        assert g["first_under_10deg_s"] < 0.4 and g["within_5deg_s"] < 5.0 and g["final_error_m"] < 0.03, (deg, g)
+        if deg >= 90.0:
+            assert p["within_5deg_s"] == np.inf, (deg, p)

@@ -159,18 +159,20 @@ class GeometricHub:
         measured attitude, ``f R e3`` (as the channels cascade tells them Eq. 22's); on z the last ``F_des,z``
         less the thrust a limit cut (commanded ``u_cmd[z]`` minus made ``u_in[z]``) -- not ``f (R e3)_z``,
         which differs from ``F_des,z`` whenever the thrust axis is still turning towards ``F_des`` and would
-        freeze the altitude integral through every manoeuvre. Both without the weight on z. Returns the
-        applied forces of x and y (``u_app``); z's is the thrust, set by the attitude update."""
+        freeze the altitude integral through every manoeuvre. (The law uses the pair only for its clamp, whose
+        dead band is relative to the applied input: told with the weight, the band stays above float rounding
+        of the thrust.) Returns the applied forces of x and y (``u_app``); z's is the thrust, set by the
+        attitude update."""
         ix, iy, iz = model.pos
         R = rotation_zyx(*(y[i] for i in model.att))
         force = u_in[iz] * R[:, 2]                    # what the rotors' last thrust made, world axes
-        told = {ix: force[0], iy: force[1], iz: hub[2] - (u_cmd[iz] - u_in[iz]) - model.weight}
-        shift = {ix: 0.0, iy: 0.0, iz: model.weight}
+        told = {ix: force[0], iy: force[1], iz: hub[2] - (u_cmd[iz] - u_in[iz])}
+        feedforward = {ix: 0.0, iy: 0.0, iz: model.weight}
         states, commands = {}, {}
         for k, i in enumerate(model.pos):
             states[i], u = PID.update(s[:, i], y[i], told[i], r[i], r_dot[i], r_ddot[i], g[:, i], d[:, i],
-                                      model.h_position, hub[k] - shift[i], model.b0_nominal[i])
-            commands[i] = u + shift[i]
+                                      model.h_position, hub[k], model.b0_nominal[i])
+            commands[i] = u + feedforward[i]
         return states, commands, {ix: force[0], iy: force[1]}, ca.vertcat(*(commands[i] for i in model.pos))
 
     @staticmethod
