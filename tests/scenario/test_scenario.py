@@ -74,7 +74,7 @@ BAD = {
     "negative disturbance duration": (
         "[[disturbance.steps]]\nchannel = \"roll\"\ntime = 1.0\nvalue = 0.1\nduration = -2.0\n",
         r"disturbance.steps\[0\].duration = -2.0: expected a number > 0"),
-    "bad controller": ("[controller]\nkind = \"lqr\"\n", r"controller.kind = 'lqr': expected one of \['ladrc', 'pid'\]"),
+    "bad controller": ("[controller]\nkind = \"lqr\"\n", r"controller.kind = 'lqr': expected one of \['ladrc', 'pid', 'geometric'\]"),
     "release before grasp": ("[payload]\nmass = 0.3\ngrasp_time = 5.0\nrelease_time = 2.0\n",
                              r"payload.release_time = 2.0: expected >= payload.grasp_time"),
 }

@@ -1,5 +1,6 @@
 """The controllers: the discrete LESO (``leso``, Eqs. 25-31), gains and their defaults (``gains``),
-the multi-rate cascade of Fig. 3 with LADRC and PID channels (``cascade``) and its loop-update
+the multi-rate cascade of Fig. 3 with LADRC or PID channels, or the geometric SE(3) hub law
+(``geometric``), in ``cascade``, and its loop-update
 rule (``schedule``), the saturating rotor
 allocation (``allocation``, Eq. 20 inverted) and the sampled-loop stability analysis
 (``stability``, Section 4.1).

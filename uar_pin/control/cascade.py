@@ -56,6 +56,14 @@ the observer no longer over-reacts with the lag lumped into ``f``; with wc and
 wo raised 1.3x and 1.5x the lag-aware loop gives 0.59 deg without ringing.
 PID has no observer and is unchanged by the option.
 
+**A hub law** (:attr:`uar_pin.control.kinds.ControllerKind.hub`, the geometric SE(3) kind's
+:class:`~uar_pin.control.geometric.GeometricHub`) replaces the position loop's per-channel laws, Eq. 22's
+inversion and the attitude channels with its own law at the same rates; what it returns -- the total
+thrust and the body torque -- goes to the same allocation, and the channels' commanded and applied inputs
+keep their meaning (the position channels' forces, the thrust, the attitude channels' torques mapped back
+through the decoupling), so saturation flags, health and metrics read every kind alike. The arm's channels
+run the kind's per-channel law as for every kind.
+
 **State** of the controller (flat vector, :attr:`Cascade.index`): per channel
 three observer states (LADRC ``z = [y, y', f]``; PID ``[integral, filtered
 derivative, last measurement]``), the commanded and the applied input per

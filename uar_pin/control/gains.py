@@ -1,4 +1,4 @@
-"""Controller gains: validated per-channel LADRC and PID gains, defaults, TOML files.
+"""Controller gains: validated per-channel LADRC, PID and geometric SE(3) gains, defaults, TOML files.
 
 Channels, in the order of q (Eq. 1): ``x y z yaw pitch roll eps1 eps2``.
 Each channel is the second-order plant ``y'' = f + b0 u`` (Eq. 24) whose
@@ -70,7 +70,9 @@ disturbances enter (attitude, arm: peak error 0.61 x PID's) and 5 on position
 (0.11 deg of jitter at the defaults). The PID baseline gets the *same*
 bandwidth: its three closed-loop poles on the nominal channel are placed at
 ``-wc`` (``kp = 3 wc^2/b0``, ``ki = wc^3/b0``, ``kd = 3 wc/b0``), with a
-derivative filter at ``10 wc`` -- a fair, not a detuned, baseline.
+derivative filter at ``10 wc`` -- a fair, not a detuned, baseline. The geometric SE(3) kind
+(:mod:`uar_pin.control.geometric`) has the PID's gain fields and defaults: its law is the PID's, channel by
+channel, near hover.
 """
 
 from __future__ import annotations

@@ -90,7 +90,7 @@ dt = 0.001               # s, plant step
 seed = 0                 # noise seed
 
 [controller]
-kind = "ladrc"           # "ladrc" or "pid"
+kind = "ladrc"           # "ladrc", "pid" or "geometric"
 gains = ""               # a gains TOML from `uar tune` ("" = built-in defaults)
 position_hold = "xyz"
 

@@ -61,7 +61,7 @@ dt = 0.001               # s, plant step (the attitude and arm loops run every 2
 seed = 0                 # seed of the noise sequences
 
 [controller]
-kind = "ladrc"           # "ladrc" or "pid" (the PID's poles are placed at the same bandwidth)
+kind = "ladrc"           # "ladrc", "pid" (its poles at the same bandwidth) or "geometric" (SE(3), the PID's gains)
 gains = ""               # gains TOML (as written by `uar tune`); "" = built-in defaults; relative to this file
 position_hold = "xyz"    # "xyz": hold x, y, z (pitch/roll references are offsets); "z": altitude only (Fig. 7)
 observer_lag = false     # true: the observers are told the thrust a model of the rotors' lag says they make
