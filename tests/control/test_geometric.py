@@ -109,20 +109,6 @@ def robot():
     return uar_pin.load_robot()
 
 
-def _hub_model(robot, cascade_options=CascadeOptions(kind="geometric")):
-    """The HubModel the cascade builds, rebuilt from a cascade's closure-free facts."""
-    nominal = robot.nominal
-    att = [robot.channels.index(c) for c in robot.loops["attitude"]]
-    pos = [robot.channels.index(c) for c in robot.loops["position"]]
-    M0 = nominal.M
-    P = euler_to_body_rates(0.0, 0.0, 0.0)
-    I_B = np.linalg.inv(P).T @ M0[np.ix_(att, att)] @ np.linalg.inv(P)
-    return HubModel(pos=tuple(pos), att=tuple(att), weight=float(nominal.weight),
-                    f_total_max=float(robot.rotors.total_thrust_max), max_tilt=cascade_options.max_tilt,
-                    inertia=I_B, b0_attitude=1.0 / np.diag(M0[np.ix_(att, att)]), b0_nominal=1.0 / np.diag(M0),
-                    h_position=cascade_options.h_position, h_attitude=cascade_options.h_attitude)
-
-
 def _attitude_np(m: HubModel, S, y, r, r_dot, r_ddot, G, Dd, F, horizontal):
     """The attitude update written out in NumPy from the module docstring (no anti-windup cut: u_cmd = u_in)."""
     iyaw, ipitch, iroll = m.att
@@ -156,7 +142,7 @@ def _attitude_np(m: HubModel, S, y, r, r_dot, r_ddot, G, Dd, F, horizontal):
 def test_the_attitude_update_is_lees_law(robot, rng):
     """The hub's whole attitude update (desired attitude from F_des, thrust, errors, integrals, moment, the channels'
     inputs) against the NumPy transcription, at random large attitudes, references, rates and forces."""
-    m = _hub_model(robot)
+    m = Cascade.build(robot, CascadeOptions(kind="geometric")).hub_model
     NC = len(robot.channels)
     S, G, Dd = ca.SX.sym("s", N_OBS, NC), ca.SX.sym("g", N_GAIN, NC), ca.SX.sym("d", N_DER, NC)
     y, r, rd, rdd = (ca.SX.sym(n, NC) for n in ("y", "r", "rd", "rdd"))

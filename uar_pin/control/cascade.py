@@ -190,6 +190,8 @@ class Cascade:
         update" and "hold" (same signature, plain SX: they inline).
     index : dict of slice
         Layout of the controller state.
+    hub_model : HubModel
+        What a hub law is told of the robot and the loops (:class:`uar_pin.control.kinds.HubModel`).
     """
 
     robot: object
@@ -202,6 +204,7 @@ class Cascade:
     params: ca.Function | None = field(repr=False, default=None)
     channels: tuple = field(repr=False, default=CHANNELS)
     n_param: int = field(repr=False, default=N_PARAM)
+    hub_model: HubModel | None = field(repr=False, default=None)
 
     def case_index(self, counter):
         """Which of :attr:`cases` runs at this counter value: 0 position + attitude, 1 attitude, 2 hold
@@ -439,7 +442,7 @@ class Cascade:
         step = ca.Function("cascade_step", [xm, ym, rm, hm, pm], outs, ["xc", "y", "r", "horizontal", "p"],
                            ["xc_next", "thrust_cmd", "arm_torque", "saturated"])
         return Cascade(robot=robot, options=options, allocator=alloc, init=init, step=step, index=idx, cases=cases,
-                       params=params, channels=channels, n_param=N_PARAM)
+                       params=params, channels=channels, n_param=N_PARAM, hub_model=hub_model)
 
     def parameters(self, gains: CascadeGains) -> np.ndarray:
         """Parameter vector (``n_param``) of ``gains``: the gains and the constants derived from them."""
