@@ -41,14 +41,14 @@ from ..core.config import Checker, parse_toml, read_toml
 from ..core.errors import UarError
 from ..control.kinds import KIND_NAMES
 from .mission import CRITERIA, evaluate_mission, mission_scenario
-from ..scenario.inputs import build_inputs
+from ..scenario.inputs import build_inputs, shared_inputs_key
 from ..core.cluster import connect
 from ..scenario.conditions import conditions_constants
 from ..scenario.spec import Gust, check_gains, robot_file_of, with_conditions
 from ..core.files import write_atomic
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "replay_one_trial", "run_campaign",
-           "wilson"]
+           "wilson", "same_trial", "SAME_TRIAL_RTOL"]
 
 MC_CONFIG = '''\
 # uar-pin Monte-Carlo campaign over the mission (uar montecarlo --config THIS.toml). SI units.
@@ -61,7 +61,7 @@ payload_mass = [0.25, 0.35]  # kg, the bottle, uniform
 gusts = 2                    # wind gusts per trial
 gust_force = 3.0             # N, largest gust (horizontal, random direction)
 gust_duration = [0.5, 2.0]   # s, uniform
-batch = 4                    # trials per compiled batch
+batch = 16                   # trials per compiled batch (16: two threads of 8 SIMD lanes)
 conditions = ""              # flight conditions profile ("ideal", "lab", "outdoor" or a file; "" = the mission's)
 '''
 
@@ -137,42 +137,94 @@ def _campaign_robot(cfg: dict):
     return mission_scenario(cfg["mission"] or None).robot()
 
 
+_SETUPS: dict = {}      # the last few campaigns' robot, mission and gains (a batch need not parse its files again)
+
+
+def campaign_setup(kind: str, cfg: dict):
+    """``(robot, base mission, gains, compiled loop)`` of a campaign's trials with controller ``kind``: the
+    robot (:func:`_campaign_robot`), the mission under the campaign's conditions, its gains checked, the loop
+    of :func:`uar_pin.scenario.run.closed_loop`. Kept for the next batch of the same settings, files unchanged
+    (keyed by their paths and modification times)."""
+    from ..scenario.run import closed_loop
+
+    def stamp(path):
+        p = Path(path) if path else None
+        return (str(p), p.stat().st_mtime_ns) if p is not None and p.is_file() else path
+
+    key = (kind, stamp(cfg["mission"]), stamp(cfg.get("robot")), stamp(cfg.get("conditions")))
+    if key not in _SETUPS:
+        robot = _campaign_robot(cfg)
+        base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
+                               cfg.get("conditions") or None)
+        if len(_SETUPS) >= 4:
+            _SETUPS.pop(next(iter(_SETUPS)))
+        _SETUPS[key] = (robot, base, check_gains(base, robot))
+    robot, base, gains = _SETUPS[key]
+    return robot, base, gains, closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
+
+
 def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict per trial.
 
     Self-contained (builds its robot -- ``cfg["robot"]``, a robot file, or the mission's -- and compiled loop),
     so that it also runs on a Dask worker. ``cfg["workers"]``: threads for this batch (``None``: all cores),
     passed to the call -- the compiled loop, shared by the process, is not changed.
-    """
-    from ..scenario.run import closed_loop
 
-    robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
-    gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)   # shared by the process: the worker count goes with the call
-    scns, draws, X0, Ws = [], [], [], []
-    for i in indices:
-        scn, d, x0, W = _trial_start(base, cfg, i, loop, gains)
+    No trajectory is kept: the metrics and criteria accumulate inside the compiled rollout
+    (:mod:`uar_pin.scenario.summary`), and the inputs, initial states and summaries live in buffers kept from
+    batch to batch.
+    """
+    from ..scenario.summary import summary_loop
+
+    robot, base, gains, loop = campaign_setup(kind, cfg)   # the loop is shared by the process: the worker count goes with the call
+    summ = summary_loop(loop)
+    indices = [int(i) for i in indices]
+    b, n = len(indices), base.n_steps
+    W, tags = summ.acc.input_buffer(b, n)
+    X0 = np.empty((b, loop.nx))
+    scns, draws = [], []
+    for j, i in enumerate(indices):
+        scn, d, X0[j] = _trial_start(base, cfg, i, loop, gains, inputs=False)
         scns.append(scn)
         draws.append(d)
-        Ws.append(W)
-        X0.append(x0)
-    P = np.tile(loop.parameters(gains), (len(scns), 1))
-    results = loop.run_batch(np.array(X0), np.array(Ws), P, workers=cfg.get("workers") or None)
-    return [_trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))   # no ee path
+    shared = shared_inputs_key(base, loop)      # what a row holds from the last batch need not be written again
+
+    def inputs(j):
+        holds, tags[j] = tags[j] == shared, None
+        build_inputs(scns[j], loop, out=W[j], shared_in_out=holds)
+        tags[j] = shared
+
+    inputs(0)                                   # here: the shared template is made once, then
+    workers = cfg.get("workers") or loop.engine.workers
+    if b > 1:             # the other trials' on the rollout's threads (NumPy's draws and copies let go of the GIL)
+        list(summ.acc.engine.pool(workers).map(inputs, range(1, b)))
+    P = np.broadcast_to(loop.parameters(gains), (b, loop.cascade.n_param))
+    t = 0.0 + np.arange(n + 1) * base.dt                      # the times of a run's states (make_result's)
+
+    def step_at(time_s):                                      # the state the mission's criteria read, if flown
+        k = int(np.searchsorted(t, time_s))
+        return k if k <= n else -1
+
+    results = summ.run(X0, W, P, [step_at(scn.grasp_time) for scn in scns],
+                       [step_at(scn.release_time) for scn in scns], [scn.failure_rule for scn in scns],
+                       workers=cfg.get("workers") or None)
+    return [_trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))
             for i, scn, d, res in zip(indices, scns, draws, results)]
 
 
-def _trial_start(base, cfg: dict, index: int, loop, gains):
-    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them)."""
+def _trial_start(base, cfg: dict, index: int, loop, gains, inputs: bool = True, out=None):
+    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them;
+    written into ``out`` (n, nw) when given; ``inputs=False``: without them -- three values returned)."""
     scn, d = trial_scenario(base, cfg, index)
     if not scn.conditions.ideal:              # what the conditions drew for this trial, for the record
         drawn = conditions_constants(scn.conditions, scn.seed, loop.plant.robot.rotors.count)
         d["conditions"] = {"rotor_thrust_coefficient": drawn["thrust_coefficient"].tolist(),
                            "bottle_offset_m": drawn["bottle_offset"].tolist()}
-    _, W = build_inputs(scn, loop)
-    return scn, d, loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale), W
+    x0 = loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale)
+    if not inputs:
+        return scn, d, x0
+    _, W = build_inputs(scn, loop, out=out)
+    return scn, d, x0, W
 
 
 def _trial_row(kind: str, index: int, scn, draws: dict, res, ev: dict) -> dict:
@@ -192,19 +244,34 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     loop as its batch, so the same flight), and write its 3D replay (:mod:`uar_pin.scenario.replay3d`) to
     ``path``. Returns the trial's row (as in ``trials.jsonl``) and the replay's :class:`ReplayInfo`."""
     from ..scenario.replay3d import write_run_replay
-    from ..scenario.run import closed_loop
 
-    robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
-    gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
+    robot, base, gains, loop = campaign_setup(kind, cfg)
     scn, d, x0, W = _trial_start(base, cfg, index, loop, gains)
     res = loop.run(x0, W, gains)
     ev = evaluate_mission(res, scn, robot)
     info = write_run_replay(path, res, robot, scn, ev["ee_path"],
                             title=f"Monte-Carlo trial {index} ({kind}): {'success' if ev['success'] else 'FAILED'}")
     return _trial_row(kind, index, scn, d, res, ev), info
+
+
+SAME_TRIAL_RTOL = 1e-9    # the integrals of a trial summed in C (a running sum) against NumPy's (pairwise)
+
+
+def same_trial(a: dict, b: dict, rtol: float = SAME_TRIAL_RTOL) -> bool:
+    """Whether two rows of ``trials.jsonl`` record the same flight: every verdict, draw, failed criterion and
+    maximum equal, the numbers that are sums (RMSE) within ``rtol`` (relative) -- the row of a trial's summary
+    (:mod:`uar_pin.scenario.summary`) against the row of its whole trajectory differ by their summation
+    order only."""
+    if set(a) != set(b):
+        return False
+    for key in a:
+        if key == "rmse":
+            if set(a[key]) != set(b[key]) or not all(
+                    math.isclose(a[key][c], b[key][c], rel_tol=rtol, abs_tol=0.0) for c in a[key]):
+                return False
+        elif json.dumps(a[key], sort_keys=True, default=float) != json.dumps(b[key], sort_keys=True, default=float):
+            return False
+    return True
 
 
 def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -424,7 +491,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         for kind in kinds:
             row, info = replay_one_trial(kind, replay_trial, cfg, out / f"replay_trial{replay_trial}_{kind}.html")
             recorded = next(r for r in rows if r["controller"] == kind and r["trial"] == replay_trial)
-            replays[kind] = (info.path.name, row["success"] == recorded["success"] and row["rmse"] == recorded["rmse"])
+            replays[kind] = (info.path.name, same_trial(row, recorded))
     _report(out, summary, kinds, replay_trial, replays)
     return summary
 
