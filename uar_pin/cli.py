@@ -38,7 +38,7 @@ __all__ = ["main"]
 # where each command writes: checked before any work (uar_pin.core.files), so a bad location costs no compile
 _OUTPUTS = {"simulate": (("out", "dir"),), "mission": (("out", "dir"),), "montecarlo": (("out", "dir"),),
             "tune": (("out", "dir"),), "codegen": (("out", "dir"),), "bench": (("json", "file"),),
-            "analyze": (("out", "dir"),),
+            "analyze": (("out", "dir"),), "compare": (("out", "dir"),), "sweep": (("out", "dir"),),
             "model": (("write_urdf", "file"), ("write_robot", "file"))}
 
 
@@ -330,6 +330,59 @@ def _montecarlo(args) -> int:
     return 0
 
 
+def _list_option(kind, what):
+    """An argparse type: a comma-separated list of ``kind`` values (e.g. ``ideal,lab`` or ``0,0.1,0.2``)."""
+    def parse(text: str):
+        items = [t.strip() for t in text.split(",")]
+        if not all(items):
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {what}, separated by commas")
+        if kind is str:
+            return items
+        import math
+
+        try:
+            values = [float(t) for t in items]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {what}, separated by commas") from None
+        if not all(math.isfinite(v) for v in values):
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {what}, separated by commas")
+        return values
+    parse.__name__ = "list"
+    return parse
+
+
+def _compare(args) -> int:
+    from .jobs.compare import run_comparison
+
+    res = run_comparison(args.trials, args.out, profiles=args.profiles, kinds=args.kinds, seed=args.seed,
+                         tune_budget=args.tune_budget, tune_trials=args.tune_trials, tune_loop=args.tune_loop,
+                         resume=args.resume, workers=args.workers, progress=not args.no_progress, robot=args.robot)
+    print(f"{res['tuning']}; {res['trials']} paired trials per kind per profile")
+    for name, prof in res["profiles"].items():
+        print(f"{name}: " + "; ".join(
+            f"{k} {s['successes']}/{s['trials']} = {100 * s['success_rate']:.1f} % "
+            f"({100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} %)" for k, s in prof["kinds"].items())
+            + "; McNemar p " + ", ".join(f"{p['a']}-{p['b']} {p['success']['p']:.3g}" for p in prof["pairs"]))
+    print(f"results in {args.out} (comparison.md, comparison.json, report.html)")
+    return 0
+
+
+def _sweep(args) -> int:
+    from .jobs.sweep import run_sweep
+
+    res = run_sweep(args.variable, args.levels, args.trials, args.out, kinds=args.kinds, base=args.base,
+                    seed=args.seed, resume=args.resume, workers=args.workers, progress=not args.no_progress,
+                    robot=args.robot)
+    def level(v):
+        return "no level" if v is None else f"{args.variable} = {v:g} {res['unit']}"
+
+    for k, v in res["limits"].items():
+        print(f"{k}: success >= {100 * res['target']:g} % up to {level(v['limit'])} (Wilson lower bound >= "
+              f"{100 * res['target']:g} % up to {level(v['strict_limit'])})")
+    print(f"results in {args.out} (sweep.md, sweep.json, sweep.png)")
+    return 0
+
+
 def _tune(args) -> int:
     from .tuning.config import DEFAULT_CONFIG
 
@@ -509,6 +562,43 @@ def _parser() -> argparse.ArgumentParser:
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
     _conditions_option(mc, "the config's conditions and the mission's [conditions]")
     mc.set_defaults(func=_montecarlo)
+    cp = sub.add_parser("compare", help="paired comparison of the controller kinds per conditions profile: success "
+                        "with Wilson intervals, McNemar and Wilcoxon tests")
+    cp.add_argument("--profiles", type=_list_option(str, "conditions profiles (names or files)"),
+                    default=["ideal", "lab", "outdoor"], help="comma-separated profiles (default ideal,lab,outdoor)")
+    cp.add_argument("--trials", type=_POSITIVE_INT, default=500, help="paired trials per kind per profile (default 500)")
+    cp.add_argument("--kinds", type=_list_option(str, "controller kinds"), default=None,
+                    help="comma-separated controller kinds (default: every registered kind)")
+    cp.add_argument("--tune-budget", type=_POSITIVE_INT, default=None,
+                    help="tune each kind per profile with this many evaluations of the mission cost first "
+                    "(default: fly the built-in gains)")
+    cp.add_argument("--tune-trials", type=_POSITIVE_INT, default=4, help="trials the robust cost averages (default 4)")
+    cp.add_argument("--tune-loop", choices=("attitude", "position", "arm"), default="position",
+                    help="the loop tuned (default position)")
+    cp.add_argument("--seed", type=_COUNT, default=0, help="seed of the campaigns and the tuners (default 0)")
+    cp.add_argument("--out", required=True, help="output folder (comparison.json, comparison.md, report.html)")
+    cp.add_argument("--resume", action="store_true", help="continue the comparison already in --out")
+    cp.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches")
+    cp.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _robot_option(cp, "the robot to fly")
+    cp.set_defaults(func=_compare)
+    sw = sub.add_parser("sweep", help="where each controller breaks: success rate over a stress variable's levels")
+    sw.add_argument("--variable", required=True, choices=("mass_error", "turbulence", "latency"),
+                    help="mass_error (true mass / nominal - 1), turbulence (Dryden W20, m/s), latency (position "
+                    "sensor, s)")
+    sw.add_argument("--levels", required=True, type=_list_option(float, "numbers"),
+                    help="comma-separated levels in the variable's unit, each >= 0")
+    sw.add_argument("--trials", type=_POSITIVE_INT, default=100, help="paired trials per kind per level (default 100)")
+    sw.add_argument("--base", default="lab", help="conditions profile every level starts from (default lab)")
+    sw.add_argument("--kinds", type=_list_option(str, "controller kinds"), default=None,
+                    help="comma-separated controller kinds (default: every registered kind)")
+    sw.add_argument("--seed", type=_COUNT, default=0, help="seed of the campaigns, the same at every level")
+    sw.add_argument("--out", required=True, help="output folder (sweep.json, sweep.md, sweep.png)")
+    sw.add_argument("--resume", action="store_true", help="continue the sweep already in --out")
+    sw.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _robot_option(sw, "the robot to fly")
+    sw.set_defaults(func=_sweep)
     return parser
 
 

@@ -45,6 +45,7 @@ from ..scenario.inputs import build_inputs
 from ..core.cluster import connect
 from ..scenario.conditions import conditions_constants
 from ..scenario.spec import Gust, check_gains, robot_file_of, with_conditions
+from ..scenario.stats import wilson
 from ..core.files import write_atomic
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "replay_one_trial", "run_campaign",
@@ -147,8 +148,9 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     from ..scenario.run import closed_loop
 
     robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
+    base = _kind_gains(with_conditions(mission_scenario(cfg["mission"] or None, kind,
+                                                        robot if cfg.get("robot") else None),
+                                       cfg.get("conditions") or None), cfg, kind)
     gains = check_gains(base, robot)
     loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)   # shared by the process: the worker count goes with the call
     scns, draws, X0, Ws = [], [], [], []
@@ -162,6 +164,13 @@ def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     results = loop.run_batch(np.array(X0), np.array(Ws), P, workers=cfg.get("workers") or None)
     return [_trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))   # no ee path
             for i, scn, d, res in zip(indices, scns, draws, results)]
+
+
+def _kind_gains(base, cfg: dict, kind: str):
+    """``base`` with the gains file ``cfg["gains"][kind]`` (``run_campaign(gains=...)``), if one is given for
+    ``kind``; the mission's own gains otherwise."""
+    path = (cfg.get("gains") or {}).get(kind)
+    return dataclasses.replace(base, gains_path=str(path)) if path else base
 
 
 def _trial_start(base, cfg: dict, index: int, loop, gains):
@@ -195,8 +204,9 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     from ..scenario.run import closed_loop
 
     robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
+    base = _kind_gains(with_conditions(mission_scenario(cfg["mission"] or None, kind,
+                                                        robot if cfg.get("robot") else None),
+                                       cfg.get("conditions") or None), cfg, kind)
     gains = check_gains(base, robot)
     loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
     scn, d, x0, W = _trial_start(base, cfg, index, loop, gains)
@@ -207,19 +217,9 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     return _trial_row(kind, index, scn, d, res, ev), info
 
 
-def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """95 % Wilson score interval of a binomial proportion."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
 _ROW_KEYS = {"controller": str, "trial": int, "success": bool, "rmse": dict, "max_error": dict}
 CAMPAIGN_KEYS = ("mission", "seed", "mass_scale", "inertia_scale", "payload_mass", "gusts", "gust_force",
-                 "gust_duration", "robot", "conditions")
+                 "gust_duration", "robot", "conditions", "gains")
 
 
 def _read(path: Path) -> list[dict]:
@@ -328,7 +328,7 @@ def _plot(rows, kinds, path: Path) -> None:
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
                  progress: bool = True, robot=None, scheduler_timeout: float | None = None,
-                 replay_trial: int | None = None, conditions: str | None = None) -> dict:
+                 replay_trial: int | None = None, conditions: str | None = None, gains: dict | None = None) -> dict:
     """Run (or resume) a campaign of ``trials`` per controller; return the summary.
 
     Parameters
@@ -362,6 +362,9 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     conditions : str, optional
         A flight-conditions profile (a shipped name or a file) for every trial; it wins over the config's
         ``conditions`` and the mission's ``[conditions]``.
+    gains : dict, optional
+        ``{kind: gains TOML}``: the gains each of those kinds flies (e.g. tuned ones, :mod:`uar_pin.jobs.compare`);
+        they win over the mission's ``[controller] gains``. A kind left out flies the mission's gains.
     """
     from tqdm import tqdm
 
@@ -374,9 +377,13 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     cfg["robot"] = robot_file_of(robot, McError, "trials")
     if conditions is not None:
         cfg["conditions"] = str(Path(conditions).resolve()) if Path(conditions).suffix == ".toml" else conditions
+    cfg["gains"] = {k: str(Path(v).resolve()) for k, v in gains.items()} if gains else None
     robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
     with_conditions(mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None),
                     cfg["conditions"] or None)         # ... and a bad conditions profile
+    for kind in (cfg["gains"] or {}):                  # ... and a bad gains file
+        check_gains(_kind_gains(mission_scenario(cfg["mission"] or None, kind, robot if cfg["robot"] else None),
+                                cfg, kind), robot)
     client = connect(scheduler, scheduler_timeout, McError) if scheduler else None   # fails here, before any output
     out = Path(out)
     log = out / "trials.jsonl"

@@ -16,8 +16,9 @@ user's file) with four sections, every key required in a profile file (see ``ide
     attitude/arm loops' rate, which must divide the position loop's period).
 ``[environment]``
     ``turbulence`` (``"none"``, ``"light"``, ``"moderate"``, ``"severe"``: Dryden, :mod:`uar_pin.sim.turbulence`,
-    with the mean wind of its log profile; needs ``hub_drag``), ``wind_direction_deg`` (deg: where the mean
-    wind blows towards, from world x towards y), ``height`` (m: the height of the turbulence scales, 3.048 to
+    with the mean wind of its log profile; needs ``hub_drag``; or a number: the wind ``W20`` at 20 ft in m/s that
+    those names stand for -- 7.7, 15.4, 23.2 m/s -- so that a sweep can scale it, 0 meaning ``"none"``),
+    ``wind_direction_deg`` (deg: where the mean wind blows towards, from world x towards y), ``height`` (m: the height of the turbulence scales, 3.048 to
     304.8 m), ``ground_effect``, ``hub_drag`` (true/false; :mod:`uar_pin.sim.plant`), ``air_density`` (kg/m^3).
 ``[grasp]``
     ``bottle_tolerance`` (m: the bottle's true position differs from the mission's by an offset, each
@@ -50,7 +51,8 @@ from ..sim.sensing import GROUPS, Sensing, group_slices
 from ..sim.turbulence import INTENSITIES, dryden_scales, dryden_series, FT, H_MAX_FT, H_MIN_FT
 
 __all__ = ["ConditionsError", "SensorGroup", "Conditions", "PROFILES", "IDEAL", "load_conditions",
-           "parse_conditions", "conditions_from_scenario_table", "realise", "conditions_constants"]
+           "parse_conditions", "conditions_from_scenario_table", "realise", "conditions_constants", "turbulence_w20",
+           "profile_text"]
 
 PROFILES = ("ideal", "lab", "outdoor")
 TURBULENCE = ("none", *INTENSITIES)
@@ -84,7 +86,7 @@ class Conditions:
     battery_fade: float
     motor_time_constant: float | None
     command_rate_hz: float | None
-    turbulence: str
+    turbulence: str | float        # a name of TURBULENCE, or W20 (m/s)
     wind_direction_deg: float
     height: float
     ground_effect: bool
@@ -215,7 +217,7 @@ def _validate(table: dict, chk: Checker, name: str, where: str = "", partial: bo
                 v = None if raw == "cascade" else chk.number(full, raw, lo=0.0, lo_open=True,
                                                              expected='a rate > 0 Hz or "cascade" (the cascade\'s own)')
             elif k == "turbulence":
-                v = chk.choice(full, raw, TURBULENCE)
+                v = _turbulence(chk, full, raw)
             elif k in ("ground_effect", "hub_drag"):
                 v = chk.boolean(full, raw)
             elif k == "height":
@@ -230,6 +232,23 @@ def _validate(table: dict, chk: Checker, name: str, where: str = "", partial: bo
                 v = chk.number(full, raw, lo=0.0)
             out[(section, k)] = v
     return out
+
+
+def _turbulence(chk: Checker, key: str, raw):
+    """A turbulence level: a name of :data:`TURBULENCE`, or a number, the wind ``W20`` at 20 ft (m/s, > 0) that
+    sets the Dryden intensities and the mean wind (0 is ``"none"``): the continuous scale a sweep needs."""
+    if isinstance(raw, (int, float)) and not isinstance(raw, bool):
+        v = chk.number(key, raw, lo=0.0, expected=f"one of {list(TURBULENCE)} or a wind W20 >= 0 m/s at 20 ft")
+        return "none" if v == 0 else v
+    return chk.choice(key, raw, TURBULENCE)
+
+
+def turbulence_w20(turbulence: str | float) -> float:
+    """The wind at 20 ft (m/s) of a turbulence level (a name of :data:`TURBULENCE`, or W20 itself); 0 for
+    ``"none"``."""
+    if isinstance(turbulence, str):
+        return 0.0 if turbulence == "none" else INTENSITIES[turbulence]
+    return float(turbulence)
 
 
 def _build(values: dict, name: str, source: str, chk: Checker, where: str = "") -> Conditions:
@@ -259,6 +278,39 @@ def load_conditions(name_or_file: str, base: Path | None = None, dt: float | Non
     if dt is not None:
         c.check(dt)
     return c
+
+
+def profile_text(name_or_file: str, overrides: dict, source: str = "--conditions") -> str:
+    """A complete profile file: the profile ``name_or_file`` (a shipped name or a file) with ``overrides``
+    (``{"sensing.position.latency_s": 0.05, "environment.turbulence": 3.0, ...}``) written over its keys,
+    validated before it is returned (a sweep writes one per level; comments are not kept)."""
+    import json
+
+    text, src, name = _read_profile(name_or_file, source)
+    table = parse_toml(text, src, ConditionsError)
+    for dotted, value in overrides.items():
+        *path, key = dotted.split(".")
+        node = table
+        for part in path:
+            node = node.get(part) if isinstance(node, dict) else None
+        if not isinstance(node, dict) or key not in node:
+            raise ConditionsError(f"{src}: {dotted}: expected a key of the profile (e.g. sensing.position.latency_s)")
+        node[key] = value
+    lines = [f"# {name} with " + ", ".join(f"{k} = {v!r}" for k, v in overrides.items())]
+
+    def emit(prefix: str, node: dict) -> None:
+        scalars = {k: v for k, v in node.items() if not isinstance(v, dict)}
+        if scalars:
+            lines.append(f"\n[{prefix}]")
+            lines.extend(f"{k} = {json.dumps(v)}" for k, v in scalars.items())
+        for k, v in node.items():
+            if isinstance(v, dict):
+                emit(f"{prefix}.{k}" if prefix else k, v)
+
+    emit("", table)
+    out = "\n".join(lines) + "\n"
+    parse_conditions(out, f"{src} with {overrides}", name)      # the overrides' values checked as a file's
+    return out
 
 
 def conditions_from_scenario_table(table: dict, chk: Checker, base: Path | None, dt: float) -> Conditions:
@@ -323,7 +375,7 @@ def realise(c: Conditions, seed: int, n: int, dt: float, n_channels: int, n_roto
     out["thrust_scale"] = out["thrust_coefficient"][None, :] * (1.0 - c.battery_fade * t / duration)[:, None]
     wind = np.zeros((n, 3))
     if c.turbulence != "none":
-        scales = dryden_scales(INTENSITIES[c.turbulence], c.height)
+        scales = dryden_scales(turbulence_w20(c.turbulence), c.height)
         gust = dryden_series(n, dt, scales, rng)
         a = math.radians(c.wind_direction_deg)
         along, across = np.array([math.cos(a), math.sin(a), 0.0]), np.array([-math.sin(a), math.cos(a), 0.0])

@@ -1,0 +1,150 @@
+"""The paired comparison (``uar compare``) and the breaking-point sweep (``uar sweep``), end to end on tiny
+campaigns, and their statistics on hand-made rows."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from uar_pin.cli import main
+from uar_pin.control.kinds import kind_names
+from uar_pin.jobs.compare import CompareError, mc_config_text, profile_statistics, run_comparison
+from uar_pin.jobs.montecarlo import load_mc_config, run_campaign
+from uar_pin.jobs.sweep import limits, min_trials_for_target, run_sweep
+from uar_pin.scenario.conditions import ConditionsError, parse_conditions, profile_text, realise
+from uar_pin.scenario.stats import wilson
+from uar_pin.sim.turbulence import INTENSITIES
+
+
+def _row(kind, trial, success, failed=(), rmse=(0.01, 0.01, 0.01), diverged=None):
+    return {"controller": kind, "trial": trial, "success": success, "failed": list(failed),
+            "rmse": dict(zip("xyz", rmse)), "max_error": dict(zip("xyz", rmse)), "diverged_at": diverged}
+
+
+def test_profile_statistics_pairs_by_trial():
+    rows = [_row("a", i, True, rmse=(0.01 + i * 1e-3,) * 3) for i in range(6)]      # b has no trial 5: 5 pairs
+    rows += [_row("b", i, i in (0, 2, 4), ("grasp",) if i == 1 else (), rmse=(0.02 + i * 1e-3,) * 3)
+             for i in (0, 1, 2, 4)]
+    rows.append(_row("b", 3, False, ("grasp", "in_control"), rmse=(np.nan,) * 3, diverged=12.0))
+    got = profile_statistics(rows, ("a", "b"))
+    assert got["kinds"]["a"]["successes"] == 6 and got["kinds"]["a"]["ci95"] == list(wilson(6, 6))
+    assert got["kinds"]["b"]["failures_by_criterion"]["grasp"] == 2 and got["kinds"]["b"]["diverged"] == 1
+    (pair,) = got["pairs"]
+    assert pair["trials"] == 5
+    assert (pair["success"]["only_a"], pair["success"]["only_b"], pair["success"]["both"]) == (2, 0, 3)
+    assert pair["criteria"]["in_control"]["only_b"] == 1 and pair["criteria"]["release"]["p"] == 1.0
+    r = pair["rmse"]["x"]
+    assert r["a_better"] == 5 and r["pairs_both_flew"] == 4
+    assert r["median_difference"] == pytest.approx(-0.01, abs=1e-12)
+    assert pair["rmse"]["3d"]["median_difference"] == pytest.approx(-0.01 * np.sqrt(3), abs=1e-12)
+
+
+def test_mc_config_text_is_a_valid_config(tmp_path):
+    path = tmp_path / "mc.toml"
+    path.write_text(mc_config_text(seed=4, mass_scale=[1.2, 1.2]))
+    cfg = load_mc_config(path)
+    assert cfg["seed"] == 4 and cfg["mass_scale"] == [1.2, 1.2] and cfg["gusts"] == 2
+    with pytest.raises(CompareError, match="montecarlo.mass_error"):
+        mc_config_text(mass_error=0.1)
+
+
+def test_profile_text_and_numeric_turbulence():
+    text = profile_text("outdoor", {"environment.turbulence": INTENSITIES["light"], "sensing.position.latency_s": 0.1})
+    c = parse_conditions(text, "swept")
+    assert c.turbulence == INTENSITIES["light"] and c.sensing["position"].latency_s == 0.1
+    named = parse_conditions(profile_text("outdoor", {"sensing.position.latency_s": 0.1}), "named")
+    assert named.turbulence == "light"
+    w_num = realise(c, 5, 4000, 0.001, 8, 6)["wind_velocity"]
+    w_name = realise(named, 5, 4000, 0.001, 8, 6)["wind_velocity"]
+    np.testing.assert_array_equal(w_num, w_name)            # the number is what the name stands for, bit for bit
+    still = parse_conditions(profile_text("outdoor", {"environment.turbulence": 0}), "still")
+    assert still.turbulence == "none"
+    with pytest.raises(ConditionsError, match="environment.turbulence = -1"):
+        profile_text("outdoor", {"environment.turbulence": -1})
+    with pytest.raises(ConditionsError, match="sensing.position.latency: expected a key"):
+        profile_text("lab", {"sensing.position.latency": 0.1})
+
+
+def test_limits_stop_at_the_first_level_below_target():
+    levels = [0.0, 0.1, 0.2, 0.3]
+    assert limits(levels, [1.0, 0.96, 0.9, 0.97], [0.95, 0.9, 0.8, 0.9]) == (0.1, 0.0)
+    assert limits(levels, [0.9, 1.0, 1.0, 1.0], [0.8, 0.9, 0.9, 0.9]) == (None, None)
+    assert limits([0.3, 0.0], [1.0, 1.0], [0.96, 0.96]) == (0.3, 0.3)       # in increasing order, whatever given
+    assert min_trials_for_target(0.95) == 73
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare") / "c"
+    return out, run_comparison(3, out, profiles=("ideal",), progress=False)
+
+
+def test_comparison_end_to_end(tiny, tmp_path):
+    out, res = tiny
+    kinds = kind_names()
+    prof = res["profiles"]["ideal"]
+    assert set(prof["kinds"]) == set(kinds) and len(prof["pairs"]) == len(kinds) * (len(kinds) - 1) // 2
+    assert prof["gains"] == "built-in" and not res["tuned"] and "not tuned" in res["tuning"]
+    # the statistics are those of the campaign's own rows, which a campaign run alone reproduces
+    alone = run_campaign(3, tmp_path / "alone", kinds=kinds, conditions="ideal", progress=False)
+    for k in kinds:
+        assert prof["kinds"][k]["successes"] == alone[k]["successes"]
+        assert prof["kinds"][k]["rmse_median"]["x"] == alone[k]["rmse_median"]["x"]
+    saved = json.loads((out / "comparison.json").read_text())
+    assert saved["profiles"]["ideal"]["pairs"][0]["success"] == prof["pairs"][0]["success"]
+    md = (out / "comparison.md").read_text()
+    assert "McNemar" in md and "Wilcoxon" in md and "/3 |" in md
+    assert (out / "comparison.png").stat().st_size > 10_000 and (out / "report.html").exists()
+
+
+def test_comparison_resumes_and_refuses(tiny):
+    out, res = tiny
+    log = out / "ideal" / "campaign" / "trials.jsonl"
+    lines = log.read_text().splitlines(keepends=True)
+    log.write_text("".join(lines[:-2]) + lines[-2][:10])         # two trials lost, one line cut by a kill
+    with pytest.raises(CompareError, match="exists: expected --resume"):
+        run_comparison(3, out, profiles=("ideal",), progress=False)
+    with pytest.raises(CompareError, match="trials = 3 in the comparison being resumed, 4 now"):
+        run_comparison(4, out, profiles=("ideal",), progress=False, resume=True)
+    again = run_comparison(3, out, profiles=("ideal",), progress=False, resume=True)
+    assert again["profiles"]["ideal"]["pairs"] == res["profiles"]["ideal"]["pairs"]
+    assert len(log.read_text().splitlines()) == len(lines)
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"profiles": ("lab", "windy")}, ConditionsError, "--profiles = 'windy'"),
+    ({"kinds": ("ladrc", "nope")}, CompareError, "--kinds = 'ladrc,nope': expected distinct registered"),
+    ({"kinds": ("pid",)}, CompareError, "at least two kinds"),
+    ({"profiles": ("lab", "lab")}, CompareError, "distinct profile"),
+])
+def test_bad_comparison_requests_fail_before_any_work(tmp_path, kwargs, error, match):
+    with pytest.raises(error, match=match):
+        run_comparison(2, tmp_path / "c", progress=False, **kwargs)
+    assert not (tmp_path / "c").exists()
+
+
+def test_sweep_of_mass_error(tmp_path):
+    res = run_sweep("mass_error", [0.0, 1.5], 2, tmp_path / "s", base="ideal", progress=False)
+    assert [lv["level"] for lv in res["levels"]] == [0.0, 1.5]
+    heavy = [lv for lv in res["levels"] if lv["level"] == 1.5][0]
+    for k in kind_names():                           # 2.5 times the mass: more than the rotors can lift
+        assert heavy[k]["successes"] == 0
+        assert res["limits"][k]["limit"] in (0.0, None) and res["limits"][k]["strict_limit"] is None
+    draws = [json.loads(line)["draws"]["mass_scale"]
+             for line in (tmp_path / "s" / "mass_error_1.5" / "campaign" / "trials.jsonl").read_text().splitlines()]
+    assert draws == [2.5] * len(draws)
+    assert (tmp_path / "s" / "sweep.png").stat().st_size > 10_000
+    assert "needs >= 73 trials" in (tmp_path / "s" / "sweep.md").read_text()
+
+
+def test_sweep_cli_and_bad_levels(tmp_path, capsys):
+    assert main(["sweep", "--variable", "latency", "--levels", "0,-0.1", "--trials", "2", "--out",
+                 str(tmp_path / "s"), "--no-progress"]) == 1
+    assert "--levels = '0,-0.1': expected distinct finite levels >= 0 (s)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["sweep", "--variable", "latency", "--levels", "0,x", "--out", str(tmp_path / "s")])
+    assert "expected numbers, separated by commas" in capsys.readouterr().err
+    assert main(["compare", "--profiles", "ideal", "--kinds", "pid", "--out", str(tmp_path / "c")]) == 1
+    assert "at least two kinds" in capsys.readouterr().err
