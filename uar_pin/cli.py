@@ -456,6 +456,18 @@ def _conditions_option(parser: argparse.ArgumentParser, beats: str) -> None:
                              f"conditions\"); wins over {beats}")
 
 
+def _paired_campaign_options(parser, what: str, seeds: str, outputs: str) -> None:
+    """The options ``uar compare`` and ``uar sweep`` share: kinds, seed, output, resume, threads, progress, robot."""
+    parser.add_argument("--kinds", type=_list_option(str, "controller kinds"), default=None,
+                        help="comma-separated controller kinds (default: every registered kind)")
+    parser.add_argument("--seed", type=_COUNT, default=0, help=f"seed of {seeds} (default 0)")
+    parser.add_argument("--out", required=True, help=f"output folder ({outputs})")
+    parser.add_argument("--resume", action="store_true", help=f"continue the {what} already in --out")
+    parser.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _robot_option(parser, "the robot to fly")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="uar", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=argparse.ArgumentParser)
@@ -567,20 +579,14 @@ def _parser() -> argparse.ArgumentParser:
     cp.add_argument("--profiles", type=_list_option(str, "conditions profiles (names or files)"),
                     default=["ideal", "lab", "outdoor"], help="comma-separated profiles (default ideal,lab,outdoor)")
     cp.add_argument("--trials", type=_POSITIVE_INT, default=500, help="paired trials per kind per profile (default 500)")
-    cp.add_argument("--kinds", type=_list_option(str, "controller kinds"), default=None,
-                    help="comma-separated controller kinds (default: every registered kind)")
     cp.add_argument("--tune-budget", type=_POSITIVE_INT, default=None,
                     help="tune each kind per profile with this many evaluations of the mission cost first "
                     "(default: fly the built-in gains)")
     cp.add_argument("--tune-trials", type=_POSITIVE_INT, default=4, help="trials the robust cost averages (default 4)")
     cp.add_argument("--tune-loop", choices=("attitude", "position", "arm"), default="position",
                     help="the loop tuned (default position)")
-    cp.add_argument("--seed", type=_COUNT, default=0, help="seed of the campaigns and the tuners (default 0)")
-    cp.add_argument("--out", required=True, help="output folder (comparison.json, comparison.md, report.html)")
-    cp.add_argument("--resume", action="store_true", help="continue the comparison already in --out")
-    cp.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches")
-    cp.add_argument("--no-progress", action="store_true", help="no progress bars")
-    _robot_option(cp, "the robot to fly")
+    _paired_campaign_options(cp, "comparison", "the campaigns and the tuners",
+                             "comparison.json, comparison.md, report.html")
     cp.set_defaults(func=_compare)
     sw = sub.add_parser("sweep", help="where each controller breaks: success rate over a stress variable's levels")
     sw.add_argument("--variable", required=True, choices=("mass_error", "turbulence", "latency"),
@@ -590,14 +596,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="comma-separated levels in the variable's unit, each >= 0")
     sw.add_argument("--trials", type=_POSITIVE_INT, default=100, help="paired trials per kind per level (default 100)")
     sw.add_argument("--base", default="lab", help="conditions profile every level starts from (default lab)")
-    sw.add_argument("--kinds", type=_list_option(str, "controller kinds"), default=None,
-                    help="comma-separated controller kinds (default: every registered kind)")
-    sw.add_argument("--seed", type=_COUNT, default=0, help="seed of the campaigns, the same at every level")
-    sw.add_argument("--out", required=True, help="output folder (sweep.json, sweep.md, sweep.png)")
-    sw.add_argument("--resume", action="store_true", help="continue the sweep already in --out")
-    sw.add_argument("--workers", type=_POSITIVE_INT, default=None, help="threads for the compiled batches")
-    sw.add_argument("--no-progress", action="store_true", help="no progress bars")
-    _robot_option(sw, "the robot to fly")
+    _paired_campaign_options(sw, "sweep", "the campaigns, the same at every level", "sweep.json, sweep.md, sweep.png")
     sw.set_defaults(func=_sweep)
     return parser
 

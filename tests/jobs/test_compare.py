@@ -148,3 +148,41 @@ def test_sweep_cli_and_bad_levels(tmp_path, capsys):
     assert "expected numbers, separated by commas" in capsys.readouterr().err
     assert main(["compare", "--profiles", "ideal", "--kinds", "pid", "--out", str(tmp_path / "c")]) == 1
     assert "at least two kinds" in capsys.readouterr().err
+
+
+def test_tuned_comparison_flies_each_kinds_tuned_gains(tiny, tmp_path, monkeypatch):
+    """With a budget every kind is tuned once per profile with the same budget, cost and seeds, and its campaign
+    flies the gains file the tuner wrote (a stand-in tuner here: it writes each kind's defaults x 0.8)."""
+    import dataclasses
+
+    import uar_pin
+    import uar_pin.tuning.run as tuning_run
+    from uar_pin.control.gains import CascadeGains, default_gains
+    from uar_pin.control.kinds import controller_kind
+
+    calls = []
+
+    def fake_run_tuning(loop_name, controller="ladrc", budget=8000, seed=0, out=None, resume=False,
+                        progress=True, robot=None, cost="step", conditions=None, trials=None, trial_seed=None):
+        calls.append((loop_name, controller, budget, seed, cost, conditions, trials, trial_seed))
+        g = default_gains(uar_pin.load_robot(), controller)
+        fields = controller_kind(controller).gain_fields()
+        scaled = CascadeGains(controller, {c: dataclasses.replace(v, **{f: 0.8 * getattr(v, f) for f in fields})
+                                           for c, v in g.channels.items()})
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "gains.toml").write_text(scaled.to_toml())
+        (out / "tuning.json").write_text("{}")
+
+    monkeypatch.setattr(tuning_run, "run_tuning", fake_run_tuning)
+    out = tmp_path / "tuned"
+    res = run_comparison(3, out, profiles=("ideal",), tune_budget=50, tune_trials=2, seed=0, progress=False)
+    assert sorted(c[1] for c in calls) == sorted(kind_names())
+    assert {c[:1] + c[2:] for c in calls} == {("position", 50, 0, "mission", "ideal", 2, 1)}
+    assert res["tuned"] and "50 evaluations" in res["tuning"]
+    camp = json.loads((out / "ideal" / "campaign" / "campaign.json").read_text())
+    assert set(camp["gains"]) == set(kind_names())
+    untuned = tiny[1]["profiles"]["ideal"]["kinds"]
+    for k in kind_names():                           # other gains, other flights
+        assert res["profiles"]["ideal"]["kinds"][k]["rmse_median"] != untuned[k]["rmse_median"]
+    run_comparison(3, out, profiles=("ideal",), tune_budget=50, tune_trials=2, seed=0, progress=False, resume=True)
+    assert len(calls) == len(kind_names())           # a finished tuning is not run again
