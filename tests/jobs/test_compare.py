@@ -113,6 +113,24 @@ def test_comparison_resumes_and_refuses(tiny):
     assert len(log.read_text().splitlines()) == len(lines)
 
 
+def test_settings_refuse_changes_but_let_kinds_grow(tmp_path):
+    from uar_pin.jobs.compare import check_settings
+
+    path = tmp_path / "compare.json"
+    check_settings(path, {"trials": 3, "kinds": ["a", "b"]}, False, "comparison")
+    with pytest.raises(CompareError, match="exists: expected --resume"):
+        check_settings(path, {"trials": 3, "kinds": ["a", "b"]}, False, "comparison")
+    check_settings(path, {"trials": 3, "kinds": ["a", "b", "c"]}, True, "comparison")     # a kind added
+    assert json.loads(path.read_text())["kinds"] == ["a", "b", "c"]
+    with pytest.raises(CompareError, match=r"kinds = \['a', 'b', 'c'\] in the comparison being resumed"):
+        check_settings(path, {"trials": 3, "kinds": ["a", "b"]}, True, "comparison")       # ... never removed
+    with pytest.raises(CompareError, match="trials = 3 in the comparison being resumed, 4 now"):
+        check_settings(path, {"trials": 4, "kinds": ["a", "b", "c"]}, True, "comparison")
+    path.write_text("[1]")
+    with pytest.raises(CompareError, match="expected the comparison's settings"):
+        check_settings(path, {"trials": 4}, True, "comparison")
+
+
 @pytest.mark.parametrize("kwargs, error, match", [
     ({"profiles": ("lab", "windy")}, ConditionsError, "--profiles = 'windy'"),
     ({"kinds": ("ladrc", "nope")}, CompareError, "--kinds = 'ladrc,nope': expected distinct registered"),

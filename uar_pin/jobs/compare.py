@@ -125,7 +125,8 @@ def _settings(trials, profiles, kinds, seed, tune_budget, tune_trials, tune_loop
 
 def check_settings(path: Path, mine: dict, resume: bool, what: str, error=CompareError) -> None:
     """Record a job's settings in ``path``; without ``resume`` an existing record is an error (nothing is
-    overwritten), with it a record of other settings is refused, naming the first that differs."""
+    overwritten), with it a record of other settings is refused, naming the first that differs -- except that
+    ``kinds`` may grow (a kind added to a finished comparison flies the same trials; the others' are kept)."""
     if path.exists():
         if not resume:
             raise error(f"{path} exists: expected --resume to continue that {what}, or another --out")
@@ -136,6 +137,8 @@ def check_settings(path: Path, mine: dict, resume: bool, what: str, error=Compar
         if not isinstance(theirs, dict):
             raise error(f"{path}: expected the {what}'s settings (a JSON object)")
         for key, value in mine.items():
+            if key == "kinds" and isinstance(theirs.get(key), list) and set(theirs[key]) <= set(value):
+                continue
             if json.loads(json.dumps(value)) != theirs.get(key):
                 raise error(f"{path}: {key} = {theirs.get(key)!r} in the {what} being resumed, {value!r} now: "
                             "expected the same settings to resume it (or another --out)")
