@@ -1,7 +1,8 @@
 """Scenarios: the scenario file and its validation (``spec``), its closed-loop inputs (``inputs``),
 flight conditions (``conditions``: the ``--conditions`` profiles and the series they draw),
 reference trajectories (``trajectory``: Table 4 cubics, minimum-jerk moves), running one on the
-closed loop (``run``), metrics (``metrics``: RMSE, ITAE, settling, overshoot), figures (``figures``), the 3D
+closed loop (``run``), metrics (``metrics``: RMSE, ITAE, settling, overshoot), campaign statistics (``stats``:
+Wilson intervals, McNemar and Wilcoxon paired tests), figures (``figures``), the 3D
 replay page (``replay3d``: Pinocchio's MeshCat visualizer, one self-contained HTML file) and the run's report
 (``report``: report.md and a self-contained report.html).
 
