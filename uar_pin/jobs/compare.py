@@ -217,8 +217,10 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
     if len(kinds) < 2:
         raise CompareError(f"--kinds = {','.join(kinds)!r}: expected at least two kinds to compare")
     profiles = tuple(profiles)
-    if not profiles or len(set(profiles)) != len(profiles):
-        raise CompareError(f"--profiles = {','.join(profiles)!r}: expected distinct profile names or files")
+    names = [_profile_name(p) for p in profiles]
+    if not profiles or len(set(names)) != len(names):
+        raise CompareError(f"--profiles = {','.join(profiles)!r}: expected distinct profile names or files (of "
+                           "distinct names: each names its results' folder)")
     for p in profiles:
         load_conditions(p, source="--profiles")            # a bad profile fails here, before any trial
     if tune_budget is not None:
@@ -242,8 +244,7 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
               "profiles": {}}
     start = time.perf_counter()
     bar = tqdm(profiles, desc="profiles", unit="profile", disable=not progress)
-    for profile in bar:
-        name = Path(profile).stem if profile.endswith(".toml") else profile
+    for profile, name in zip(bar, names):
         bar.set_postfix_str(name)
         gains = None
         if tune_budget:
@@ -259,6 +260,11 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
         write_outputs(result, out)                           # after every profile: a cut run keeps its tables
     bar.close()
     return result
+
+
+def _profile_name(profile: str) -> str:
+    """The name of a profile's results: a shipped name itself, a file's stem."""
+    return Path(profile).stem if profile.endswith(".toml") else profile
 
 
 def _read_rows(folder: Path) -> list[dict]:
@@ -371,7 +377,8 @@ def write_outputs(result: dict, out: Path) -> None:
     _figure(result, rmse_cm, out / "comparison.png")
     rep = Report("uar-pin: paired comparison of the controllers under flight conditions", out)
     rep.text(f"{result['trials']} paired trials per kind per profile (campaign seed {result['seed']}; trial i draws "
-             f"the same for every kind); {result['tuning']}. Wall time {result['wall_time_s']:.0f} s.")
+             f"the same for every kind); {result['tuning']}. Wall time of the run that wrote this: "
+             f"{result['wall_time_s']:.0f} s.")
     for title, header, rows in tables(result):
         rep.heading(title.split(":")[0].split(" (")[0])
         rep.text(title)
