@@ -373,12 +373,13 @@ def _sweep(args) -> int:
     res = run_sweep(args.variable, args.levels, args.trials, args.out, kinds=args.kinds, base=args.base,
                     seed=args.seed, resume=args.resume, workers=args.workers, progress=not args.no_progress,
                     robot=args.robot)
-    def level(v):
-        return "no level" if v is None else f"{args.variable} = {v:g} {res['unit']}"
+    def level(v, top):
+        return "no level" if v is None else f"{args.variable} = {v:g} {res['unit']}" + (
+            " (the largest level swept)" if top else "")
 
     for k, v in res["limits"].items():
-        print(f"{k}: success >= {100 * res['target']:g} % up to {level(v['limit'])} (Wilson lower bound >= "
-              f"{100 * res['target']:g} % up to {level(v['strict_limit'])})")
+        print(f"{k}: success >= {100 * res['target']:g} % up to {level(v['limit'], v['limit_at_top'])} (Wilson "
+              f"lower bound >= {100 * res['target']:g} % up to {level(v['strict_limit'], v['strict_limit_at_top'])})")
     print(f"results in {args.out} (sweep.md, sweep.json, sweep.png)")
     return 0
 

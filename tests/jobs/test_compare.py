@@ -154,7 +154,11 @@ def test_sweep_of_mass_error(tmp_path):
              for line in (tmp_path / "s" / "mass_error_1.5" / "campaign" / "trials.jsonl").read_text().splitlines()]
     assert draws == [2.5] * len(draws)
     assert (tmp_path / "s" / "sweep.png").stat().st_size > 10_000
-    assert "needs >= 73 trials" in (tmp_path / "s" / "sweep.md").read_text()
+    md = (tmp_path / "s" / "sweep.md").read_text()
+    assert "needs >= 73 trials" in md
+    for k in kind_names():
+        assert not res["limits"][k]["limit_at_top"]      # every kind fell below 95 % at 1.5
+    assert "| >= " not in md
 
 
 def test_sweep_cli_and_bad_levels(tmp_path, capsys):

@@ -40,7 +40,7 @@ from ..core.files import write_atomic
 from ..scenario.stats import wilson
 from .compare import CompareError, check_kinds, check_settings, mc_config_text
 
-__all__ = ["VARIABLES", "SUCCESS_TARGET", "run_sweep", "limits", "min_trials_for_target"]
+__all__ = ["VARIABLES", "SUCCESS_TARGET", "run_sweep", "limits", "min_trials_for_target", "write_outputs"]
 
 VARIABLES = {"mass_error": ("true mass / nominal - 1", "1"),
              "turbulence": ("Dryden wind W20 at 20 ft", "m/s"),
@@ -156,15 +156,19 @@ def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "
         for k in kinds:
             lim, strict = limits([lv["level"] for lv in done], [lv[k]["success_rate"] for lv in done],
                                  [lv[k]["ci95"][0] for lv in done])
+            top = max(lv["level"] for lv in done)
             result["limits"][k] = {"limit": lim, "strict_limit": strict,
-                                   "complete": len(done) == len(levels)}
+                                   "complete": len(done) == len(levels),
+                                   "limit_at_top": lim == top, "strict_limit_at_top": strict == top}
         result["wall_time_s"] = time.perf_counter() - start
         write_outputs(result, out)
     return result
 
 
-def _fmt_level(v) -> str:
-    return "none" if v is None else f"{v:g}"
+def _fmt_level(v, at_top: bool = False) -> str:
+    """A limit as the tables show it: "none", the level, or ">= level" when it is the largest level swept (the
+    success rate never fell below the target: the true limit lies beyond the sweep)."""
+    return "none" if v is None else f">= {v:g}" if at_top else f"{v:g}"
 
 
 def write_outputs(result: dict, out: Path) -> None:
@@ -200,9 +204,11 @@ def write_outputs(result: dict, out: Path) -> None:
                    f"{result['trials']})")
     rep.text(f"Base profile {result['base']}; {result['trials']} paired trials per kind per level, the same trials "
              f"at every level (seed {result['seed']}). Limit: the largest level up to which the success rate "
-             f"stays >= {100 * result['target']:g} %; strict: the same for the Wilson lower bound{strict_note}.")
+             f"stays >= {100 * result['target']:g} % ('>=': it never fell below in the levels swept); strict: the same "
+             f"for the Wilson lower bound{strict_note}.")
     rep.table(["kind", f"limit ({unit})", f"strict limit ({unit})"],
-              [[k, _fmt_level(v["limit"]), _fmt_level(v["strict_limit"])] for k, v in result["limits"].items()])
+              [[k, _fmt_level(v["limit"], v["limit_at_top"]), _fmt_level(v["strict_limit"], v["strict_limit_at_top"])]
+               for k, v in result["limits"].items()])
     rep.table([f"{var} ({unit})", *(f"{k}: successes, rate, 95 % interval" for k in kinds)],
               [[f"{lv['level']:g}", *(f"{lv[k]['successes']}/{lv[k]['trials']}, {100 * lv[k]['success_rate']:.1f} %, "
                                       f"{100 * lv[k]['ci95'][0]:.1f}-{100 * lv[k]['ci95'][1]:.1f} %" for k in kinds)]
