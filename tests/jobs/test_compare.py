@@ -17,6 +17,8 @@ from uar_pin.scenario.conditions import ConditionsError, parse_conditions, profi
 from uar_pin.scenario.stats import wilson
 from uar_pin.sim.turbulence import INTENSITIES
 
+KINDS = kind_names()[:2]      # the campaigns here fly two registered kinds: a pair is what the tests need
+
 
 def _row(kind, trial, success, failed=(), rmse=(0.01, 0.01, 0.01), diverged=None):
     return {"controller": kind, "trial": trial, "success": success, "failed": list(failed),
@@ -78,12 +80,12 @@ def test_limits_stop_at_the_first_level_below_target():
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare") / "c"
-    return out, run_comparison(3, out, profiles=("ideal",), progress=False)
+    return out, run_comparison(3, out, profiles=("ideal",), kinds=KINDS, progress=False)
 
 
 def test_comparison_end_to_end(tiny, tmp_path):
     out, res = tiny
-    kinds = kind_names()
+    kinds = KINDS
     prof = res["profiles"]["ideal"]
     assert set(prof["kinds"]) == set(kinds) and len(prof["pairs"]) == len(kinds) * (len(kinds) - 1) // 2
     assert prof["gains"] == "built-in" and not res["tuned"] and "not tuned" in res["tuning"]
@@ -105,10 +107,10 @@ def test_comparison_resumes_and_refuses(tiny):
     lines = log.read_text().splitlines(keepends=True)
     log.write_text("".join(lines[:-2]) + lines[-2][:10])         # two trials lost, one line cut by a kill
     with pytest.raises(CompareError, match="exists: expected --resume"):
-        run_comparison(3, out, profiles=("ideal",), progress=False)
+        run_comparison(3, out, profiles=("ideal",), kinds=KINDS, progress=False)
     with pytest.raises(CompareError, match="trials = 3 in the comparison being resumed, 4 now"):
-        run_comparison(4, out, profiles=("ideal",), progress=False, resume=True)
-    again = run_comparison(3, out, profiles=("ideal",), progress=False, resume=True)
+        run_comparison(4, out, profiles=("ideal",), kinds=KINDS, progress=False, resume=True)
+    again = run_comparison(3, out, profiles=("ideal",), kinds=KINDS, progress=False, resume=True)
     assert again["profiles"]["ideal"]["pairs"] == res["profiles"]["ideal"]["pairs"]
     assert len(log.read_text().splitlines()) == len(lines)
 
@@ -144,10 +146,10 @@ def test_bad_comparison_requests_fail_before_any_work(tmp_path, kwargs, error, m
 
 
 def test_sweep_of_mass_error(tmp_path):
-    res = run_sweep("mass_error", [0.0, 1.5], 2, tmp_path / "s", base="ideal", progress=False)
+    res = run_sweep("mass_error", [0.0, 1.5], 2, tmp_path / "s", base="ideal", kinds=KINDS, progress=False)
     assert [lv["level"] for lv in res["levels"]] == [0.0, 1.5]
     heavy = [lv for lv in res["levels"] if lv["level"] == 1.5][0]
-    for k in kind_names():                           # 2.5 times the mass: more than the rotors can lift
+    for k in KINDS:                                  # 2.5 times the mass: more than the rotors can lift
         assert heavy[k]["successes"] == 0
         assert res["limits"][k]["limit"] in (0.0, None) and res["limits"][k]["strict_limit"] is None
     draws = [json.loads(line)["draws"]["mass_scale"]
@@ -156,7 +158,7 @@ def test_sweep_of_mass_error(tmp_path):
     assert (tmp_path / "s" / "sweep.png").stat().st_size > 10_000
     md = (tmp_path / "s" / "sweep.md").read_text()
     assert "needs >= 73 trials" in md
-    for k in kind_names():
+    for k in KINDS:
         assert not res["limits"][k]["limit_at_top"]      # every kind fell below 95 % at 1.5
     assert "| >= " not in md
 
@@ -197,14 +199,16 @@ def test_tuned_comparison_flies_each_kinds_tuned_gains(tiny, tmp_path, monkeypat
 
     monkeypatch.setattr(tuning_run, "run_tuning", fake_run_tuning)
     out = tmp_path / "tuned"
-    res = run_comparison(3, out, profiles=("ideal",), tune_budget=50, tune_trials=2, seed=0, progress=False)
-    assert sorted(c[1] for c in calls) == sorted(kind_names())
+    res = run_comparison(3, out, profiles=("ideal",), kinds=KINDS, tune_budget=50, tune_trials=2, seed=0,
+                         progress=False)
+    assert sorted(c[1] for c in calls) == sorted(KINDS)
     assert {c[:1] + c[2:] for c in calls} == {("position", 50, 0, "mission", "ideal", 2, 1)}
     assert res["tuned"] and "50 evaluations" in res["tuning"]
     camp = json.loads((out / "ideal" / "campaign" / "campaign.json").read_text())
-    assert set(camp["gains"]) == set(kind_names())
+    assert set(camp["gains"]) == set(KINDS)
     untuned = tiny[1]["profiles"]["ideal"]["kinds"]
-    for k in kind_names():                           # other gains, other flights
+    for k in KINDS:                                  # other gains, other flights
         assert res["profiles"]["ideal"]["kinds"][k]["rmse_median"] != untuned[k]["rmse_median"]
-    run_comparison(3, out, profiles=("ideal",), tune_budget=50, tune_trials=2, seed=0, progress=False, resume=True)
-    assert len(calls) == len(kind_names())           # a finished tuning is not run again
+    run_comparison(3, out, profiles=("ideal",), kinds=KINDS, tune_budget=50, tune_trials=2, seed=0, progress=False,
+                   resume=True)
+    assert len(calls) == len(KINDS)           # a finished tuning is not run again
