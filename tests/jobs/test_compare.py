@@ -212,3 +212,18 @@ def test_tuned_comparison_flies_each_kinds_tuned_gains(tiny, tmp_path, monkeypat
     run_comparison(3, out, profiles=("ideal",), kinds=KINDS, tune_budget=50, tune_trials=2, seed=0, progress=False,
                    resume=True)
     assert len(calls) == len(KINDS)           # a finished tuning is not run again
+
+
+def test_outputs_of_a_profile_where_every_trial_failed(tmp_path):
+    """0 of n: the interval's lower end is 0 (to rounding) and the figure, tables and report are still written."""
+    from uar_pin.jobs.compare import write_outputs
+
+    rows = [_row(k, i, False, ("landed",), diverged=3.0 if i % 2 else None) for k in ("a", "b") for i in range(4)]
+    (tmp_path / "windy" / "campaign").mkdir(parents=True)
+    (tmp_path / "windy" / "campaign" / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    result = {"trials": 4, "kinds": ["a", "b"], "seed": 0, "tuning": "not tuned", "wall_time_s": 1.0,
+              "profiles": {"windy": {"profile": "windy", **profile_statistics(rows, ("a", "b"))}}}
+    write_outputs(result, tmp_path)
+    assert result["profiles"]["windy"]["kinds"]["a"]["ci95"][0] == pytest.approx(0.0, abs=1e-12)
+    assert "| windy | a | 0/4 | 0.0 % |" in (tmp_path / "comparison.md").read_text()
+    assert (tmp_path / "comparison.png").stat().st_size > 10_000

@@ -338,8 +338,8 @@ def _figure(result: dict, rmse_cm: dict, path: Path) -> None:
         xs = np.arange(len(names)) + (j - (len(kinds) - 1) / 2) * width
         stats = [result["profiles"][n]["kinds"][k] for n in names]
         rate = np.array([100 * (s["success_rate"] or 0.0) for s in stats])
-        lo = rate - np.array([100 * s["ci95"][0] for s in stats])
-        hi = np.array([100 * s["ci95"][1] for s in stats]) - rate
+        lo = np.clip(rate - np.array([100 * s["ci95"][0] for s in stats]), 0.0, None)   # >= 0 (rounding at 0 %)
+        hi = np.clip(np.array([100 * s["ci95"][1] for s in stats]) - rate, 0.0, None)
         ax.bar(xs, rate, width * 0.9, yerr=[lo, hi], capsize=4, label=k)
     ax.axhline(95, color="k", lw=0.8, ls="--", label="95 %")
     ax.set_xticks(np.arange(len(names)), names)
