@@ -56,6 +56,14 @@ the observer no longer over-reacts with the lag lumped into ``f``; with wc and
 wo raised 1.3x and 1.5x the lag-aware loop gives 0.59 deg without ringing.
 PID has no observer and is unchanged by the option.
 
+**A hub law** (:attr:`uar_pin.control.kinds.ControllerKind.hub`, the geometric SE(3) kind's
+:class:`~uar_pin.control.geometric.GeometricHub`) replaces the position loop's per-channel laws, Eq. 22's
+inversion and the attitude channels with its own law at the same rates; what it returns -- the total
+thrust and the body torque -- goes to the same allocation, and the channels' commanded and applied inputs
+keep their meaning (the position channels' forces, the thrust, the attitude channels' torques mapped back
+through the decoupling), so saturation flags, health and metrics read every kind alike. The arm's channels
+run the kind's per-channel law as for every kind.
+
 **State** of the controller (flat vector, :attr:`Cascade.index`): per channel
 three observer states (LADRC ``z = [y, y', f]``; PID ``[integral, filtered
 derivative, last measurement]``), the commanded and the applied input per
@@ -182,6 +190,8 @@ class Cascade:
         update" and "hold" (same signature, plain SX: they inline).
     index : dict of slice
         Layout of the controller state.
+    hub_model : HubModel
+        What a hub law is told of the robot and the loops (:class:`uar_pin.control.kinds.HubModel`).
     """
 
     robot: object
@@ -194,6 +204,7 @@ class Cascade:
     params: ca.Function | None = field(repr=False, default=None)
     channels: tuple = field(repr=False, default=CHANNELS)
     n_param: int = field(repr=False, default=N_PARAM)
+    hub_model: HubModel | None = field(repr=False, default=None)
 
     def case_index(self, counter):
         """Which of :attr:`cases` runs at this counter value: 0 position + attitude, 1 attitude, 2 hold
@@ -431,7 +442,7 @@ class Cascade:
         step = ca.Function("cascade_step", [xm, ym, rm, hm, pm], outs, ["xc", "y", "r", "horizontal", "p"],
                            ["xc_next", "thrust_cmd", "arm_torque", "saturated"])
         return Cascade(robot=robot, options=options, allocator=alloc, init=init, step=step, index=idx, cases=cases,
-                       params=params, channels=channels, n_param=N_PARAM)
+                       params=params, channels=channels, n_param=N_PARAM, hub_model=hub_model)
 
     def parameters(self, gains: CascadeGains) -> np.ndarray:
         """Parameter vector (``n_param``) of ``gains``: the gains and the constants derived from them."""

@@ -159,18 +159,20 @@ class GeometricHub:
         measured attitude, ``f R e3`` (as the channels cascade tells them Eq. 22's); on z the last ``F_des,z``
         less the thrust a limit cut (commanded ``u_cmd[z]`` minus made ``u_in[z]``) -- not ``f (R e3)_z``,
         which differs from ``F_des,z`` whenever the thrust axis is still turning towards ``F_des`` and would
-        freeze the altitude integral through every manoeuvre. Both without the weight on z. Returns the
-        applied forces of x and y (``u_app``); z's is the thrust, set by the attitude update."""
+        freeze the altitude integral through every manoeuvre. (The law uses the pair only for its clamp, whose
+        dead band is relative to the applied input: told with the weight, the band stays above float rounding
+        of the thrust.) Returns the applied forces of x and y (``u_app``); z's is the thrust, set by the
+        attitude update."""
         ix, iy, iz = model.pos
         R = rotation_zyx(*(y[i] for i in model.att))
         force = u_in[iz] * R[:, 2]                    # what the rotors' last thrust made, world axes
-        told = {ix: force[0], iy: force[1], iz: hub[2] - (u_cmd[iz] - u_in[iz]) - model.weight}
-        shift = {ix: 0.0, iy: 0.0, iz: model.weight}
+        told = {ix: force[0], iy: force[1], iz: hub[2] - (u_cmd[iz] - u_in[iz])}
+        feedforward = {ix: 0.0, iy: 0.0, iz: model.weight}
         states, commands = {}, {}
         for k, i in enumerate(model.pos):
             states[i], u = PID.update(s[:, i], y[i], told[i], r[i], r_dot[i], r_ddot[i], g[:, i], d[:, i],
-                                      model.h_position, hub[k] - shift[i], model.b0_nominal[i])
-            commands[i] = u + shift[i]
+                                      model.h_position, hub[k], model.b0_nominal[i])
+            commands[i] = u + feedforward[i]
         return states, commands, {ix: force[0], iy: force[1]}, ca.vertcat(*(commands[i] for i in model.pos))
 
     @staticmethod
@@ -195,7 +197,11 @@ class GeometricHub:
         # the body axes in the attitude channels' order (yaw, pitch, roll) <-> (z, y, x): P = W(0, 0, 0)
         P = np.asarray(ca.DM(body_rate_matrix(0.0, 0.0, 0.0)))
         e_R_ch, e_W_ch = ca.mtimes(ca.DM(P.T), e_R), ca.mtimes(ca.DM(P.T), e_W)
-        integrals = [integrated(s[0, i], -e_R_ch[k], u_cmd[i], u_in[i], model.h_attitude) for k, i in enumerate(att)]
+        # conditional integration: the integral holds slow torques (the arm's centre of mass), not an upset --
+        # frozen while the attitude error is beyond what the position loop may ask (|e_R| >= sin(max_tilt))
+        upset = ca.dot(e_R, e_R) >= np.sin(model.max_tilt) ** 2
+        integrals = [ca.if_else(upset, s[0, i], integrated(s[0, i], -e_R_ch[k], u_cmd[i], u_in[i], model.h_attitude))
+                     for k, i in enumerate(att)]
         accel_ch = [model.b0_attitude[k] * (-g[0, i] * e_R_ch[k] - g[2, i] * e_W_ch[k] + g[1, i] * integrals[k])
                     for k, i in enumerate(att)]
         accel = ca.mtimes(ca.DM(P), ca.vertcat(*accel_ch))                       # body x, y, z
