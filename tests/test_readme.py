@@ -18,7 +18,7 @@ from conftest import REPO
 
 # the `uar` examples that run for minutes (flights, campaigns, timings, tuning) are not run here;
 # their --print-config forms are
-LONG_JOBS = ("mission", "montecarlo", "bench", "tune")
+LONG_JOBS = ("mission", "montecarlo", "bench", "tune", "compare", "sweep")
 
 
 def _readme() -> str:
