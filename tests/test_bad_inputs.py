@@ -365,6 +365,35 @@ tuning_case("noise seed negative", "[position]\nnoise_seed = -1\n", "position.no
 tuning_case("position hold", '[arm]\nposition_hold = "q"\n', "arm.position_hold", loop="arm")
 tuning_case("measurement std nan", "[arm]\nmeasurement_std = nan\n", "arm.measurement_std = nan", loop="arm")
 
+# ---- the mission cost (uar tune --cost mission; uar_pin.tuning.mission_cost) ----------------------------
+TM = ("tune", "--loop", "position", "--out", "o", "--cost", "mission")
+case("tune mission trials 0", [*TM, "--trials", "0"], {}, 2, "--trials", "an integer >= 1")
+case("tune mission trial seed negative", [*TM, "--trial-seed", "-3"], {}, 2, "--trial-seed", "an integer >= 0")
+case("tune bad cost", [*TUNE, "--cost", "flight"], {}, 2, "--cost", "flight")
+case("tune mission unknown profile", [*TM, "--conditions", "windy"], {}, 1, "--conditions = 'windy'")
+case("tune mission missing file", [*TM, "--mission", "m.toml"], {}, 1, "mission = 'm.toml'", "no such file")
+case("tune mission file without [mission]", [*TM, "--mission", "s.toml"], S, 1, "s.toml", "no [mission] section")
+case("tune all with the step cost", ["tune", "--loop", "all", "--out", "o"], {}, 1, "loop = 'all'",
+     "cost = 'mission'")
+case("tune step cost with trials", [*TUNE, "--trials", "4"], {}, 1, "trials = 4", "cost = 'mission'")
+case("tune step cost with conditions", [*TUNE, "--conditions", "lab"], {}, 1, "conditions = 'lab'",
+     "cost = 'mission'")
+case("tune mission on a cluster", [*TM, "--scheduler", "tcp://127.0.0.1:1"], {}, 1, "scheduler", "cost = 'mission'")
+tuning_case("mission trials 0", "[mission]\ntrials = 0\n", "mission.trials = 0", loop="position")
+tuning_case("mission position scale 0", "[mission]\nposition_scale = 0.0\n", "mission.position_scale = 0",
+            loop="position")
+tuning_case("mission unknown key", "[mission]\nruns = 4\n", "runs", loop="position")
+case("tuning config: mission unknown profile", [*TM, "--config", "t.toml"], {"t.toml": '[mission]\nconditions = "moon"\n'},
+     1, "'moon'")
+case("montecarlo gains not KIND=FILE", [*MC, "--gains", "g.toml"], {}, 1, "--gains 'g.toml'", "KIND=FILE")
+case("montecarlo gains unknown kind", [*MC, "--gains", "mpc=g.toml"], {}, 1, "--gains 'mpc=g.toml'", "KIND=FILE")
+case("montecarlo gains missing file", [*MC, "--gains", "ladrc=g.toml"], {}, 1, "--gains ladrc=g.toml", "no such file")
+case("montecarlo gains kind not flown", [*MC, "--controller", "pid", "--gains", "ladrc=g.toml"], {"g.toml": ""}, 1,
+     "--gains ladrc=g.toml", "a controller this campaign flies")
+case("montecarlo gains of another kind", [*MC, "--controller", "pid", "--gains", "pid=g.toml"],
+     {"g.toml": 'kind = "ladrc"\n'}, 1, "g.toml", "pid")
+
+
 # ---- Monte-Carlo configs (uar montecarlo --config) -------------------------------------------------------
 def mc_case(name, text, *words):
     case(f"Monte-Carlo config: {name}", [*MC, "--config", "mc.toml"], {"mc.toml": text}, 1, "mc.toml: ", *words)

@@ -307,6 +307,21 @@ def _mission(args) -> int:
     return 0 if all(r["success"] for r in runs.values()) else 3
 
 
+def _gains_files(given) -> dict | None:
+    """``--gains KIND=FILE`` (repeatable) as ``{kind: file}``."""
+    if not given:
+        return None
+    out = {}
+    for item in given:
+        kind, sep, path = item.partition("=")
+        if not sep or kind not in KIND_NAMES or not path:
+            raise UarError(f"--gains {item!r}: expected KIND=FILE with KIND one of {', '.join(KIND_NAMES)}")
+        if kind in out:
+            raise UarError(f"--gains {item!r}: {kind} given twice: expected one gains file per controller")
+        out[kind] = path
+    return out
+
+
 def _montecarlo(args) -> int:
     from .jobs.montecarlo import MC_CONFIG, run_campaign
 
@@ -317,7 +332,7 @@ def _montecarlo(args) -> int:
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
                            scheduler=args.scheduler, workers=args.workers, robot=args.robot,
                            scheduler_timeout=args.scheduler_timeout, replay_trial=args.replay_trial,
-                           conditions=args.conditions)
+                           conditions=args.conditions, gains=_gains_files(args.gains))
     for kind in kinds:
         s = summary[kind]
         print(f"{kind}: {s['successes']}/{s['trials']} successful = {100 * s['success_rate']:.1f} % "
@@ -341,7 +356,9 @@ def _tune(args) -> int:
     res = run_tuning(args.loop, controller=args.controller, budget=args.budget, seed=args.seed, out=args.out,
                      resume=args.resume, optimizer=args.optimizer, config=args.config,
                      progress=not args.no_progress, robot=_load_robot(args) if args.robot else None,
-                     scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout)
+                     scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout, cost=args.cost,
+                     mission=args.mission, conditions=args.conditions, trials=args.trials,
+                     trial_seed=args.trial_seed)
     print(f"tuned the {res.loop} loop ({res.controller}, {res.optimizer}, seed {res.seed}): cost "
           f"{res.default_cost:.4g} (default gains) -> {res.best_cost:.4g} in {res.evaluations} evaluations, "
           f"{res.wall_time:.1f} s")
@@ -468,7 +485,17 @@ def _parser() -> argparse.ArgumentParser:
     _robot_option(s, "the robot to fly", "the scenario's [robot] file")
     s.set_defaults(func=_simulate)
     t = sub.add_parser("tune", help="tune one loop's gains (ABC or CMA-ES) on the IITAE cost of Eq. 41")
-    t.add_argument("--loop", choices=("attitude", "position", "arm"), help="the loop whose channels are tuned")
+    t.add_argument("--loop", choices=("attitude", "position", "arm", "all"),
+                   help="the loop whose channels are tuned (all: every loop's, with --cost mission)")
+    t.add_argument("--cost", choices=("step", "mission"), default="step",
+                   help="step: Eq. 41 on the loop's steps (default, the paper's); mission: the mission under "
+                        "--conditions, averaged over --trials sampled trials (the same for every gain set)")
+    t.add_argument("--mission", default=None, metavar="FILE",
+                   help="mission TOML of --cost mission (default: the config's [mission] file, or the built-in)")
+    t.add_argument("--trials", type=_POSITIVE_INT, default=None, metavar="K",
+                   help="trials per gain set of --cost mission (default: the config's, 4)")
+    t.add_argument("--trial-seed", type=_COUNT, default=None, metavar="S",
+                   help="seed of those trials' draws (default: the config's, 1000)")
     t.add_argument("--controller", choices=KIND_NAMES, default="ladrc", help="default: ladrc")
     t.add_argument("--budget", type=_POSITIVE_INT, default=8000, help="closed-loop evaluations (default 8000)")
     t.add_argument("--seed", type=_COUNT, default=0, help="seed of the optimizer (default 0)")
@@ -480,6 +507,7 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     _scheduler_options(t, "the colony's batches (same results as a local run)")
     _robot_option(t, "the robot to tune")
+    _conditions_option(t, "the config's [mission] conditions, for --cost mission")
     t.set_defaults(func=_tune)
     mi = sub.add_parser("mission", help="fly the pick-and-place mission: metrics, plots, 3D replay, report")
     mi.add_argument("--config", default=None, help="mission TOML (default: the built-in mission; see --print-config)")
@@ -508,6 +536,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="also fly trial N again from its seed and write its 3D replay (replay_trialN_KIND.html)")
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
     _conditions_option(mc, "the config's conditions and the mission's [conditions]")
+    mc.add_argument("--gains", action="append", default=None, metavar="KIND=FILE",
+                    help="fly controller KIND with the gains in FILE (e.g. a uar tune gains.toml); repeatable")
     mc.set_defaults(func=_montecarlo)
     return parser
 

@@ -1,6 +1,6 @@
 """``uar montecarlo``: the mission under uncertainty, many times, with a success rate and its confidence.
 
-Each trial flies the mission (:mod:`uar_pin.jobs.mission`) with, drawn from its own
+Each trial (:mod:`uar_pin.scenario.trials`) flies the mission (:mod:`uar_pin.scenario.mission`) with, drawn from its own
 seeded generator (trial ``i`` of seed ``s`` draws from ``default_rng([s, i])``,
 so a trial is the same whatever the order, the batch or the machine):
 
@@ -25,11 +25,14 @@ The paper's real flights succeeded in 5 of 16 trials (31.25 %).
 Trials run in batches through the compiled closed loop on all cores of this
 machine (threads: the C code runs without the GIL), or, with
 ``scheduler="ADDRESS"``, on a Dask distributed cluster.
+
+Each controller flies the mission's gains (its ``[controller] gains`` file for the mission's own kind, the
+built-in defaults otherwise), or the gains file given for it (``gains={"ladrc": "tuned/gains.toml"}``,
+``uar montecarlo --gains ladrc=tuned/gains.toml``): what a tuning run wrote flies the campaign.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time
@@ -37,154 +40,26 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config import Checker, parse_toml, read_toml
-from ..core.errors import UarError
 from ..control.kinds import KIND_NAMES
-from .mission import CRITERIA, evaluate_mission, mission_scenario
-from ..scenario.inputs import build_inputs
 from ..core.cluster import connect
-from ..scenario.conditions import conditions_constants
-from ..scenario.spec import Gust, check_gains, robot_file_of, with_conditions
 from ..core.files import write_atomic
+from ..scenario.mission import CRITERIA, evaluate_mission
+from ..scenario.spec import check_gains, robot_file_of
+from ..scenario.trials import (MC_CONFIG, McError, campaign_mission, campaign_robot, fly_trials, load_mc_config,
+                               trial_row, trial_scenario, trial_start)
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "replay_one_trial", "run_campaign",
            "wilson"]
 
-MC_CONFIG = '''\
-# uar-pin Monte-Carlo campaign over the mission (uar montecarlo --config THIS.toml). SI units.
-[montecarlo]
-mission = ""                 # mission TOML ("" = the built-in mission)
-seed = 0                     # campaign seed: trial i draws from default_rng([seed, i])
-mass_scale = [0.9, 1.1]      # true masses / nominal, uniform
-inertia_scale = [0.8, 1.25]  # true rotational inertias / nominal, uniform
-payload_mass = [0.25, 0.35]  # kg, the bottle, uniform
-gusts = 2                    # wind gusts per trial
-gust_force = 3.0             # N, largest gust (horizontal, random direction)
-gust_duration = [0.5, 2.0]   # s, uniform
-batch = 4                    # trials per compiled batch
-conditions = ""              # flight conditions profile ("ideal", "lab", "outdoor" or a file; "" = the mission's)
-'''
-
-class McError(UarError):
-    """An invalid Monte-Carlo config; the message names file, key, value and expectation."""
-
-
-def load_mc_config(path: str | Path | None = None) -> dict:
-    """The campaign settings: the defaults of :data:`MC_CONFIG`, updated from ``path``'s ``[montecarlo]``.
-
-    Raises
-    ------
-    McError
-        Unreadable file or bad TOML, a section other than ``[montecarlo]``, an unknown key, or a bad value
-        (ranges are ``[low, high]`` with ``0 < low <= high``, the payload's ``0 <= low``; counts are integers; the
-        gust force a number >= 0).
-    """
-    defaults = parse_toml(MC_CONFIG, "<built-in>", McError)["montecarlo"]
-    if path is None:
-        return dict(defaults, source="<built-in>")
-    chk = Checker(McError, str(path))
-    table = chk.keys(read_toml(path, "Monte-Carlo config", McError), ["montecarlo"], required=["montecarlo"],
-                     missing=lambda _: "a [montecarlo] section")
-    given = chk.keys(chk.table("montecarlo", table["montecarlo"]), defaults, "[montecarlo]")
-    out = dict(defaults, source=str(path))
-    for key, raw in given.items():
-        name = f"montecarlo.{key}"
-        if key in ("mission", "conditions"):
-            out[key] = chk.string(name, raw)
-        elif key in ("seed", "gusts", "batch"):
-            out[key] = chk.integer(name, raw, lo=1 if key == "batch" else 0)
-        elif key == "gust_force":
-            out[key] = chk.number(name, raw, lo=0.0)
-        else:                                   # mass_scale, inertia_scale, payload_mass, gust_duration
-            # a scale of 0 is no vehicle at all, a gust of 0 s none: those ranges start above 0
-            out[key] = list(chk.interval(name, raw, lo=0.0, lo_open=key != "payload_mass"))
-    for key in ("mission", "conditions"):     # files relative to the config (a profile name stays a name)
-        if out[key] and not Path(out[key]).is_absolute() and (key == "mission" or out[key].endswith(".toml")):
-            out[key] = str(Path(path).parent / out[key])
-    return out
-
-
-def trial_scenario(base, cfg: dict, index: int):
-    """The mission of trial ``index``, with its draws (module docstring); also returns the draws."""
-    rng = np.random.default_rng([int(cfg["seed"]), int(index)])
-    draws = {
-        "mass_scale": float(rng.uniform(*cfg["mass_scale"])),
-        "inertia_scale": float(rng.uniform(*cfg["inertia_scale"])),
-        "payload_mass": float(rng.uniform(*cfg["payload_mass"])),
-        "noise_seed": int(rng.integers(2 ** 31)),
-    }
-    gusts = []
-    for _ in range(int(cfg["gusts"])):
-        start = float(rng.uniform(2.0, max(2.0, base.duration - 5.0)))
-        direction = float(rng.uniform(0, 2 * np.pi))
-        amplitude = float(rng.uniform(0, cfg["gust_force"]))
-        gusts.append(Gust(start, float(rng.uniform(*cfg["gust_duration"])),
-                          (amplitude * math.cos(direction), amplitude * math.sin(direction), 0.0)))
-    draws["gusts"] = [dataclasses.asdict(g) for g in gusts]
-    scn = dataclasses.replace(base, mass_scale=draws["mass_scale"], inertia_scale=draws["inertia_scale"],
-                              payload_mass=draws["payload_mass"], seed=draws["noise_seed"],
-                              gusts=base.gusts + tuple(gusts))
-    return scn, draws
-
-
-def _campaign_robot(cfg: dict):
-    """The robot of a campaign: ``cfg["robot"]`` (a robot file; it wins over the mission file's ``[robot]``), or
-    the mission's own (its ``[robot] file``, or the paper's). Loaded once per process."""
-    from ..scenario.spec import scenario_robot
-
-    if cfg.get("robot"):
-        return scenario_robot(cfg["robot"])
-    return mission_scenario(cfg["mission"] or None).robot()
-
-
 def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
-    """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict per trial.
+    """Fly trials ``indices`` with controller ``kind`` as one batch, all with the campaign's gains for ``kind``
+    (``cfg["gains"][kind]``, else the mission's); one result dict per trial (:func:`uar_pin.scenario.trials.fly_trials`).
 
     Self-contained (builds its robot -- ``cfg["robot"]``, a robot file, or the mission's -- and compiled loop),
     so that it also runs on a Dask worker. ``cfg["workers"]``: threads for this batch (``None``: all cores),
     passed to the call -- the compiled loop, shared by the process, is not changed.
     """
-    from ..scenario.run import closed_loop
-
-    robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
-    gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)   # shared by the process: the worker count goes with the call
-    scns, draws, X0, Ws = [], [], [], []
-    for i in indices:
-        scn, d, x0, W = _trial_start(base, cfg, i, loop, gains)
-        scns.append(scn)
-        draws.append(d)
-        Ws.append(W)
-        X0.append(x0)
-    P = np.tile(loop.parameters(gains), (len(scns), 1))
-    results = loop.run_batch(np.array(X0), np.array(Ws), P, workers=cfg.get("workers") or None)
-    return [_trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))   # no ee path
-            for i, scn, d, res in zip(indices, scns, draws, results)]
-
-
-def _trial_start(base, cfg: dict, index: int, loop, gains):
-    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them)."""
-    scn, d = trial_scenario(base, cfg, index)
-    if not scn.conditions.ideal:              # what the conditions drew for this trial, for the record
-        drawn = conditions_constants(scn.conditions, scn.seed, loop.plant.robot.rotors.count)
-        d["conditions"] = {"rotor_thrust_coefficient": drawn["thrust_coefficient"].tolist(),
-                           "bottle_offset_m": drawn["bottle_offset"].tolist()}
-    _, W = build_inputs(scn, loop)
-    return scn, d, loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale), W
-
-
-def _trial_row(kind: str, index: int, scn, draws: dict, res, ev: dict) -> dict:
-    """The line of ``trials.jsonl`` for one trial: its draws, verdict and errors."""
-    return {"controller": kind, "trial": int(index), "draws": draws, "success": ev["success"],
-            "failed": ev["failed"],
-            "rmse": {c: ev["tracking"][c]["rmse"] for c in ("x", "y", "z")},
-            "max_error": {c: ev["tracking"][c]["max_error"] for c in ("x", "y", "z")},
-            "max_tilt_deg": ev["criteria"]["attitude"]["max_tilt_deg"],
-            "grasp_distance_m": ev["criteria"]["grasp"]["distance_m"],
-            "saturation_fraction": res.saturation_fraction, "diverged_at": res.divergence_time,
-            **({} if scn.conditions.ideal else {"conditions": scn.conditions.name})}
+    return fly_trials(kind, indices, cfg)
 
 
 def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, object]:
@@ -194,17 +69,16 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     from ..scenario.replay3d import write_run_replay
     from ..scenario.run import closed_loop
 
-    robot = _campaign_robot(cfg)
-    base = with_conditions(mission_scenario(cfg["mission"] or None, kind, robot if cfg.get("robot") else None),
-                           cfg.get("conditions") or None)
+    robot = campaign_robot(cfg)
+    base = campaign_mission(cfg, kind, robot if cfg.get("robot") else None)
     gains = check_gains(base, robot)
     loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
-    scn, d, x0, W = _trial_start(base, cfg, index, loop, gains)
+    scn, d, x0, W = trial_start(base, cfg, index, loop, gains)
     res = loop.run(x0, W, gains)
     ev = evaluate_mission(res, scn, robot)
     info = write_run_replay(path, res, robot, scn, ev["ee_path"],
                             title=f"Monte-Carlo trial {index} ({kind}): {'success' if ev['success'] else 'FAILED'}")
-    return _trial_row(kind, index, scn, d, res, ev), info
+    return trial_row(kind, index, scn, d, res, ev), info
 
 
 def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -219,7 +93,7 @@ def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float,
 
 _ROW_KEYS = {"controller": str, "trial": int, "success": bool, "rmse": dict, "max_error": dict}
 CAMPAIGN_KEYS = ("mission", "seed", "mass_scale", "inertia_scale", "payload_mass", "gusts", "gust_force",
-                 "gust_duration", "robot", "conditions")
+                 "gust_duration", "robot", "conditions", "gains")
 
 
 def _read(path: Path) -> list[dict]:
@@ -325,10 +199,25 @@ def _plot(rows, kinds, path: Path) -> None:
     save_figure(fig, path)
 
 
+def _check_gains_files(gains: dict | None, kinds) -> dict | None:
+    """``{kind: absolute path}`` of the gains files given per controller (``None``: none), each kind one flown."""
+    if not gains:
+        return None
+    out = {}
+    for kind, path in gains.items():
+        if kind not in kinds:
+            raise McError(f"--gains {kind}={path}: expected a controller this campaign flies "
+                          f"({', '.join(kinds)})")
+        if not Path(path).is_file():
+            raise McError(f"--gains {kind}={path}: no such file: expected a gains TOML (e.g. a uar tune gains.toml)")
+        out[kind] = str(Path(path).resolve())
+    return out
+
+
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
                  progress: bool = True, robot=None, scheduler_timeout: float | None = None,
-                 replay_trial: int | None = None, conditions: str | None = None) -> dict:
+                 replay_trial: int | None = None, conditions: str | None = None, gains: dict | None = None) -> dict:
     """Run (or resume) a campaign of ``trials`` per controller; return the summary.
 
     Parameters
@@ -362,6 +251,9 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     conditions : str, optional
         A flight-conditions profile (a shipped name or a file) for every trial; it wins over the config's
         ``conditions`` and the mission's ``[conditions]``.
+    gains : dict, optional
+        ``{kind: gains file}``: the gains each of these controllers flies (a ``gains.toml`` of ``uar tune``);
+        the others fly the mission's.
     """
     from tqdm import tqdm
 
@@ -374,9 +266,10 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     cfg["robot"] = robot_file_of(robot, McError, "trials")
     if conditions is not None:
         cfg["conditions"] = str(Path(conditions).resolve()) if Path(conditions).suffix == ".toml" else conditions
-    robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
-    with_conditions(mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None),
-                    cfg["conditions"] or None)         # ... and a bad conditions profile
+    cfg["gains"] = _check_gains_files(gains, kinds)
+    robot = campaign_robot(cfg)                        # a bad robot or mission file fails here, before any trial
+    for kind in kinds:                                 # ... and a bad conditions profile or gains file
+        check_gains(campaign_mission(cfg, kind, robot if cfg["robot"] else None), robot)
     client = connect(scheduler, scheduler_timeout, McError) if scheduler else None   # fails here, before any output
     out = Path(out)
     log = out / "trials.jsonl"

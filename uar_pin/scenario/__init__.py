@@ -2,8 +2,9 @@
 flight conditions (``conditions``: the ``--conditions`` profiles and the series they draw),
 reference trajectories (``trajectory``: Table 4 cubics, minimum-jerk moves), running one on the
 closed loop (``run``), metrics (``metrics``: RMSE, ITAE, settling, overshoot), figures (``figures``), the 3D
-replay page (``replay3d``: Pinocchio's MeshCat visualizer, one self-contained HTML file) and the run's report
-(``report``: report.md and a self-contained report.html).
+replay page (``replay3d``: Pinocchio's MeshCat visualizer, one self-contained HTML file), the run's report
+(``report``: report.md and a self-contained report.html), the pick-and-place mission and its success criteria
+(``mission``) and a Monte-Carlo trial of it (``trials``: its draws, flying a batch of trials).
 
 May import: ``uar_pin.sim`` and everything below it.
 """
@@ -15,4 +16,5 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "load_conditions": ".conditions", "Conditions": ".conditions",
     "run_scenario": ".run", "write_outputs": ".run", "scenario_metrics": ".metrics",
     "write_replay": ".replay3d", "write_run_replay": ".replay3d", "Report": ".report",
+    "mission_scenario": ".mission", "evaluate_mission": ".mission", "fly_trials": ".trials",
 })

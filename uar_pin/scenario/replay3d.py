@@ -18,7 +18,7 @@ frames: a longer run is sampled more sparsely) and handed to MeshCat's animation
 (:class:`meshcat.animation.Animation`), so the page has MeshCat's own controls (Open Controls ->
 Animations: play, pause, reset, the time scrubber, the time scale). The camera follows the hub (it
 orbits, pans and zooms with the mouse as usual), framing the robot; the flown path of the hub is a
-line, and a mission (:mod:`uar_pin.jobs.mission`) adds the bottle (where it stands, carried by the
+line, and a mission (:mod:`uar_pin.scenario.mission`) adds the bottle (where it stands, carried by the
 payload frame from the grasp to the release, then on the floor where it was let go) and the drop area
 (a disc on the floor, z = 0).
 

@@ -266,11 +266,11 @@ _SCHEMA = {
     "noise": {"input_variance": "nonneg", "arm_input_variance": "nonneg", "measurement_std": "nonneg"},
     "wind": {"force": "vec3"},
 }
-# the mission's success criteria (uar_pin.jobs.mission); all optional, a [mission] section switches them on
+# the mission's success criteria (uar_pin.scenario.mission); all optional, a [mission] section switches them on
 MISSION_KEYS = {"bottle": "vec3", "grasp_tolerance": "positive", "drop_center": "vec2", "drop_radius": "positive",
                 "ground_height": "number", "landing_tolerance": "positive", "landing_speed": "positive",
                 "max_tilt_deg": "positive", "grasp_joints_deg": "arm"}
-# [mission] keys that may be left out: None in Scenario.mission, derived from the robot by uar_pin.jobs.mission
+# [mission] keys that may be left out: None in Scenario.mission, derived from the robot by uar_pin.scenario.mission
 MISSION_DERIVED = ("bottle", "grasp_joints_deg")
 _DEFAULTS = parse_toml(DEFAULT_CONFIG, "<default scenario>", ScenarioError)
 _LISTS = {"reference": ("steps", "waypoints", "joints"), "disturbance": ("steps",)}

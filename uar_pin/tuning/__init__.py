@@ -1,4 +1,5 @@
-"""Tuning: the config file (``config``), the IITAE cost of Eq. 41 and its search space (``cost``), the
+"""Tuning: the config file (``config``), the IITAE cost of Eq. 41 and its search space (``cost``), the robust
+cost -- the mission under flight conditions over sampled trials (``mission_cost``) --, the
 artificial bee colony (``colony``), the optimizers' common interface with the CMA-ES peer (``optimizers``),
 exact atomic checkpoints (``checkpoint``), tuning runs (``run``, their ``result``) and their figures (``figures``).
 

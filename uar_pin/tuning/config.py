@@ -23,7 +23,8 @@ from ..core.errors import UarError
 from ..scenario.spec import Step
 from ..sim.plant import PlantLayout
 
-__all__ = ["TuningError", "DEFAULT_CONFIG", "BOX_KEYS", "TuningConfig", "LoopConfig", "TuneStep", "parse_config",
+__all__ = ["TuningError", "DEFAULT_CONFIG", "BOX_KEYS", "TuningConfig", "LoopConfig", "MissionCostConfig", "TuneStep",
+           "parse_config",
            "load_config", "print_config"]
 
 
@@ -48,6 +49,18 @@ DEFAULT_CONFIG = '''\
 band = 0.02                 # settling band, fraction of the step size
 unsettled_penalty = 10.0    # added per step not settled by the end of its window (t_s = the window)
 diverged_cost = 1.0e6       # a rollout leaving the plant's bounds at t_div costs this x (2 - t_div / duration)
+
+[mission]                   # the robust cost (uar tune --cost mission; uar_pin.tuning.mission_cost):
+file = ""                   # mission TOML ("" = the built-in mission); any scenario file with a [mission] section
+conditions = "lab"          # flight conditions during tuning: "ideal", "lab", "outdoor" or a profile file
+trials = 4                  # K: Monte-Carlo trials every gain set flies (the same K for all: common random numbers)
+trial_seed = 1000           # their draws: trial i from default_rng([trial_seed, i]) (fly the check on other seeds)
+montecarlo = ""             # Monte-Carlo config whose draw ranges the trials use ("" = uar montecarlo's defaults)
+position_scale = 0.01       # m: an RMSE of this much on x, y, z scores 1
+angle_scale_deg = 1.0       # deg: an RMSE of this much on an angle or joint scores 1
+attitude_weight = 0.3       # weight of the attitude loop's mean score beside the position loop's (1): an end
+arm_weight = 0.3            # effector ~0.2 m from the hub moves ~0.35 cm per degree of attitude or joint error
+batch = 8                   # rollouts per compiled batch (memory: a 50 s mission holds ~30 MB per rollout)
 
 [abc]                       # artificial bee colony (Karaboga)
 food_sources = 40           # SN: employed bees = onlookers = food sources; a cycle is 2 SN evaluations
@@ -182,6 +195,22 @@ class LoopConfig:
 
 
 @dataclass(frozen=True)
+class MissionCostConfig:
+    """The mission cost's settings (``[mission]`` of :data:`DEFAULT_CONFIG`; :mod:`uar_pin.tuning.mission_cost`)."""
+
+    file: str               # mission TOML, "" for the built-in mission
+    conditions: str         # profile name or file, "" for the mission's own [conditions]
+    trials: int             # K >= 1
+    trial_seed: int
+    montecarlo: str         # Monte-Carlo config file, "" for the defaults
+    position_scale: float   # m
+    angle_scale: float      # rad
+    attitude_weight: float
+    arm_weight: float
+    batch: int
+
+
+@dataclass(frozen=True)
 class TuningConfig:
     """A validated tuning config."""
 
@@ -196,6 +225,7 @@ class TuningConfig:
     cmaes_population: int
     cmaes_sigma: float
     loops: dict = field(default_factory=dict)
+    mission: MissionCostConfig | None = None
 
 
 _DEFAULT_TABLE = parse_toml(DEFAULT_CONFIG, "<default tuning config>", TuningError)
@@ -237,7 +267,7 @@ def parse_config(text: str | None = None, source: str = "<tuning config>", robot
     text = DEFAULT_CONFIG if text is None else text
     loops_of = robot.loops if robot is not None else LOOPS
     channels_of = robot.channels if robot is not None else CHANNELS
-    sections = ("cost", "abc", "cmaes", *LOOPS)
+    sections = ("cost", "mission", "abc", "cmaes", *LOOPS)
     chk.keys(user, sections, section="section (an unknown loop)")
     merged = {}
     for sec in sections:
@@ -265,6 +295,7 @@ def parse_config(text: str | None = None, source: str = "<tuning config>", robot
     sigma = chk.number("cmaes.sigma", cma["sigma"], lo=0.0, lo_open=True, hi=1.0,
                        expected="a fraction of the box in (0, 1]")
 
+    mission = _mission_config(chk, merged["mission"], source)
     loops = {}
     for name, chans in loops_of.items():
         sec = merged[name]
@@ -315,7 +346,30 @@ def parse_config(text: str | None = None, source: str = "<tuning config>", robot
                                  box=box, steps=tuple(steps))
     return TuningConfig(source=source, text=text, band=band, unsettled_penalty=unsettled, diverged_cost=diverged,
                         food_sources=sn, limit=limit, start_from_defaults=start_from_defaults,
-                        cmaes_population=pop, cmaes_sigma=sigma, loops=loops)
+                        cmaes_population=pop, cmaes_sigma=sigma, loops=loops, mission=mission)
+
+
+def _mission_config(chk: Checker, sec: dict, source: str) -> MissionCostConfig:
+    """The ``[mission]`` table, checked; its files relative to the config's folder (a profile name stays a name)."""
+    def rel(key, value):
+        value = chk.string(f"mission.{key}", value)
+        if value and not Path(value).is_absolute() and (key != "conditions" or value.endswith(".toml")) \
+                and Path(source).parent.is_dir() and not source.startswith("<"):
+            value = str(Path(source).parent / value)
+        return value
+
+    return MissionCostConfig(
+        file=rel("file", sec["file"]), conditions=rel("conditions", sec["conditions"]),
+        trials=chk.integer("mission.trials", sec["trials"], lo=1, expected="a number of trials >= 1"),
+        trial_seed=chk.integer("mission.trial_seed", sec["trial_seed"], lo=0),
+        montecarlo=rel("montecarlo", sec["montecarlo"]),
+        position_scale=chk.number("mission.position_scale", sec["position_scale"], lo=0.0, lo_open=True,
+                                  expected="a length > 0 (m)"),
+        angle_scale=float(np.radians(chk.number("mission.angle_scale_deg", sec["angle_scale_deg"], lo=0.0,
+                                                lo_open=True, expected="an angle > 0 (deg)"))),
+        attitude_weight=chk.number("mission.attitude_weight", sec["attitude_weight"], lo=0.0),
+        arm_weight=chk.number("mission.arm_weight", sec["arm_weight"], lo=0.0),
+        batch=chk.integer("mission.batch", sec["batch"], lo=1))
 
 
 def load_config(path: str | Path | None, robot=None) -> TuningConfig:

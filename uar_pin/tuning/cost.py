@@ -70,7 +70,8 @@ class SearchSpace:
     channels : tuple of str
         Tuned channels.
     box : dict
-        ``{key: (lo, hi)}`` factor ranges (the controller kind's ``tuning_keys``).
+        ``{key: (lo, hi)}`` factor ranges (the controller kind's ``tuning_keys``), the same for every channel, or
+        ``{channel: {key: (lo, hi)}}``, one box per tuned channel (channels of several loops).
     """
 
     def __init__(self, defaults: CascadeGains, channels: tuple, box: dict):
@@ -80,8 +81,10 @@ class SearchSpace:
         self.law = controller_kind(self.kind)
         self.keys = self.law.tuning_keys
         self.names = [f"{c}.{k}" for c in self.channels for k in self.keys]
-        self.factor_lo = np.array([box[k][0] for c in self.channels for k in self.keys])
-        self.factor_hi = np.array([box[k][1] for c in self.channels for k in self.keys])
+        per_channel = set(box) == set(self.channels) and not set(box) & set(self.keys)
+        ranges = {c: box[c] if per_channel else box for c in self.channels}
+        self.factor_lo = np.array([ranges[c][k][0] for c in self.channels for k in self.keys])
+        self.factor_hi = np.array([ranges[c][k][1] for c in self.channels for k in self.keys])
         self._log_lo = np.log(self.factor_lo)
         self._log_span = np.log(self.factor_hi) - self._log_lo
         self.dim = len(self.names)

@@ -20,7 +20,8 @@ __all__ = ["tuning_figures", "step_response_figure"]
 
 
 def tuning_figures(result: TuningResult, out) -> list[Path]:
-    """``convergence.png`` (Fig. 5), ``parameters.png`` (Fig. 6), ``responses.png`` (Fig. 4) into ``out``."""
+    """``convergence.png`` (Fig. 5), ``parameters.png`` (Fig. 6), ``responses.png`` (Fig. 4; the step cost's
+    scenario only) into ``out``."""
     out = Path(out)
     problem, space = result.problem, result.problem.space
     paths = []
@@ -32,7 +33,8 @@ def tuning_figures(result: TuningResult, out) -> list[Path]:
     ax.step(h["evaluations"], h["best_cost"], where="post", lw=1.5, label=f"{result.optimizer} best")
     ax.axhline(result.default_cost, color="k", ls="--", lw=1, label="default gains")
     ax.set_xlabel("closed-loop evaluations")
-    ax.set_ylabel("best cost F (Eq. 41)")
+    ax.set_ylabel("best cost F (Eq. 41)" if result.cost == "step" else
+                  f"best cost F (mission, {len(problem.indices)} trials)")
     ax.set_yscale("log")
     ax.grid(alpha=0.3, which="both")
     ax.legend()
@@ -60,8 +62,9 @@ def tuning_figures(result: TuningResult, out) -> list[Path]:
     paths.append(out / "parameters.png")
     save_figure(fig, paths[-1])
 
-    paths.append(step_response_figure(problem, {"default": problem.defaults, "tuned": result.gains},
-                                      out / "responses.png", title))
+    if isinstance(problem, TuningProblem):     # the step cost's scenario (the mission cost's is the mission)
+        paths.append(step_response_figure(problem, {"default": problem.defaults, "tuned": result.gains},
+                                          out / "responses.png", title))
     return paths
 
 

@@ -33,7 +33,8 @@ class TuningResult:
     finished: bool
     interrupted: bool = False
     paths: list = field(default_factory=list)
-    problem: TuningProblem | None = field(default=None, repr=False)
+    problem: TuningProblem | None = field(default=None, repr=False)   # or a MissionProblem (cost "mission")
+    cost: str = "step"     # "step" (Eq. 41) or "mission" (uar_pin.tuning.mission_cost)
 
     def best_values_per_cycle(self) -> dict:
         """Best gains after every cycle, in their units: ``{"roll.wc": [...], ...}`` (parameter evolution)."""

@@ -9,6 +9,10 @@ One job, :func:`run_tuning` (the optimizers in :mod:`uar_pin.tuning.optimizers`,
   (:data:`uar_pin.tuning.config.DEFAULT_CONFIG`, printed by :func:`print_config`):
   steps on the loop's channels, Eq. 41 summed over them, a finite penalty for
   a diverged or unsettled rollout (:mod:`uar_pin.tuning.cost`);
+* or, with ``cost="mission"``, the job itself: the mission under a conditions
+  profile, averaged over ``trials`` sampled Monte-Carlo trials that every gain
+  set flies (common random numbers; :mod:`uar_pin.tuning.mission_cost`), tuning
+  one loop's channels or every loop's (``loop_name="all"``);
 * the optimizer is Karaboga's ABC (:mod:`uar_pin.tuning.colony`) or, as its peer at the
   same budget, CMA-ES from the ``cmaes`` package (IPOP restarts when it
   stops early); both work on the same unit cube, start from the default
@@ -63,15 +67,34 @@ from .config import TuningConfig, TuningError, load_config
 from .cost import tuning_problem
 from .distributed import ClusterEvaluator, ProblemSpec
 from .figures import tuning_figures
+from .mission_cost import ALL_LOOPS, mission_problem
 from .optimizers import OPTIMIZER_CLASSES, OPTIMIZERS
 from .result import TuningResult
 
 __all__ = ["run_tuning", "TuningResult", "tuning_benchmark"]
 
 
-def _validate_request(loop_name, controller, budget, seed, optimizer):
-    if loop_name not in LOOPS:
-        raise TuningError(f"loop = {loop_name!r}: expected one of {list(LOOPS)}")
+COSTS = ("step", "mission")
+
+
+def _validate_request(loop_name, controller, budget, seed, optimizer, cost="step", trials=None, trial_seed=None,
+                      scheduler=None):
+    if cost not in COSTS:
+        raise TuningError(f"cost = {cost!r}: expected one of {list(COSTS)} (Eq. 41 on the loop's steps, or the "
+                          "mission over sampled trials)")
+    if loop_name == ALL_LOOPS and cost != "mission":
+        raise TuningError(f"loop = {loop_name!r}: expected cost = 'mission' (the step cost scores one loop's steps)")
+    if loop_name not in LOOPS and loop_name != ALL_LOOPS:
+        raise TuningError(f"loop = {loop_name!r}: expected one of {[*LOOPS, ALL_LOOPS]}")
+    for name, value, lo in (("trials", trials, 1), ("trial_seed", trial_seed, 0)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo):
+            raise TuningError(f"{name} = {value!r}: expected an integer >= {lo}")
+    if cost == "step" and (trials is not None or trial_seed is not None):
+        raise TuningError(f"trials = {trials!r}, trial_seed = {trial_seed!r}: expected cost = 'mission' (the step "
+                          "cost flies no trials)")
+    if cost == "mission" and scheduler:
+        raise TuningError(f"scheduler = {scheduler!r}: expected none with cost = 'mission' (its trials run on "
+                          "this machine's cores)")
     if controller not in kind_names():
         raise TuningError(f"controller = {controller!r}: expected " + " or ".join(repr(k) for k in kind_names()))
     if optimizer not in OPTIMIZERS:
@@ -85,12 +108,15 @@ def _validate_request(loop_name, controller, budget, seed, optimizer):
 def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, seed: int = 0, out=None,
                resume: bool = False, optimizer: str = "abc", config=None, progress: bool = True,
                max_cycles: int | None = None, callback=None, robot=None, plots: bool = True,
-               scheduler: str | None = None, scheduler_timeout: float | None = None) -> TuningResult:
+               scheduler: str | None = None, scheduler_timeout: float | None = None, cost: str = "step",
+               mission: str | None = None, conditions: str | None = None, trials: int | None = None,
+               trial_seed: int | None = None) -> TuningResult:
     """Tune ``loop_name``'s channels of the ``controller`` cascade with ``budget`` closed-loop evaluations.
 
     Parameters
     ----------
-    loop_name : {"attitude", "position", "arm"}
+    loop_name : {"attitude", "position", "arm", "all"}
+        The loop whose channels are tuned; ``"all"``: every loop's (``cost="mission"`` only).
     controller : str
         A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`).
     budget : int
@@ -121,12 +147,26 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
         robot file (the workers load it), or be ``None``.
     scheduler_timeout : float, optional
         s: how long the scheduler may take to answer (default :data:`uar_pin.core.cluster.SCHEDULER_TIMEOUT`).
+    cost : {"step", "mission"}
+        ``"step"``: Eq. 41 on the loop's step sequence (:mod:`uar_pin.tuning.cost`, the paper's); ``"mission"``:
+        the mission under a conditions profile over sampled trials (:mod:`uar_pin.tuning.mission_cost`).
+    mission : path, optional
+        Mission file of the mission cost (default: the config's ``[mission] file``, "" = the built-in mission).
+    conditions : str, optional
+        Flight-conditions profile (name or file) of the mission cost (default: the config's, ``"lab"``).
+    trials : int, optional
+        K, trials every gain set flies (default: the config's, 4).
+    trial_seed : int, optional
+        Seed of the trials' draws (default: the config's, 1000); check the result on other seeds.
 
     Returns
     -------
     TuningResult
     """
-    _validate_request(loop_name, controller, budget, seed, optimizer)
+    _validate_request(loop_name, controller, budget, seed, optimizer, cost, trials, trial_seed, scheduler)
+    if cost == "step" and (mission is not None or conditions is not None):
+        raise TuningError(f"mission = {mission!r}, conditions = {conditions!r}: expected cost = 'mission' (the step "
+                          "cost flies its own noise-free steps)")
     budget, seed = int(budget), int(seed)
     worker_robot = robot_file_of(robot, TuningError, "the tuning batches") if scheduler else ""
     if robot is None:
@@ -136,7 +176,14 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     if optimizer == "abc" and budget < cfg.food_sources:
         raise TuningError(f"budget = {budget}: expected >= abc.food_sources = {cfg.food_sources} (the first "
                           f"colony alone costs that many evaluations)")
-    problem = tuning_problem(loop_name, controller, cfg, robot)
+    identity = {"loop": loop_name, "controller": controller, "optimizer": optimizer, "seed": seed,
+                "config": cfg.text}
+    if cost == "mission":
+        cfg = _with_mission(cfg, mission, conditions, trials, trial_seed)
+        problem = mission_problem(loop_name, controller, cfg, robot)
+        identity["cost"] = dataclasses.asdict(cfg.mission)      # the checkpoint's run: the same trials
+    else:
+        problem = tuning_problem(loop_name, controller, cfg, robot)
     space = problem.space
     ckpt = checkpoint_path(out)
 
@@ -144,8 +191,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     history = {"cycle": [], "evaluations": [], "best_cost": [], "best_point": []}
     wall_before = 0.0
     if resume:
-        state = read_checkpoint(ckpt, {"loop": loop_name, "controller": controller, "optimizer": optimizer,
-                                       "seed": seed, "config": cfg.text}, cfg.source)
+        state = read_checkpoint(ckpt, identity, cfg.source)
         try:
             opt = OPTIMIZER_CLASSES[optimizer].from_state(state["optimizer_state"])
             history = state["history"]
@@ -228,7 +274,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
                 gains=space.gains(best_x), best_cost=float(best_f), default_cost=float(default_terms["cost"]),
                 best_point=np.asarray(best_x), values=space.values(best_x), history=history,
                 evaluations=int(opt.evaluations), cycles=int(opt.cycle), wall_time=float(wall), finished=finished,
-                interrupted=interrupted, problem=problem)
+                interrupted=interrupted, problem=problem, cost=cost)
             if out is not None:
                 result.paths = _write_outputs(Path(out), result, default_terms, cfg, plots)
     return result
@@ -239,8 +285,11 @@ def _write_outputs(out: Path, result: TuningResult, default_terms: dict, cfg: Tu
     problem = result.problem
     space = problem.space
     best_terms = problem.evaluate_gains(result.gains)
+    what = ("(Eq. 41)" if result.cost == "step" else
+            f"(mission, {len(problem.indices)} trials under {problem.base.conditions.name}, seed "
+            f"{problem.settings.trial_seed})")
     header = (f"# written by uar tune: loop {result.loop}, {result.controller}, {result.optimizer}, seed "
-              f"{result.seed}, {result.evaluations} evaluations\n# cost (Eq. 41) {result.best_cost:.6g} "
+              f"{result.seed}, {result.evaluations} evaluations\n# cost {what} {result.best_cost:.6g} "
               f"(default gains: {result.default_cost:.6g}); channels {', '.join(space.channels)} tuned, "
               f"the others at their defaults\n")
     gains_path = out / "gains.toml"
@@ -261,15 +310,33 @@ def _write_outputs(out: Path, result: TuningResult, default_terms: dict, cfg: Tu
         "history": {"cycle": result.history["cycle"], "evaluations": result.history["evaluations"],
                     "best_cost": result.history["best_cost"],
                     "best_parameters": result.best_values_per_cycle()},
-        "scenario": {"duration_s": problem.lc.duration, "position_hold": problem.lc.position_hold,
-                     "weights": dict(zip(("c1", "c2", "c3", "c4"), problem.lc.weights)),
-                     "steps": [vars(s) for s in problem.lc.steps], "band": cfg.band,
-                     "dt_s": problem.dt},
+        "cost": result.cost,
+        "scenario": problem.describe() if result.cost == "mission" else {
+            "duration_s": problem.lc.duration, "position_hold": problem.lc.position_hold,
+            "weights": dict(zip(("c1", "c2", "c3", "c4"), problem.lc.weights)),
+            "steps": [vars(s) for s in problem.lc.steps], "band": cfg.band, "dt_s": problem.dt},
         "config": cfg.text,
     }
     json_path = out / "tuning.json"
     write_atomic(json_path, json.dumps(info, indent=2, allow_nan=False, default=float))
     return [gains_path, json_path] + (tuning_figures(result, out) if plots else [])
+
+def _with_mission(cfg: TuningConfig, mission, conditions, trials, trial_seed) -> TuningConfig:
+    """``cfg`` with its ``[mission]`` settings overridden by the arguments given (``None``: the config's)."""
+    changes = {}
+    if mission is not None:
+        if not Path(mission).is_file():
+            raise TuningError(f"mission = {str(mission)!r}: no such file: expected a mission TOML "
+                              "(see uar mission --print-config)")
+        changes["file"] = str(Path(mission).resolve())
+    if conditions is not None:
+        changes["conditions"] = str(Path(conditions).resolve()) if str(conditions).endswith(".toml") else conditions
+    if trials is not None:
+        changes["trials"] = int(trials)
+    if trial_seed is not None:
+        changes["trial_seed"] = int(trial_seed)
+    return dataclasses.replace(cfg, mission=dataclasses.replace(cfg.mission, **changes))
+
 
 # ------------------------------------------------------------------------------------------------------------------
 # benchmark

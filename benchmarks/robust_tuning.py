@@ -1,0 +1,111 @@
+"""Tuning that improves the flight (issue 14, part 4): the step cost against the mission cost, checked on fresh seeds.
+
+    python benchmarks/robust_tuning.py --out runs/robust --budget 80 --trials 4 --campaign 40
+
+For each controller kind (every registered one, or ``--controllers``), on the paper's robot:
+
+1. the new user's way: tune the position loop on its step sequence (Eq. 41, ``--step-budget`` evaluations);
+2. the robust way: tune the position loop on the mission cost (:mod:`uar_pin.tuning.mission_cost`) under
+   ``--conditions`` (``lab``) over ``--trials`` K sampled trials (seed ``--trial-seed``), ``--budget`` evaluations;
+3. fly a Monte-Carlo campaign of ``--campaign`` N trials on FRESH seeds (campaign seed ``--campaign-seed``, not the
+   tuning's trial seed) under the same profile with the default, the step-tuned and the mission-tuned gains --
+   the same N trials for all three (paired).
+
+Writes ``robust_tuning.json`` (every number) and ``robust_tuning.md`` (the table: median x/y RMSE, success with
+its 95 % Wilson interval) into ``--out``. An experiment, not a test: what it prints is what it measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    from uar_pin.control.kinds import KIND_NAMES
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="robust_tuning_out", help="output folder")
+    parser.add_argument("--controllers", nargs="+", default=list(KIND_NAMES), help="controller kinds (default: all)")
+    parser.add_argument("--loop", default="position", help="loop tuned (default position; all: every loop, mission "
+                        "cost only -- the step cost then tunes the position loop)")
+    parser.add_argument("--budget", type=int, default=80, help="evaluations of the mission-cost tuning (default 80)")
+    parser.add_argument("--step-budget", type=int, default=400, help="evaluations of the step-cost tuning (default 400)")
+    parser.add_argument("--food-sources", type=int, default=8, help="ABC colony size (default 8: 16 per cycle)")
+    parser.add_argument("--trials", type=int, default=4, help="K, trials per gain set of the mission cost (default 4)")
+    parser.add_argument("--trial-seed", type=int, default=1000, help="seed of the tuning trials (default 1000)")
+    parser.add_argument("--campaign", type=int, default=40, help="N, fresh trials per campaign (default 40)")
+    parser.add_argument("--campaign-seed", type=int, default=2026, help="seed of the campaigns (default 2026)")
+    parser.add_argument("--conditions", default="lab", help="flight conditions of tuning and campaigns (default lab)")
+    args = parser.parse_args(argv)
+    if args.campaign_seed == args.trial_seed:
+        parser.error("--campaign-seed must differ from --trial-seed: the check flies fresh seeds")
+
+    from uar_pin.core.files import write_atomic
+    from uar_pin.jobs.montecarlo import run_campaign, wilson
+    from uar_pin.tuning.run import run_tuning
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    tuning_cfg = out / "tuning.toml"
+    write_atomic(tuning_cfg, f"[abc]\nfood_sources = {args.food_sources}\nlimit = {2 * args.food_sources}\n")
+    mc_cfg = out / "montecarlo.toml"
+    write_atomic(mc_cfg, f"[montecarlo]\nseed = {args.campaign_seed}\nbatch = 8\n")
+    report = {"settings": vars(args), "controllers": {}}
+    for kind in args.controllers:
+        mine = report["controllers"][kind] = {}
+        t0 = time.perf_counter()
+        step = run_tuning("position" if args.loop == "all" else args.loop, kind, args.step_budget, 0,
+                          out / kind / "step", config=tuning_cfg, progress=True, plots=False)
+        mine["step_tuning"] = {"cost_default": step.default_cost, "cost_tuned": step.best_cost,
+                               "evaluations": step.evaluations, "wall_s": time.perf_counter() - t0,
+                               "values": step.values}
+        t0 = time.perf_counter()
+        robust = run_tuning(args.loop, kind, args.budget, 0, out / kind / "mission", config=tuning_cfg,
+                            cost="mission", conditions=args.conditions, trials=args.trials,
+                            trial_seed=args.trial_seed, progress=True)
+        mine["mission_tuning"] = {"cost_default": robust.default_cost, "cost_tuned": robust.best_cost,
+                                  "evaluations": robust.evaluations, "wall_s": time.perf_counter() - t0,
+                                  "values": robust.values}
+        for label, gains in (("default", None), ("step-tuned", out / kind / "step" / "gains.toml"),
+                             ("mission-tuned", out / kind / "mission" / "gains.toml")):
+            folder = out / kind / f"campaign_{label}"
+            t0 = time.perf_counter()
+            s = run_campaign(args.campaign, folder, kinds=(kind,), config=mc_cfg, conditions=args.conditions,
+                             gains=None if gains is None else {kind: str(gains)}, progress=True,
+                             resume=(folder / "trials.jsonl").exists())[kind]
+            lo, hi = wilson(s["successes"], s["trials"])
+            mine[label] = {"trials": s["trials"], "successes": s["successes"], "success_rate": s["success_rate"],
+                           "wilson95": [lo, hi], "rmse_median_m": s["rmse_median"],
+                           "failures_by_criterion": s["failures_by_criterion"], "wall_s": time.perf_counter() - t0}
+            print(f"{kind} {label}: {s['successes']}/{s['trials']} successes, median x/y RMSE "
+                  f"{100 * s['rmse_median']['x']:.2f}/{100 * s['rmse_median']['y']:.2f} cm", flush=True)
+    write_atomic(out / "robust_tuning.json", json.dumps(report, indent=2, default=float))
+    write_atomic(out / "robust_tuning.md", table(report))
+    print(table(report))
+    return 0
+
+
+def table(report: dict) -> str:
+    """The markdown table of a run: per controller and gain set, the tuning cost, median x/y/z RMSE, success."""
+    a = report["settings"]
+    lines = [f"Loop tuned: {a['loop']}; conditions {a['conditions']}; mission cost K = {a['trials']} trials "
+             f"(seed {a['trial_seed']}), {a['budget']} evaluations; step cost {a['step_budget']} evaluations; ABC "
+             f"colony {a['food_sources']}; campaigns: {a['campaign']} fresh trials (seed {a['campaign_seed']}), the "
+             "same trials for every gain set.", "",
+             "| controller | gains | tuning cost (default -> tuned) | median RMSE x / y / z (cm) | success | 95 % Wilson |",
+             "|---|---|---|---|---|---|"]
+    for kind, r in report["controllers"].items():
+        for label, cost in (("default", None), ("step-tuned", "step_tuning"), ("mission-tuned", "mission_tuning")):
+            c = r[label]
+            m = c["rmse_median_m"]
+            tc = "" if cost is None else f"{r[cost]['cost_default']:.4g} -> {r[cost]['cost_tuned']:.4g}"
+            lines.append(f"| {kind} | {label} | {tc} | {100 * m['x']:.2f} / {100 * m['y']:.2f} / {100 * m['z']:.2f} "
+                         f"| {c['successes']}/{c['trials']} | {100 * c['wilson95'][0]:.1f}-{100 * c['wilson95'][1]:.1f} % |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

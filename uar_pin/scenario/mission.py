@@ -1,0 +1,353 @@
+"""The pick-and-place mission (Section 5): its scenario, its floor plan and its success criteria.
+
+What flying it means (``uar mission``, :mod:`uar_pin.jobs.mission`) and what a Monte-Carlo trial or the
+mission tuning cost (:mod:`uar_pin.scenario.trials`, :mod:`uar_pin.tuning.mission_cost`) judge a flight by.
+The mission is a scenario file like any other (:data:`MISSION_CONFIG`,
+printed by ``uar mission --print-config``): take off from the ground to 1 m,
+fly to the pick point, grasp a 0.3 kg bottle, fly to the drop area, release
+it, return and land, while the arm follows Table 4. Its ``[mission]``
+section switches on the success criteria.
+
+The paper's Fig. 10 (the experiment's floor plan) is not available, so the
+geometry is this project's choice, documented here and in the config:
+
+* the ground is at hub height 0.3 m (the landing gear is not modelled: no
+  ground contact; "on the ground" is a reference height);
+* pick point: the hub hovers at (2, 0, 1) m, yaw 0; the bottle stands where
+  the end effector is there with the arm at Table 4's grasp pose
+  (eps1 = -60 deg, eps2 = 0): (2.1325, 0, 0.8235) m -- 13 cm ahead of and
+  18 cm below the hub;
+* drop area: a disc of radius 0.3 m around (2, 2) m;
+* timeline (s): take-off 1-5, fly to pick 6-16, grasp at 20 (the bottle is
+  held from 20 s; the hub hovers over it 16-25), fly to drop 25-33, release at
+  35 (hover 33-37), return 37-44, land 44.5-49, end 50. Table 4's knots
+  (5, 13, 21, 27, 50 s) put the arm out at 13-21 s and back by 27 s.
+
+For any other robot (``uar mission --robot FILE``, :func:`mission_config`) the floor plan,
+the timeline and the criteria are the same; what depends on the robot is derived from it:
+
+* the arm's knots (same times as Table 4): from a rest pose (every joint at 0, or
+  the nearest point 10 % of its range inside its limits) out to a grasp pose and
+  back -- each joint moves towards the limit it has more room to, by half that
+  room, at most 45 deg (:func:`default_arm_poses`); a mission file gives its own
+  ``[[reference.joints]]`` knots, one angle per joint of the robot;
+* ``[mission] grasp_joints_deg``: the arm's pose at the grasp (default: where the
+  knots are at the grasp time);
+* ``[mission] bottle``: where the end effector is at the grasp time -- the hub at
+  its reference there (the pick point), level, the arm at ``grasp_joints_deg``
+  (forward kinematics of the payload frame, :func:`bottle_position`). A mission
+  file may give it; left out, it is derived.
+
+Success criteria (all must hold; ``metrics.json`` says which failed):
+
+1. ``grasp``: the end effector is within ``grasp_tolerance`` (5 cm) of the
+   bottle at the grasp time;
+2. ``release``: at the release time the end effector (the bottle) is above
+   the drop area (horizontal distance to its centre <= ``drop_radius``);
+3. ``landed``: at the end the hub is within ``landing_tolerance`` (5 cm) of
+   the ground height and slower than ``landing_speed`` (0.1 m/s);
+4. ``attitude``: |roll| and |pitch| stay below ``max_tilt_deg`` (30 deg);
+5. ``in_control``: the run never lost control -- it did not diverge, no
+   channel's tracking error grew beyond its bound and the actuators did not
+   saturate for most of a window (:mod:`uar_pin.scenario.health`, with the
+   mission file's ``[failure]`` numbers); the criterion holds the first
+   ``failure`` (time, channel, reason) or null.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .health import assess
+from .inputs import reference_signals
+from .metrics import channel_metrics, tracked_reference
+from .conditions import conditions_constants
+from .spec import Scenario, ScenarioError, load_scenario, parse_scenario
+from ..dynamics.twin import frame_functions
+from ..sim.plant import Q_INDEX
+from ..robot.model import LOOPS as PAPER_LOOPS
+
+__all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses", "bottle_position",
+           "end_effector_positions", "evaluate_mission", "CRITERIA"]
+
+CRITERIA = ("grasp", "release", "landed", "attitude", "in_control")
+
+MISSION_CONFIG = '''\
+# uar-pin pick-and-place mission (the paper's Section 5), a scenario file: uar simulate THIS.toml --out DIR.
+# SI units: m, rad, s, N, kg (keys ending in _deg are degrees). Geometry: see uar_pin/scenario/mission.py.
+
+[sim]
+duration = 50.0          # s
+dt = 0.001               # s, plant step
+seed = 0                 # noise seed
+
+[controller]
+kind = "ladrc"           # "ladrc" or "pid"
+gains = ""               # a gains TOML from `uar tune` ("" = built-in defaults)
+position_hold = "xyz"
+
+[initial]                # on the ground: hub 0.3 m up, arm as Table 4 starts
+z = 0.3
+eps2 = -0.5235987755982988
+
+[payload]                # the bottle
+mass = 0.3               # kg
+grasp_time = 20.0        # s, held from here ...
+release_time = 35.0      # s, ... to here
+
+[noise]
+input_variance = 0.01    # N^2, (N m)^2 on thrust and body torques (the paper's)
+arm_input_variance = 0.0
+measurement_std = 0.001  # m, rad on every measured coordinate
+
+[wind]
+force = [0.0, 0.0, 0.0]  # N
+
+# [conditions]           # flight conditions (--conditions wins): profile = "ideal" (none), "lab", "outdoor" or a
+# profile = "lab"        # profile TOML; override its keys in [conditions.sensing.position] etc.
+#                        # (every key with its unit: uar simulate --print-config)
+
+[mission]
+bottle = [2.1325, 0.0, 0.8235]   # m: the end effector at the pick point with the arm at eps1 = -60 deg, eps2 = 0
+grasp_tolerance = 0.05   # m
+drop_center = [2.0, 2.0] # m
+drop_radius = 0.3        # m
+ground_height = 0.3      # m, hub height on the ground
+landing_tolerance = 0.05 # m
+landing_speed = 0.1      # m/s
+max_tilt_deg = 30.0      # deg, on roll and pitch
+
+[[reference.waypoints]]  # take off
+time = 1.0
+duration = 4.0
+z = 1.0
+
+[[reference.waypoints]]  # to the pick point
+time = 6.0
+duration = 10.0
+x = 2.0
+
+[[reference.waypoints]]  # to the drop area
+time = 25.0
+duration = 8.0
+y = 2.0
+
+[[reference.waypoints]]  # home
+time = 37.0
+duration = 7.0
+x = 0.0
+y = 0.0
+
+[[reference.waypoints]]  # land
+time = 44.5
+duration = 4.5
+z = 0.3
+
+[[reference.joints]]     # Table 4
+time = 5.0
+eps1_deg = 0.0
+eps2_deg = -30.0
+
+[[reference.joints]]
+time = 13.0
+eps1_deg = -60.0
+eps2_deg = 0.0
+
+[[reference.joints]]
+time = 21.0
+eps1_deg = -60.0
+eps2_deg = 0.0
+
+[[reference.joints]]
+time = 27.0
+eps1_deg = 0.0
+eps2_deg = -30.0
+
+[[reference.joints]]
+time = 50.0
+eps1_deg = 0.0
+eps2_deg = -30.0
+'''
+
+
+# the paper's mission text around what depends on the robot (the initial arm pose, the bottle, Table 4's knots)
+_PAPER_INITIAL = "z = 0.3\neps2 = -0.5235987755982988\n"
+_PAPER_BOTTLE = ("bottle = [2.1325, 0.0, 0.8235]   # m: the end effector at the pick point with the arm at "
+                 "eps1 = -60 deg, eps2 = 0\n")
+_PAPER_KNOTS = MISSION_CONFIG[MISSION_CONFIG.index("[[reference.joints]]     # Table 4"):]
+_KNOT_TIMES = (5.0, 13.0, 21.0, 27.0, 50.0)     # Table 4's: rest, out to the grasp pose, hold, back, rest
+_KNOT_POSES = ("rest", "grasp", "grasp", "rest", "rest")
+MAX_ARM_MOVE = math.radians(45.0)               # rad, the largest move of a joint to the default grasp pose
+
+
+def default_arm_poses(robot) -> tuple[np.ndarray, np.ndarray]:
+    """``(rest, grasp)``, rad (joints,): the default arm poses of the mission for ``robot`` (module docstring).
+
+    Rest: every joint at 0, or the nearest point 10 % of its range inside its limits. Grasp: each joint moved
+    from rest towards the limit it has more room to (that margin kept), by half that room, at most
+    :data:`MAX_ARM_MOVE`. Both lie within the joints' limits.
+    """
+    j = robot.joints
+    margin = 0.1 * (j.upper - j.lower)
+    lo, hi = j.lower + margin, j.upper - margin
+    rest = np.clip(0.0, lo, hi)
+    up, down = hi - rest, rest - lo
+    grasp = rest + np.where(up > down, 1.0, -1.0) * np.minimum(0.5 * np.maximum(up, down), MAX_ARM_MOVE)
+    return rest, grasp
+
+
+TABLE4_GRASP_DEG = (-60.0, 0.0)   # deg, the paper's arm at the grasp (Table 4 between 13 and 21 s)
+
+
+def _is_paper(robot) -> bool:
+    """The paper's robot from its parameters (the default): the mission is :data:`MISSION_CONFIG` as it is."""
+    return robot is None or robot.params is not None
+
+
+def _table4_fits(robot) -> bool:
+    """An arm with the paper's channels whose limits hold Table 4's poses: Table 4's knots apply to it."""
+    if robot.joints.coordinates != PAPER_LOOPS["arm"]:      # the paper's arm channels (uar_pin.robot.model)
+        return False
+    poses = np.radians([TABLE4_GRASP_DEG, (0.0, -30.0)])
+    return bool(np.all((poses >= robot.joints.lower) & (poses <= robot.joints.upper)))
+
+
+def mission_config(robot=None) -> str:
+    """The built-in mission file for ``robot`` (default and the paper's robot: :data:`MISSION_CONFIG`).
+
+    For another robot: the paper's mission with the robot's rest pose at the start, its knots
+    (:func:`default_arm_poses` at Table 4's times), its grasp pose and the bottle where its arm reaches
+    (:func:`bottle_position`), and a ``[robot] file`` naming its robot file.
+    """
+    if _is_paper(robot):
+        return MISSION_CONFIG
+    deg = lambda x: f"{math.degrees(x):.4f}"  # noqa: E731
+    if _table4_fits(robot):     # the paper's arm (e.g. from urdf/uar.toml): Table 4 as it is, the bottle derived
+        grasp = np.radians(TABLE4_GRASP_DEG)
+        text = MISSION_CONFIG
+    else:
+        rest, grasp = default_arm_poses(robot)
+        names = robot.joints.coordinates
+        initial = "z = 0.3\n" + "".join(f"{n} = {float(r)!r}\n" for n, r in zip(names, rest) if r != 0.0)
+        knots = []
+        for k, (t, pose) in enumerate(zip(_KNOT_TIMES, _KNOT_POSES)):
+            angles = rest if pose == "rest" else grasp
+            knots.append("[[reference.joints]]" + ("     # rest -> grasp pose -> rest (Table 4's times)" if k == 0
+                                                   else "")
+                         + f"\ntime = {t}\n" + "".join(f"{n}_deg = {deg(a)}\n" for n, a in zip(names, angles)))
+        text = MISSION_CONFIG.replace(_PAPER_INITIAL, initial).replace(_PAPER_KNOTS, "\n".join(knots))
+    grasp_line = f"grasp_joints_deg = [{', '.join(deg(a) for a in grasp)}]   # the arm at the grasp\n"
+    text = text.replace(_PAPER_BOTTLE, grasp_line)
+    source = Path(robot.spec.source).resolve()
+    text = text.replace("[sim]\n", f'[robot]\nfile = "{source}"\n\n[sim]\n', 1)
+    scn = parse_scenario(text, f"<built-in mission for {robot.spec.source}>", robot)
+    bottle = bottle_position(scn, robot)
+    return text.replace(grasp_line, grasp_line + f"bottle = [{', '.join(f'{x:.4f}' for x in bottle)}]   # m: the "
+                        "end effector at the pick point with the arm at the grasp pose\n")
+
+
+def bottle_position(scn: Scenario, robot) -> np.ndarray:
+    """Where the end effector is at the grasp, m (3,): the hub at its reference at ``scn.grasp_time`` (the pick
+    point), level, the arm at the grasp pose (``[mission] grasp_joints_deg`` or the knots')."""
+    ref, _, _ = reference_signals(scn, np.array([scn.grasp_time]))
+    q = ref[0].copy()
+    q[4:6] = 0.0                                    # level (pitch, roll)
+    q[6:] = scn.grasp_joints()
+    return end_effector_positions(robot, q[None, :])[0]
+
+
+def mission_scenario(path: str | Path | None = None, kind: str | None = None, robot=None) -> Scenario:
+    """The built-in mission (:func:`mission_config` for ``robot``), or the mission file at ``path``; ``kind``
+    overrides its controller, ``robot`` its ``[robot] file``. The ``[mission]`` keys left out
+    (``grasp_joints_deg``, ``bottle``) are derived (module docstring)."""
+    if path is not None:
+        scn = load_scenario(path, robot)
+    else:
+        scn = parse_scenario(mission_config(robot), "<built-in mission>", None if _is_paper(robot) else robot)
+    if scn.mission is None:
+        raise ScenarioError(f"{scn.source}: no [mission] section: expected the mission's success criteria "
+                            "(see `uar mission --print-config`)")
+    mission = dict(scn.mission)
+    mission["grasp_joints_deg"] = [float(a) for a in np.degrees(scn.grasp_joints())]
+    if mission["bottle"] is None:
+        mission["bottle"] = tuple(float(x) for x in bottle_position(scn, robot or scn.robot()))
+    import dataclasses
+    scn = dataclasses.replace(scn, mission=mission)
+    if kind is not None and kind != scn.kind:
+        scn = dataclasses.replace(scn, kind=kind, gains_path="" if scn.gains_path and kind != scn.kind else
+                                  scn.gains_path)
+    return scn
+
+
+def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
+    """World positions (n, 3) of the payload frame for the configurations ``q`` (n, nq) on the Euler root, one
+    vectorized call."""
+    f = frame_functions(robot, robot.payload_frame)["placement"]
+    _, p = f.map(q.shape[0])(ca.DM(q.T))
+    return np.asarray(p).T
+
+
+def evaluate_mission(result, scn: Scenario, robot, path: bool = True) -> dict:
+    """Success criteria (module docstring) and the mission metrics of one run.
+
+    ``path``: also return the end effector's whole path (``"ee_path"``, m (n + 1, 3), for the figures);
+    without it the end effector is placed at the grasp and release times alone (what the criteria read,
+    the same numbers; a Monte-Carlo trial needs no more).
+    """
+    m = scn.mission
+    t, q, v = result.t, result.q, result.v
+    out = {"criteria": {}, "success": False}
+
+    def at(time_s):
+        k = int(np.searchsorted(t, time_s))
+        return None if k >= len(t) else k
+
+    needed = [k for k in (at(scn.grasp_time), at(scn.release_time)) if k is not None]
+    if path:
+        ee_path = end_effector_positions(robot, q)
+        ee = {k: ee_path[k] for k in needed}
+    else:
+        ee = dict(zip(needed, end_effector_positions(robot, q[needed]))) if needed else {}
+    k = at(scn.grasp_time)
+    bottle = np.asarray(m["bottle"], dtype=float)
+    offset = None
+    if not scn.conditions.ideal:            # the bottle is where the conditions put it, not where it was planned
+        offset = conditions_constants(scn.conditions, scn.seed, robot.rotors.count)["bottle_offset"]
+        bottle = bottle + offset
+    grasp_error = None if k is None else float(np.linalg.norm(ee[k] - bottle))
+    out["criteria"]["grasp"] = {"ok": grasp_error is not None and grasp_error <= m["grasp_tolerance"],
+                                "distance_m": grasp_error, "tolerance_m": m["grasp_tolerance"]}
+    if offset is not None:
+        out["criteria"]["grasp"]["bottle_offset_m"] = [float(x) for x in offset]
+    k = at(scn.release_time)
+    drop_error = None if k is None else float(np.linalg.norm(ee[k][0:2] - np.asarray(m["drop_center"])))
+    out["criteria"]["release"] = {"ok": drop_error is not None and drop_error <= m["drop_radius"],
+                                  "distance_m": drop_error, "radius_m": m["drop_radius"]}
+    end_ok = not result.diverged and abs(t[-1] - (scn.n_steps * scn.dt)) < 1.5 * scn.dt
+    height_error = float(abs(q[-1, 2] - m["ground_height"]))
+    speed = float(np.linalg.norm(v[-1, Q_INDEX["position"]]))
+    out["criteria"]["landed"] = {"ok": end_ok and height_error <= m["landing_tolerance"] and
+                                 speed <= m["landing_speed"], "height_error_m": height_error, "speed_m_s": speed}
+    tilt = float(np.degrees(np.abs(q[:, Q_INDEX["tilt"]]).max()))
+    out["criteria"]["attitude"] = {"ok": tilt < m["max_tilt_deg"], "max_tilt_deg": tilt,
+                                   "limit_deg": m["max_tilt_deg"]}
+    ref = tracked_reference(result)
+    failure = assess(result, scn.failure_rule, reference=ref)
+    out["criteria"]["in_control"] = {"ok": failure is None, "failure": failure,
+                                     "diverged_at": result.divergence_time}
+    out["failed"] = [c for c in CRITERIA if not out["criteria"][c]["ok"]]
+    out["success"] = not out["failed"]
+    out["tracking"] = {c: channel_metrics(t, q[:, i], ref[:, i]) for i, c in enumerate(result.loop.channels)}
+    dt = np.diff(t, prepend=t[0])
+    u_app = result.xc[:, result.loop.cascade.index["u_app"]]
+    out["control_effort"] = {
+        "thrust_impulse_N_s": float(np.sum(result.thrust.sum(axis=1) * dt)),
+        "joint_torque_sq_integral": float(np.sum((result.arm_torque ** 2).sum(axis=1) * dt)),
+        "body_torque_sq_integral": float(np.sum((u_app[:, Q_INDEX["attitude"]] ** 2).sum(axis=1) * dt))}
+    if path:
+        out["ee_path"] = ee_path
+    return out
