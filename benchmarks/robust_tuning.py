@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -33,7 +34,10 @@ def main(argv=None) -> int:
                         "cost only -- the step cost then tunes the position loop)")
     parser.add_argument("--budget", type=int, default=80, help="evaluations of the mission-cost tuning (default 80)")
     parser.add_argument("--step-budget", type=int, default=400, help="evaluations of the step-cost tuning (default 400)")
-    parser.add_argument("--food-sources", type=int, default=8, help="ABC colony size (default 8: 16 per cycle)")
+    parser.add_argument("--food-sources", type=int, default=8,
+                        help="ABC colony of the mission-cost tuning (default 8: 16 evaluations per cycle)")
+    parser.add_argument("--step-food-sources", type=int, default=40,
+                        help="ABC colony of the step-cost tuning (default 40, the tuning config's)")
     parser.add_argument("--trials", type=int, default=4, help="K, trials per gain set of the mission cost (default 4)")
     parser.add_argument("--trial-seed", type=int, default=1000, help="seed of the tuning trials (default 1000)")
     parser.add_argument("--campaign", type=int, default=40, help="N, fresh trials per campaign (default 40)")
@@ -49,8 +53,9 @@ def main(argv=None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    tuning_cfg = out / "tuning.toml"
+    tuning_cfg, step_cfg = out / "tuning_mission.toml", out / "tuning_step.toml"
     write_atomic(tuning_cfg, f"[abc]\nfood_sources = {args.food_sources}\nlimit = {2 * args.food_sources}\n")
+    write_atomic(step_cfg, f"[abc]\nfood_sources = {args.step_food_sources}\n")
     mc_cfg = out / "montecarlo.toml"
     write_atomic(mc_cfg, f"[montecarlo]\nseed = {args.campaign_seed}\nbatch = 8\n")
     report = {"settings": vars(args), "controllers": {}}
@@ -58,7 +63,7 @@ def main(argv=None) -> int:
         mine = report["controllers"][kind] = {}
         t0 = time.perf_counter()
         step = run_tuning("position" if args.loop == "all" else args.loop, kind, args.step_budget, 0,
-                          out / kind / "step", config=tuning_cfg, progress=True, plots=False)
+                          out / kind / "step", config=step_cfg, progress=True, plots=False)
         mine["step_tuning"] = {"cost_default": step.default_cost, "cost_tuned": step.best_cost,
                                "evaluations": step.evaluations, "wall_s": time.perf_counter() - t0,
                                "values": step.values}
@@ -69,6 +74,7 @@ def main(argv=None) -> int:
         mine["mission_tuning"] = {"cost_default": robust.default_cost, "cost_tuned": robust.best_cost,
                                   "evaluations": robust.evaluations, "wall_s": time.perf_counter() - t0,
                                   "values": robust.values}
+        runs = {}
         for label, gains in (("default", None), ("step-tuned", out / kind / "step" / "gains.toml"),
                              ("mission-tuned", out / kind / "mission" / "gains.toml")):
             folder = out / kind / f"campaign_{label}"
@@ -76,16 +82,40 @@ def main(argv=None) -> int:
             s = run_campaign(args.campaign, folder, kinds=(kind,), config=mc_cfg, conditions=args.conditions,
                              gains=None if gains is None else {kind: str(gains)}, progress=True,
                              resume=(folder / "trials.jsonl").exists())[kind]
+            runs[label] = {r["trial"]: r for r in _rows(folder / "trials.jsonl")}
             lo, hi = wilson(s["successes"], s["trials"])
             mine[label] = {"trials": s["trials"], "successes": s["successes"], "success_rate": s["success_rate"],
                            "wilson95": [lo, hi], "rmse_median_m": s["rmse_median"],
                            "failures_by_criterion": s["failures_by_criterion"], "wall_s": time.perf_counter() - t0}
+            if label != "default":           # paired with the default gains, trial by trial (the same draws)
+                mine[label]["paired"] = paired(runs["default"], runs[label])
             print(f"{kind} {label}: {s['successes']}/{s['trials']} successes, median x/y RMSE "
                   f"{100 * s['rmse_median']['x']:.2f}/{100 * s['rmse_median']['y']:.2f} cm", flush=True)
     write_atomic(out / "robust_tuning.json", json.dumps(report, indent=2, default=float))
     write_atomic(out / "robust_tuning.md", table(report))
     print(table(report))
     return 0
+
+
+def _rows(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def paired(before: dict, after: dict) -> dict:
+    """Trial-by-trial comparison of two campaigns on the same trials: the horizontal RMSE
+    ``sqrt(rmse_x^2 + rmse_y^2)`` (m) -- its median difference and how many trials it lowered -- and the trials
+    each one alone succeeded in (McNemar's discordant pairs)."""
+    import numpy as np
+
+    common = sorted(set(before) & set(after))
+    h = {k: np.array([math.hypot(r[t]["rmse"]["x"], r[t]["rmse"]["y"]) for t in common])
+         for k, r in (("before", before), ("after", after))}
+    d = h["after"] - h["before"]
+    return {"trials": len(common), "xy_rmse_median_m": {"default": float(np.median(h["before"])),
+                                                        "tuned": float(np.median(h["after"]))},
+            "xy_rmse_median_difference_m": float(np.median(d)), "trials_xy_rmse_lower": int(np.sum(d < 0)),
+            "only_default_succeeded": int(sum(before[t]["success"] and not after[t]["success"] for t in common)),
+            "only_tuned_succeeded": int(sum(after[t]["success"] and not before[t]["success"] for t in common))}
 
 
 def table(report: dict) -> str:
@@ -95,15 +125,20 @@ def table(report: dict) -> str:
              f"(seed {a['trial_seed']}), {a['budget']} evaluations; step cost {a['step_budget']} evaluations; ABC "
              f"colony {a['food_sources']}; campaigns: {a['campaign']} fresh trials (seed {a['campaign_seed']}), the "
              "same trials for every gain set.", "",
-             "| controller | gains | tuning cost (default -> tuned) | median RMSE x / y / z (cm) | success | 95 % Wilson |",
-             "|---|---|---|---|---|---|"]
+             "| controller | gains | tuning cost (default -> tuned) | median RMSE x / y / z (cm) | median xy RMSE (cm), "
+             "paired: trials lowered | success | 95 % Wilson |",
+             "|---|---|---|---|---|---|---|"]
     for kind, r in report["controllers"].items():
         for label, cost in (("default", None), ("step-tuned", "step_tuning"), ("mission-tuned", "mission_tuning")):
             c = r[label]
             m = c["rmse_median_m"]
             tc = "" if cost is None else f"{r[cost]['cost_default']:.4g} -> {r[cost]['cost_tuned']:.4g}"
+            p = c.get("paired")
+            xy = ("" if p is None else f"{100 * p['xy_rmse_median_m']['tuned']:.2f} (default "
+                  f"{100 * p['xy_rmse_median_m']['default']:.2f}), {p['trials_xy_rmse_lower']}/{p['trials']}")
             lines.append(f"| {kind} | {label} | {tc} | {100 * m['x']:.2f} / {100 * m['y']:.2f} / {100 * m['z']:.2f} "
-                         f"| {c['successes']}/{c['trials']} | {100 * c['wilson95'][0]:.1f}-{100 * c['wilson95'][1]:.1f} % |")
+                         f"| {xy} | {c['successes']}/{c['trials']} | {100 * c['wilson95'][0]:.1f}-"
+                         f"{100 * c['wilson95'][1]:.1f} % |")
     return "\n".join(lines) + "\n"
 
 

@@ -49,7 +49,8 @@ def test_cost_is_the_mean_of_the_trials_scores(problem, default_rows):
     got = problem.evaluate_gains(problem.defaults)
     assert got["scores"] == scores
     assert got["cost"] == float(np.mean(scores))
-    assert problem.evaluate(problem.space.default_point[None])[0] == got["cost"]
+    u = problem.space.default_point        # the defaults through the cube (exp(log) may round in the last bit)
+    assert problem.evaluate(u[None])[0] == problem.evaluate_gains(problem.space.gains(u))["cost"]
     r, s = default_rows[0], problem.settings           # the formula by hand, for a trial that flew
     pos = np.mean([r["tracking_rmse"][c] / s.position_scale for c in ("x", "y", "z")])
     att = np.mean([r["tracking_rmse"][c] / s.angle_scale for c in ("yaw", "pitch", "roll")])
@@ -73,7 +74,8 @@ def test_common_random_numbers(problem):
 
 def test_a_failed_criterion_costs_more_than_any_flight(problem):
     """A gain set that fails one criterion in one of its trials costs more than any gain set whose trials all fly,
-    whatever their tracking errors (seeded random rows, RMSE up to 100 m and inf); the earlier it failed the more."""
+    whatever their tracking errors (seeded random rows, RMSE up to 100 m; a trial that flies has a finite RMSE, one
+    that diverged may not); the earlier it failed the more."""
     rng = np.random.default_rng(3)
     chans = [c for g in problem.groups.values() for c in g]
     K = len(problem.indices)
@@ -87,9 +89,10 @@ def test_a_failed_criterion_costs_more_than_any_flight(problem):
         return float(np.mean([trial_score(r, K, problem.timeline, problem.groups, problem.settings) for r in rows]))
 
     flying = [cost([row(big=10.0 ** rng.uniform(-4, 2)) for _ in range(K)]) for _ in range(200)]
-    flying.append(cost([dict(row(), tracking_rmse={c: float("inf") for c in chans}) for _ in range(K)]))
     failing = [cost([row(failed=[c], big=1e-6)] + [row(big=1e-6) for _ in range(K - 1)])
                for c in ("grasp", "release", "landed", "attitude", "in_control")]
+    failing.append(cost([dict(row(failed=["in_control"], lost=50.0), tracking_rmse={c: float("nan") for c in chans})]
+                        + [row(big=1e-6) for _ in range(K - 1)]))
     assert max(flying) < 1.0 <= min(failing)
     early = cost([row(failed=["in_control", "landed"], lost=3.0, big=1e-6)] + [row(big=1e-6)] * (K - 1))
     late = cost([row(failed=["in_control", "landed"], lost=40.0, big=1e-6)] + [row(big=1e-6)] * (K - 1))
@@ -102,20 +105,20 @@ def test_resume_and_the_cli(tmp_path, robot):
     --gains` flies exactly those gains."""
     cfg = tmp_path / "t.toml"
     cfg.write_text(TINY)
-    argv = ["tune", "--cost", "mission", "--loop", "position", "--budget", "6", "--config", str(cfg),
-            "--conditions", "lab", "--trials", "2", "--trial-seed", "1000", "--no-progress"]
+    argv = ["tune", "--cost", "mission", "--loop", "position", "--budget", "10", "--config", str(cfg),
+            "--conditions", "lab", "--trials", "1", "--trial-seed", "1000", "--no-progress"]
     assert main([*argv, "--out", str(tmp_path / "cli")]) == 0
     whole = json.loads((tmp_path / "cli" / "tuning.json").read_text())
     assert whole["cost"] == "mission" and whole["scenario"]["conditions"] == "lab"
     assert whole["best"]["cost"] <= whole["default"]["cost"]
-    part = run_tuning("position", "ladrc", 6, 0, tmp_path / "api", config=cfg, progress=False, max_cycles=1,
-                      cost="mission", conditions="lab", trials=2, trial_seed=1000, plots=False)
+    part = run_tuning("position", "ladrc", 10, 0, tmp_path / "api", config=cfg, progress=False, max_cycles=1,
+                      cost="mission", conditions="lab", trials=1, trial_seed=1000, plots=False)
     assert not part.finished
     with pytest.raises(Exception, match="trial"):     # another trial seed is another run: refused
-        run_tuning("position", "ladrc", 6, 0, tmp_path / "api", config=cfg, progress=False, resume=True,
-                   cost="mission", conditions="lab", trials=2, trial_seed=1001, plots=False)
-    done = run_tuning("position", "ladrc", 6, 0, tmp_path / "api", config=cfg, progress=False, resume=True,
-                      cost="mission", conditions="lab", trials=2, trial_seed=1000, plots=False)
+        run_tuning("position", "ladrc", 10, 0, tmp_path / "api", config=cfg, progress=False, resume=True,
+                   cost="mission", conditions="lab", trials=1, trial_seed=1001, plots=False)
+    done = run_tuning("position", "ladrc", 10, 0, tmp_path / "api", config=cfg, progress=False, resume=True,
+                      cost="mission", conditions="lab", trials=1, trial_seed=1000, plots=False)
     assert done.finished and done.best_cost == whole["best"]["cost"]
     assert (tmp_path / "api" / "gains.toml").read_text() == (tmp_path / "cli" / "gains.toml").read_text()
 

@@ -22,7 +22,8 @@ two gain sets differ in cost only through their gains, not through luck).
   ``p`` = ``position_scale`` (0.01 m), ``a`` = ``angle_scale_deg`` (1 deg); ``w_att`` = ``w_arm`` = 0.3: an end
   effector ~0.2 m from the hub moves ~0.35 cm per degree, so a degree weighs about a third of a centimetre.
   A robot without an arm drops its term (and its weight). ``tau / (1 + tau)`` keeps the order of tau (and a
-  slope, ``1 / (1 + tau)^2``) and lies in ``[0, 1)``: a non-finite tau scores 1.
+  slope, ``1 / (1 + tau)^2``) and lies in ``[0, 1)``; a non-finite tau (a trial that diverged, which fails
+  ``in_control``: a trial that flies has finite errors) scores 1.
 * ``c failed``: each of the mission's criteria (grasp, release, landed, attitude, in_control) that did not hold;
   ``t_c`` the time it failed, s: the time it is judged (grasp: the grasp time, release: the release time,
   landed and attitude: the end ``T``), or the time the flight was lost (``in_control``'s failure) if earlier.
@@ -30,8 +31,8 @@ two gain sets differ in cost only through their gains, not through luck).
   optimizer among failing gain sets still sees a slope towards flying longer.
 
 **Cost of a gain set**: ``F = mean_k s_k = mean_k tau_k / (1 + tau_k) + sum_k sum_{c failed in k} (2 - t_c / T)``.
-The factor ``K`` makes every failed criterion of any trial add at least 1 to the mean while all the tracking
-terms together stay below 1: a gain set that fails a criterion in any trial never beats one that flies all of
+The factor ``K`` makes every failed criterion of any trial add at least 1 to the mean while the tracking
+terms of trials that all flew average below 1: a gain set that fails a criterion in any trial never beats one that flies all of
 them. Units: none (RMSE in units of ``p`` and ``a``).
 
 The trials fly through :func:`uar_pin.scenario.trials.fly_trials` -- the Monte-Carlo campaign's own batch, each

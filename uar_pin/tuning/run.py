@@ -237,8 +237,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     def save_checkpoint():
         if ckpt is None:
             return
-        write_checkpoint(ckpt, {"loop": loop_name, "controller": controller, "optimizer": optimizer, "seed": seed,
-                                "budget": budget, "config": cfg.text, "config_source": cfg.source,
+        write_checkpoint(ckpt, {**identity, "budget": budget, "config_source": cfg.source,
                                 "wall_time": wall_before + time.perf_counter() - t_start, "history": history,
                                 "optimizer_state": opt.state_dict()})
 
