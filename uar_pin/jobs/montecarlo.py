@@ -1,20 +1,10 @@
 """``uar montecarlo``: the mission under uncertainty, many times, with a success rate and its confidence.
 
-Each trial (:mod:`uar_pin.scenario.trials`) flies the mission (:mod:`uar_pin.scenario.mission`) with, drawn from its own
-seeded generator (trial ``i`` of seed ``s`` draws from ``default_rng([s, i])``,
-so a trial is the same whatever the order, the batch or the machine):
-
-* the true vehicle's masses and rotational inertias (``mass_scale``,
-  ``inertia_scale``, uniform in their ranges) -- the controller keeps its
-  nominal model;
-* the bottle's mass (``payload_mass``, uniform);
-* ``gusts`` wind gusts: random start in the flight, random duration, random
-  horizontal direction, amplitude up to ``gust_force``;
-* the noise sequences (input and measurement noise with the mission's
-  variances, a fresh seed per trial);
-* under flight conditions (``conditions``: a profile, or the mission's own ``[conditions]``), everything
-  they draw from that trial seed (:mod:`uar_pin.scenario.conditions`): the rotors' thrust coefficients, the
-  bottle's offset, the sensors' noise and bias walks, the turbulence.
+Each trial flies the mission (:mod:`uar_pin.scenario.mission`) with its own draws from its own seeded
+generator (trial ``i`` of seed ``s`` draws from ``default_rng([s, i])``, so a trial is the same whatever the
+order, the batch or the machine): the true vehicle's masses and inertias, the bottle's mass, wind gusts, the
+noise sequences and what the flight conditions draw -- listed in :mod:`uar_pin.scenario.trials`, which flies
+the batches.
 
 Results are appended to ``trials.jsonl`` one line per trial as soon as it
 finishes, so an interrupted campaign resumes (``--resume``) with the trials
