@@ -91,7 +91,7 @@ case("montecarlo trials 0", [*MC, "--trials", "0"], {}, 2, "--trials", "an integ
 case("montecarlo trials text", [*MC, "--trials", "ten"], {}, 2, "--trials", "'ten'")
 case("montecarlo workers -2", [*MC, "--workers", "-2"], {}, 2, "--workers", "an integer >= 1")
 case("montecarlo workers 0", [*MC, "--workers", "0"], {}, 2, "--workers", "an integer >= 1")
-case("montecarlo bad controller", [*MC, "--controller", "all"], {}, 2, "--controller", "all")
+case("montecarlo bad controller", [*MC, "--controller", "every"], {}, 2, "--controller", "every")
 case("mission bad controller", ["mission", "--controller", "lqr"], {}, 2, "--controller", "lqr")
 case("mission unknown option", ["mission", "--gif"], {}, 2, "unrecognized arguments", "--gif")
 case("mission bad replay", ["mission", "--replay", "mp4"], {}, 2, "--replay", "mp4")
