@@ -15,6 +15,7 @@ import pytest
 
 from uar_pin.cli import main
 from uar_pin.control.gains import load_gains
+from uar_pin.control.kinds import KIND_NAMES, controller_kind
 from uar_pin.jobs.montecarlo import run_campaign, run_trials
 from uar_pin.robot.model import load_robot
 from uar_pin.scenario.trials import fly_trials
@@ -148,3 +149,15 @@ def test_all_loops_space(robot):
     assert (p.space.factor_lo[i], p.space.factor_hi[i]) == (0.5, 2.0)
     j = p.space.names.index("x.wc")
     assert (p.space.factor_lo[j], p.space.factor_hi[j]) == cfg.loops["position"].box["ladrc"]["wc"]
+
+
+@pytest.mark.parametrize("kind", KIND_NAMES)
+def test_every_kind(kind, robot):
+    """The mission cost takes every registered controller kind, its search space from the kind's own tuning keys
+    (no branching on names): the default point is the mission's gains and its cost is finite."""
+    p = mission_problem("position", kind, parse_config(TINY.replace("trials = 2", "trials = 1"), "<tiny>", robot),
+                        robot)
+    law = controller_kind(kind)
+    assert p.space.names == [f"{c}.{k}" for c in robot.loops["position"] for k in law.tuning_keys]
+    assert p.defaults.kind == kind
+    assert np.isfinite(p.evaluate(p.space.default_point[None])[0])
