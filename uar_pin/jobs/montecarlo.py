@@ -39,7 +39,7 @@ from ..scenario.trials import (MC_CONFIG, McError, campaign_mission, campaign_ro
                                trial_row, trial_scenario, trial_start)
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "replay_one_trial", "run_campaign",
-           "wilson"]
+           "wilson", "same_trial", "SAME_TRIAL_RTOL"]
 
 def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
     """Fly trials ``indices`` with controller ``kind`` as one batch, all with the campaign's gains for ``kind``
@@ -69,6 +69,27 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     info = write_run_replay(path, res, robot, scn, ev["ee_path"],
                             title=f"Monte-Carlo trial {index} ({kind}): {'success' if ev['success'] else 'FAILED'}")
     return trial_row(kind, index, scn, d, res, ev), info
+
+
+SAME_TRIAL_RTOL = 1e-9    # the integrals of a trial summed in C (a running sum) against NumPy's (pairwise)
+_SUMS = ("rmse", "tracking_rmse")   # the row's numbers that are sums over the flight
+
+
+def same_trial(a: dict, b: dict, rtol: float = SAME_TRIAL_RTOL) -> bool:
+    """Whether two rows of ``trials.jsonl`` record the same flight: every verdict, draw, failed criterion and
+    maximum equal, the numbers that are sums (RMSE) within ``rtol`` (relative) -- the row of a trial's summary
+    (:mod:`uar_pin.scenario.summary`) against the row of its whole trajectory differ by their summation
+    order only."""
+    if set(a) != set(b):
+        return False
+    for key in a:
+        if key in _SUMS:
+            if set(a[key]) != set(b[key]) or not all(
+                    math.isclose(a[key][c], b[key][c], rel_tol=rtol, abs_tol=0.0) for c in a[key]):
+                return False
+        elif json.dumps(a[key], sort_keys=True, default=float) != json.dumps(b[key], sort_keys=True, default=float):
+            return False
+    return True
 
 
 def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -307,7 +328,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         for kind in kinds:
             row, info = replay_one_trial(kind, replay_trial, cfg, out / f"replay_trial{replay_trial}_{kind}.html")
             recorded = next(r for r in rows if r["controller"] == kind and r["trial"] == replay_trial)
-            replays[kind] = (info.path.name, row["success"] == recorded["success"] and row["rmse"] == recorded["rmse"])
+            replays[kind] = (info.path.name, same_trial(row, recorded))
     _report(out, summary, kinds, replay_trial, replays)
     return summary
 

@@ -34,7 +34,7 @@ import numpy as np
 from ..core.config import Checker, parse_toml, read_toml
 from ..core.errors import UarError
 from .conditions import conditions_constants
-from .inputs import build_inputs
+from .inputs import build_inputs, shared_inputs_key
 from .mission import evaluate_mission, mission_scenario
 from .spec import Gust, check_gains, with_conditions
 
@@ -143,6 +143,10 @@ def campaign_mission(cfg: dict, kind: str, robot=None):
 def fly_trials(kind: str, indices, cfg: dict, gains=None, robot=None) -> list[dict]:
     """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict (:func:`trial_row`) per trial.
 
+    No trajectory is kept: the metrics and criteria accumulate inside the compiled rollout
+    (:mod:`uar_pin.scenario.summary`), and the inputs, initial states and summaries live in buffers kept from
+    batch to batch.
+
     Parameters
     ----------
     kind : str
@@ -159,6 +163,7 @@ def fly_trials(kind: str, indices, cfg: dict, gains=None, robot=None) -> list[di
         The robot to fly (default: ``cfg["robot"]``'s file, or the mission's -- what a Dask worker loads).
     """
     from .run import closed_loop
+    from .summary import summary_loop
 
     base = campaign_mission(cfg, kind, robot if robot is not None or not cfg.get("robot") else
                             campaign_robot(cfg))
@@ -168,28 +173,54 @@ def fly_trials(kind: str, indices, cfg: dict, gains=None, robot=None) -> list[di
     if len(gain_sets) != len(indices):
         raise ValueError(f"{len(gain_sets)} gain sets for {len(indices)} trials: expected one per trial")
     loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)   # shared by the process: the worker count goes with the call
-    scns, draws, X0, Ws = [], [], [], []
-    for i, g in zip(indices, gain_sets):
-        scn, d, x0, W = trial_start(base, cfg, i, loop, g)
+    summ = summary_loop(loop)
+    b, n = len(indices), base.n_steps
+    W, tags = summ.acc.input_buffer(b, n)
+    X0 = np.empty((b, loop.nx))
+    scns, draws = [], []
+    for j, (i, g) in enumerate(zip(indices, gain_sets)):
+        scn, d, X0[j] = trial_start(base, cfg, i, loop, g, inputs=False)
         scns.append(scn)
         draws.append(d)
-        Ws.append(W)
-        X0.append(x0)
-    P = np.stack([loop.parameters(g) for g in gain_sets])
-    results = loop.run_batch(np.array(X0), np.array(Ws), P, workers=cfg.get("workers") or None)
-    return [trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))   # no ee path
+    shared = shared_inputs_key(base, loop)      # what a row holds from the last batch need not be written again
+
+    def inputs(j):
+        holds, tags[j] = tags[j] == shared, None
+        build_inputs(scns[j], loop, out=W[j], shared_in_out=holds)
+        tags[j] = shared
+
+    inputs(0)                                   # here: the shared template is made once, then
+    workers = cfg.get("workers") or loop.engine.workers
+    if b > 1:             # the other trials' on the rollout's threads (NumPy's draws and copies let go of the GIL)
+        list(summ.acc.engine.pool(workers).map(inputs, range(1, b)))
+    P = (np.broadcast_to(loop.parameters(gain_sets[0]), (b, loop.cascade.n_param)) if gains is None else
+         np.stack([loop.parameters(g) for g in gain_sets]))
+    t = 0.0 + np.arange(n + 1) * base.dt                      # the times of a run's states (make_result's)
+
+    def step_at(time_s):                                      # the state the mission's criteria read, if flown
+        k = int(np.searchsorted(t, time_s))
+        return k if k <= n else -1
+
+    results = summ.run(X0, W, P, [step_at(scn.grasp_time) for scn in scns],
+                       [step_at(scn.release_time) for scn in scns], [scn.failure_rule for scn in scns],
+                       workers=cfg.get("workers") or None)
+    return [trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))
             for i, scn, d, res in zip(indices, scns, draws, results)]
 
 
-def trial_start(base, cfg: dict, index: int, loop, gains):
-    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them)."""
+def trial_start(base, cfg: dict, index: int, loop, gains, inputs: bool = True, out=None):
+    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them;
+    written into ``out`` (n, nw) when given; ``inputs=False``: without them -- three values returned)."""
     scn, d = trial_scenario(base, cfg, index)
     if not scn.conditions.ideal:              # what the conditions drew for this trial, for the record
         drawn = conditions_constants(scn.conditions, scn.seed, loop.plant.robot.rotors.count)
         d["conditions"] = {"rotor_thrust_coefficient": drawn["thrust_coefficient"].tolist(),
                            "bottle_offset_m": drawn["bottle_offset"].tolist()}
-    _, W = build_inputs(scn, loop)
-    return scn, d, loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale), W
+    x0 = loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale)
+    if not inputs:
+        return scn, d, x0
+    _, W = build_inputs(scn, loop, out=out)
+    return scn, d, x0, W
 
 
 def trial_row(kind: str, index: int, scn, draws: dict, res, ev: dict) -> dict:

@@ -60,7 +60,7 @@ position_scale = 0.01       # m: an RMSE of this much on x, y, z scores 1
 angle_scale_deg = 1.0       # deg: an RMSE of this much on an angle or joint scores 1
 attitude_weight = 0.3       # weight of the attitude loop's mean score beside the position loop's (1): an end
 arm_weight = 0.3            # effector ~0.2 m from the hub moves ~0.35 cm per degree of attitude or joint error
-batch = 8                   # rollouts per compiled batch (memory: a 50 s mission holds ~30 MB per rollout)
+batch = 16                  # rollouts per compiled batch (two threads of 8 SIMD lanes)
 
 [abc]                       # artificial bee colony (Karaboga)
 food_sources = 40           # SN: employed bees = onlookers = food sources; a cycle is 2 SN evaluations
