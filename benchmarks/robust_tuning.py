@@ -33,7 +33,8 @@ def main(argv=None) -> int:
     parser.add_argument("--loop", default="position", help="loop tuned (default position; all: every loop, mission "
                         "cost only -- the step cost then tunes the position loop)")
     parser.add_argument("--budget", type=int, default=80, help="evaluations of the mission-cost tuning (default 80)")
-    parser.add_argument("--step-budget", type=int, default=400, help="evaluations of the step-cost tuning (default 400)")
+    parser.add_argument("--step-budget", type=int, nargs="+", default=[4000],
+                        help="evaluations of the step-cost tuning, one run each (default 4000, the issue's)")
     parser.add_argument("--food-sources", type=int, default=8,
                         help="ABC colony of the mission-cost tuning (default 8: 16 evaluations per cycle)")
     parser.add_argument("--step-food-sources", type=int, default=40,
@@ -57,27 +58,31 @@ def main(argv=None) -> int:
     write_atomic(tuning_cfg, f"[abc]\nfood_sources = {args.food_sources}\nlimit = {2 * args.food_sources}\n")
     write_atomic(step_cfg, f"[abc]\nfood_sources = {args.step_food_sources}\n")
     mc_cfg = out / "montecarlo.toml"
-    write_atomic(mc_cfg, f"[montecarlo]\nseed = {args.campaign_seed}\nbatch = 8\n")
+    write_atomic(mc_cfg, f"[montecarlo]\nseed = {args.campaign_seed}\n")
     report = {"settings": vars(args), "controllers": {}}
     for kind in args.controllers:
         mine = report["controllers"][kind] = {}
-        t0 = time.perf_counter()
-        step = run_tuning("position" if args.loop == "all" else args.loop, kind, args.step_budget, 0,
-                          out / kind / "step", config=step_cfg, progress=True, plots=False)
-        mine["step_tuning"] = {"cost_default": step.default_cost, "cost_tuned": step.best_cost,
-                               "evaluations": step.evaluations, "wall_s": time.perf_counter() - t0,
-                               "values": step.values}
+        step_runs = []
+        for budget in args.step_budget:
+            t0 = time.perf_counter()
+            label = f"step-tuned ({budget})"
+            step = run_tuning("position" if args.loop == "all" else args.loop, kind, budget, 0,
+                              out / kind / f"step{budget}", config=step_cfg, progress=True, plots=False)
+            mine[f"tuning {label}"] = {"cost_default": step.default_cost, "cost_tuned": step.best_cost,
+                                       "evaluations": step.evaluations, "wall_s": time.perf_counter() - t0,
+                                       "values": step.values}
+            step_runs.append((label, out / kind / f"step{budget}" / "gains.toml"))
         t0 = time.perf_counter()
         robust = run_tuning(args.loop, kind, args.budget, 0, out / kind / "mission", config=tuning_cfg,
                             cost="mission", conditions=args.conditions, trials=args.trials,
                             trial_seed=args.trial_seed, progress=True)
-        mine["mission_tuning"] = {"cost_default": robust.default_cost, "cost_tuned": robust.best_cost,
+        mine["tuning mission-tuned"] = {"cost_default": robust.default_cost, "cost_tuned": robust.best_cost,
                                   "evaluations": robust.evaluations, "wall_s": time.perf_counter() - t0,
                                   "values": robust.values}
         runs = {}
-        for label, gains in (("default", None), ("step-tuned", out / kind / "step" / "gains.toml"),
+        for label, gains in (("default", None), *step_runs,
                              ("mission-tuned", out / kind / "mission" / "gains.toml")):
-            folder = out / kind / f"campaign_{label}"
+            folder = out / kind / ("campaign_" + label.replace(" (", "").replace(")", ""))
             t0 = time.perf_counter()
             s = run_campaign(args.campaign, folder, kinds=(kind,), config=mc_cfg, conditions=args.conditions,
                              gains=None if gains is None else {kind: str(gains)}, progress=True,
@@ -122,17 +127,20 @@ def table(report: dict) -> str:
     """The markdown table of a run: per controller and gain set, the tuning cost, median x/y/z RMSE, success."""
     a = report["settings"]
     lines = [f"Loop tuned: {a['loop']}; conditions {a['conditions']}; mission cost K = {a['trials']} trials "
-             f"(seed {a['trial_seed']}), {a['budget']} evaluations; step cost {a['step_budget']} evaluations; ABC "
-             f"colony {a['food_sources']}; campaigns: {a['campaign']} fresh trials (seed {a['campaign_seed']}), the "
+             f"(seed {a['trial_seed']}), {a['budget']} evaluations, ABC colony {a['food_sources']}; step cost "
+             f"(Eq. 41) {' and '.join(map(str, a['step_budget']))} evaluations, colony {a['step_food_sources']}; "
+             "tuning costs: the step cost's for step-tuned rows, the mission cost's for mission-tuned; "
+             f"campaigns: {a['campaign']} fresh trials (seed {a['campaign_seed']}), the "
              "same trials for every gain set.", "",
              "| controller | gains | tuning cost (default -> tuned) | median RMSE x / y / z (cm) | median xy RMSE (cm), "
              "paired: trials lowered | success | 95 % Wilson |",
              "|---|---|---|---|---|---|---|"]
     for kind, r in report["controllers"].items():
-        for label, cost in (("default", None), ("step-tuned", "step_tuning"), ("mission-tuned", "mission_tuning")):
+        for label in [k for k in r if not k.startswith("tuning ")]:
             c = r[label]
             m = c["rmse_median_m"]
-            tc = "" if cost is None else f"{r[cost]['cost_default']:.4g} -> {r[cost]['cost_tuned']:.4g}"
+            t = r.get(f"tuning {label}")
+            tc = "" if t is None else f"{t['cost_default']:.4g} -> {t['cost_tuned']:.4g}"
             p = c.get("paired")
             xy = ("" if p is None else f"{100 * p['xy_rmse_median_m']['tuned']:.2f} (default "
                   f"{100 * p['xy_rmse_median_m']['default']:.2f}), {p['trials_xy_rmse_lower']}/{p['trials']}")
