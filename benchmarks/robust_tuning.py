@@ -43,6 +43,8 @@ def main(argv=None) -> int:
     parser.add_argument("--trial-seed", type=int, default=1000, help="seed of the tuning trials (default 1000)")
     parser.add_argument("--campaign", type=int, default=40, help="N, fresh trials per campaign (default 40)")
     parser.add_argument("--campaign-seed", type=int, default=2026, help="seed of the campaigns (default 2026)")
+    parser.add_argument("--margin-weight", type=float, default=0.0,
+                        help="the mission cost's [mission] margin_weight (default 0: off)")
     parser.add_argument("--conditions", default="lab", help="flight conditions of tuning and campaigns (default lab)")
     args = parser.parse_args(argv)
     if args.campaign_seed == args.trial_seed:
@@ -55,7 +57,8 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     tuning_cfg, step_cfg = out / "tuning_mission.toml", out / "tuning_step.toml"
-    write_atomic(tuning_cfg, f"[abc]\nfood_sources = {args.food_sources}\nlimit = {2 * args.food_sources}\n")
+    write_atomic(tuning_cfg, f"[abc]\nfood_sources = {args.food_sources}\nlimit = {2 * args.food_sources}\n"
+                             f"[mission]\nmargin_weight = {args.margin_weight}\n")
     write_atomic(step_cfg, f"[abc]\nfood_sources = {args.step_food_sources}\n")
     mc_cfg = out / "montecarlo.toml"
     write_atomic(mc_cfg, f"[montecarlo]\nseed = {args.campaign_seed}\n")
@@ -127,7 +130,8 @@ def table(report: dict) -> str:
     """The markdown table of a run: per controller and gain set, the tuning cost, median x/y/z RMSE, success."""
     a = report["settings"]
     lines = [f"Loop tuned: {a['loop']}; conditions {a['conditions']}; mission cost K = {a['trials']} trials "
-             f"(seed {a['trial_seed']}), {a['budget']} evaluations, ABC colony {a['food_sources']}; step cost "
+             f"(seed {a['trial_seed']}), margin weight {a['margin_weight']:g}, {a['budget']} evaluations, ABC colony "
+             f"{a['food_sources']}; step cost "
              f"(Eq. 41) {' and '.join(map(str, a['step_budget']))} evaluations, colony {a['step_food_sources']}; "
              "tuning costs: the step cost's for step-tuned rows, the mission cost's for mission-tuned; "
              f"campaigns: {a['campaign']} fresh trials (seed {a['campaign_seed']}), the "

@@ -58,6 +58,15 @@ def test_cost_is_the_mean_of_the_trials_scores(problem, default_rows):
     arm = np.mean([r["tracking_rmse"][c] / s.angle_scale for c in ("eps1", "eps2")])
     tau = (pos + s.attitude_weight * att + s.arm_weight * arm) / (1 + s.attitude_weight + s.arm_weight)
     np.testing.assert_allclose(scores[0], tau / (1 + tau), rtol=1e-12, atol=0)
+    m = problem.base.mission                     # with the criteria's margins on (weight 2)
+    margins = [r["grasp_distance_m"] / m["grasp_tolerance"], r["release_distance_m"] / m["drop_radius"],
+               r["landing_height_error_m"] / m["landing_tolerance"], r["landing_speed_m_s"] / m["landing_speed"],
+               r["max_tilt_deg"] / m["max_tilt_deg"]]
+    tau2 = (pos + s.attitude_weight * att + s.arm_weight * arm + 2.0 * np.mean(np.square(margins))) / (
+        3 + s.attitude_weight + s.arm_weight)
+    with_margins = dataclasses.replace(s, margin_weight=2.0)
+    np.testing.assert_allclose(trial_score(r, 2, problem.timeline, problem.groups, with_margins), tau2 / (1 + tau2),
+                               rtol=1e-12, atol=0)
 
 
 def test_common_random_numbers(problem):

@@ -60,6 +60,8 @@ position_scale = 0.01       # m: an RMSE of this much on x, y, z scores 1
 angle_scale_deg = 1.0       # deg: an RMSE of this much on an angle or joint scores 1
 attitude_weight = 0.3       # weight of the attitude loop's mean score beside the position loop's (1): an end
 arm_weight = 0.3            # effector ~0.2 m from the hub moves ~0.35 cm per degree of attitude or joint error
+margin_weight = 0.0         # weight of the criteria's margins: mean (measure / bound)^2 of grasp, release, landing
+                            # height and speed, tilt -- near-misses of trials that passed (0: off)
 batch = 16                  # rollouts per compiled batch (two threads of 8 SIMD lanes)
 
 [abc]                       # artificial bee colony (Karaboga)
@@ -211,6 +213,7 @@ class MissionCostConfig:
     angle_scale: float      # rad
     attitude_weight: float
     arm_weight: float
+    margin_weight: float
     batch: int
 
 
@@ -373,6 +376,7 @@ def _mission_config(chk: Checker, sec: dict, source: str) -> MissionCostConfig:
                                                 lo_open=True, expected="an angle > 0 (deg)"))),
         attitude_weight=chk.number("mission.attitude_weight", sec["attitude_weight"], lo=0.0),
         arm_weight=chk.number("mission.arm_weight", sec["arm_weight"], lo=0.0),
+        margin_weight=chk.number("mission.margin_weight", sec["margin_weight"], lo=0.0),
         batch=chk.integer("mission.batch", sec["batch"], lo=1))
 
 

@@ -14,13 +14,17 @@ two gain sets differ in cost only through their gains, not through luck).
 
     s = tau / (1 + tau)  +  K * sum_{c failed} (2 - t_c / T)
 
-    tau = [ mean_{x,y,z} RMSE_c / p  +  w_att mean_{attitude} RMSE_c / a  +  w_arm mean_{joints} RMSE_c / a ]
-          / (1 + w_att + w_arm)
+    tau = [ mean_{x,y,z} RMSE_c / p  +  w_att mean_{attitude} RMSE_c / a  +  w_arm mean_{joints} RMSE_c / a
+            +  w_margin mean_{criteria} (m_c / b_c)^2 ] / (1 + w_att + w_arm + w_margin)
 
 * ``RMSE_c``: the channel's tracking RMSE over the whole flight (m or rad; against
   :func:`uar_pin.scenario.metrics.tracked_reference`: pitch and roll against the position loop's commands);
   ``p`` = ``position_scale`` (0.01 m), ``a`` = ``angle_scale_deg`` (1 deg); ``w_att`` = ``w_arm`` = 0.3: an end
   effector ~0.2 m from the hub moves ~0.35 cm per degree, so a degree weighs about a third of a centimetre.
+  ``m_c / b_c``: how close each criterion came to its bound in the trial -- grasp distance / tolerance,
+  release distance / drop radius, landing height error / tolerance, landing speed / limit, largest tilt /
+  limit (1 where it was not reached); ``w_margin`` = ``margin_weight`` (0 by default: off): near-misses of
+  trials that passed, which K trials see long before they see a failure.
   A robot without an arm drops its term (and its weight). ``tau / (1 + tau)`` keeps the order of tau (and a
   slope, ``1 / (1 + tau)^2``) and lies in ``[0, 1)``; a non-finite tau (a trial that diverged, which fails
   ``in_control``: a trial that flies has finite errors) scores 1.
@@ -69,7 +73,8 @@ def trial_score(row: dict, trials: int, timeline: dict, groups: dict, settings) 
     trials : int
         K, the trials every gain set flies.
     timeline : dict
-        s: ``duration`` (T), ``grasp`` and ``release`` (when those criteria are judged).
+        s: ``duration`` (T), ``grasp`` and ``release`` (when those criteria are judged); ``bounds``: the
+        criteria's bounds by the row's key of their measure (m, m/s, deg).
     groups : dict
         ``{"position": channels, "attitude": channels, "arm": channels}`` (the robot's loops).
     settings : MissionCostConfig
@@ -86,6 +91,11 @@ def trial_score(row: dict, trials: int, timeline: dict, groups: dict, settings) 
             continue
         total += w * sum(float(rmse[c]) / scale for c in chans) / len(chans)
         weight += w
+    if settings.margin_weight > 0.0:
+        b = timeline["bounds"]
+        ratios = [(row[k] / b[k]) if row.get(k) is not None else 1.0 for k in b]
+        total += settings.margin_weight * sum(r * r for r in ratios) / len(ratios)
+        weight += settings.margin_weight
     tau = total / weight
     tracking = tau / (1.0 + tau) if math.isfinite(tau) else 1.0
     lost = row.get("lost_control_at")
@@ -130,8 +140,12 @@ class MissionProblem:
         self.space = SearchSpace(self.defaults, tuple(channels), box)
         self.indices = list(range(s.trials))
         self.groups = {n: tuple(robot.loops[n]) for n in ("position", "attitude", "arm")}
+        m = self.base.mission
         self.timeline = {"duration": self.base.n_steps * self.base.dt, "grasp": self.base.grasp_time,
-                         "release": self.base.release_time}
+                         "release": self.base.release_time,
+                         "bounds": {"grasp_distance_m": m["grasp_tolerance"], "release_distance_m": m["drop_radius"],
+                                    "landing_height_error_m": m["landing_tolerance"],
+                                    "landing_speed_m_s": m["landing_speed"], "max_tilt_deg": m["max_tilt_deg"]}}
 
     def rows_of_gains(self, gain_sets: list) -> list[list[dict]]:
         """Every gain set's ``K`` trial rows (:func:`uar_pin.scenario.trials.fly_trials`), gain set by gain set."""
@@ -173,7 +187,8 @@ class MissionProblem:
         return {"cost": "mission", "mission": self.mc["mission"] or "<built-in>", "conditions": self.base.conditions.name,
                 "trials": s.trials, "trial_seed": s.trial_seed, "criteria": list(CRITERIA),
                 "position_scale_m": s.position_scale, "angle_scale_deg": math.degrees(s.angle_scale),
-                "attitude_weight": s.attitude_weight, "arm_weight": s.arm_weight, "timeline_s": self.timeline,
+                "attitude_weight": s.attitude_weight, "arm_weight": s.arm_weight, "margin_weight": s.margin_weight,
+                "timeline_s": self.timeline,
                 "draws": {k: self.mc[k] for k in ("mass_scale", "inertia_scale", "payload_mass", "gusts",
                                                   "gust_force", "gust_duration")}}
 
