@@ -35,7 +35,8 @@ from ..core.cluster import connect
 from ..core.files import write_atomic
 from ..scenario.mission import CRITERIA, evaluate_mission
 from ..scenario.spec import check_gains, robot_file_of
-from ..scenario.trials import (MC_CONFIG, McError, campaign_mission, campaign_robot, fly_trials, load_mc_config,
+from ..scenario.trials import (MC_CONFIG, McError, campaign_mission, campaign_robot, campaign_setup, fly_trials,
+                               load_mc_config,
                                trial_row, trial_scenario, trial_start)
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "replay_one_trial", "run_campaign",
@@ -57,12 +58,8 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     loop as its batch, so the same flight), and write its 3D replay (:mod:`uar_pin.scenario.replay3d`) to
     ``path``. Returns the trial's row (as in ``trials.jsonl``) and the replay's :class:`ReplayInfo`."""
     from ..scenario.replay3d import write_run_replay
-    from ..scenario.run import closed_loop
 
-    robot = campaign_robot(cfg)
-    base = campaign_mission(cfg, kind, robot if cfg.get("robot") else None)
-    gains = check_gains(base, robot)
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
+    robot, base, gains, loop = campaign_setup(kind, cfg)
     scn, d, x0, W = trial_start(base, cfg, index, loop, gains)
     res = loop.run(x0, W, gains)
     ev = evaluate_mission(res, scn, robot)

@@ -39,7 +39,7 @@ from .mission import evaluate_mission, mission_scenario
 from .spec import Gust, check_gains, with_conditions
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "campaign_robot", "campaign_mission",
-           "fly_trials", "trial_start", "trial_row"]
+           "campaign_setup", "fly_trials", "trial_start", "trial_row"]
 
 MC_CONFIG = '''\
 # uar-pin Monte-Carlo campaign over the mission (uar montecarlo --config THIS.toml). SI units.
@@ -52,7 +52,7 @@ payload_mass = [0.25, 0.35]  # kg, the bottle, uniform
 gusts = 2                    # wind gusts per trial
 gust_force = 3.0             # N, largest gust (horizontal, random direction)
 gust_duration = [0.5, 2.0]   # s, uniform
-batch = 4                    # trials per compiled batch
+batch = 16                   # trials per compiled batch (16: two threads of 8 SIMD lanes)
 conditions = ""              # flight conditions profile ("ideal", "lab", "outdoor" or a file; "" = the mission's)
 '''
 
@@ -140,7 +140,33 @@ def campaign_mission(cfg: dict, kind: str, robot=None):
     return base
 
 
-def fly_trials(kind: str, indices, cfg: dict, gains=None, robot=None) -> list[dict]:
+_SETUPS: dict = {}      # the last few campaigns' robot, mission and gains (a batch need not parse its files again)
+
+
+def campaign_setup(kind: str, cfg: dict):
+    """``(robot, base mission, gains, compiled loop)`` of a campaign's trials with controller ``kind``: the
+    robot (:func:`campaign_robot`), the mission of :func:`campaign_mission`, its gains checked, the loop
+    of :func:`uar_pin.scenario.run.closed_loop`. Kept for the next batch of the same settings, files unchanged
+    (keyed by their paths and modification times)."""
+    from .run import closed_loop
+
+    def stamp(path):
+        p = Path(path) if path else None
+        return (str(p), p.stat().st_mtime_ns) if p is not None and p.is_file() else path
+
+    key = (kind, stamp(cfg["mission"]), stamp(cfg.get("robot")), stamp(cfg.get("conditions")),
+           stamp((cfg.get("gains") or {}).get(kind)))
+    if key not in _SETUPS:
+        robot = campaign_robot(cfg)
+        base = campaign_mission(cfg, kind, robot if cfg.get("robot") else None)
+        if len(_SETUPS) >= 4:
+            _SETUPS.pop(next(iter(_SETUPS)))
+        _SETUPS[key] = (robot, base, check_gains(base, robot))
+    robot, base, gains = _SETUPS[key]
+    return robot, base, gains, closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
+
+
+def fly_trials(kind: str, indices, cfg: dict, gains=None, setup=None) -> list[dict]:
     """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict (:func:`trial_row`) per trial.
 
     No trajectory is kept: the metrics and criteria accumulate inside the compiled rollout
@@ -159,20 +185,17 @@ def fly_trials(kind: str, indices, cfg: dict, gains=None, robot=None) -> list[di
         compiled loop, shared by the process, is not changed).
     gains : list of CascadeGains, optional
         One gain set per trial (row) of the batch; default: the mission's (:func:`campaign_mission`) for all.
-    robot : Robot, optional
-        The robot to fly (default: ``cfg["robot"]``'s file, or the mission's -- what a Dask worker loads).
+    setup : tuple, optional
+        ``(robot, base mission, its gains, compiled loop)`` to fly (default: :func:`campaign_setup`'s, from
+        ``cfg`` -- what a Dask worker loads); the mission cost passes its own robot's.
     """
-    from .run import closed_loop
     from .summary import summary_loop
 
-    base = campaign_mission(cfg, kind, robot if robot is not None or not cfg.get("robot") else
-                            campaign_robot(cfg))
-    robot = robot if robot is not None else campaign_robot(cfg)
+    robot, base, own, loop = setup or campaign_setup(kind, cfg)   # the loop is shared by the process: the worker count goes with the call
     indices = [int(i) for i in indices]
-    gain_sets = [check_gains(base, robot)] * len(indices) if gains is None else list(gains)
+    gain_sets = [own] * len(indices) if gains is None else list(gains)
     if len(gain_sets) != len(indices):
         raise ValueError(f"{len(gain_sets)} gain sets for {len(indices)} trials: expected one per trial")
-    loop = closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)   # shared by the process: the worker count goes with the call
     summ = summary_loop(loop)
     b, n = len(indices), base.n_steps
     W, tags = summ.acc.input_buffer(b, n)

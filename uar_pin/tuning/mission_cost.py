@@ -131,6 +131,10 @@ class MissionProblem:
         self.mc = mc
         self.base = campaign_mission(mc, controller, robot)     # a bad mission file or profile fails here
         self.defaults = check_gains(self.base, robot)
+        from ..scenario.run import closed_loop
+
+        self.setup = (robot, self.base, self.defaults, closed_loop(robot, controller, self.base.dt,
+                                                                   self.base.conditions, self.base.observer_lag))
         if loop_name == ALL_LOOPS:
             loops = [n for n in robot.loops if robot.loops[n]]
         else:
@@ -156,7 +160,7 @@ class MissionProblem:
         for a in range(0, len(pairs), self.settings.batch):
             chunk = pairs[a:a + self.settings.batch]
             rows += fly_trials(self.kind, [i for _, i in chunk], self.mc, gains=[g for g, _ in chunk],
-                               robot=self.robot)
+                               setup=self.setup)
         k = len(self.indices)
         return [rows[b * k:(b + 1) * k] for b in range(len(gain_sets))]
 
