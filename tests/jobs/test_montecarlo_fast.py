@@ -19,8 +19,9 @@ import pytest
 
 from conftest import REPO
 from uar_pin.jobs.mission import evaluate_mission, mission_scenario
-from uar_pin.jobs.montecarlo import (SAME_TRIAL_RTOL, _campaign_robot, _trial_row, _trial_start, campaign_setup,
-                                     load_mc_config, run_trials, same_trial)
+from uar_pin.jobs.montecarlo import SAME_TRIAL_RTOL, load_mc_config, run_trials, same_trial
+from uar_pin.scenario.trials import campaign_robot as _campaign_robot, campaign_setup, trial_row as _trial_row, \
+    trial_start as _trial_start     # the Monte-Carlo trial's own module (below tuning, which flies trials too)
 from uar_pin.scenario.inputs import build_inputs, reference_signals
 from uar_pin.scenario.run import closed_loop
 from uar_pin.scenario.spec import check_gains, with_conditions

@@ -1,20 +1,10 @@
 """``uar montecarlo``: the mission under uncertainty, many times, with a success rate and its confidence.
 
-Each trial flies the mission (:mod:`uar_pin.jobs.mission`) with, drawn from its own
-seeded generator (trial ``i`` of seed ``s`` draws from ``default_rng([s, i])``,
-so a trial is the same whatever the order, the batch or the machine):
-
-* the true vehicle's masses and rotational inertias (``mass_scale``,
-  ``inertia_scale``, uniform in their ranges) -- the controller keeps its
-  nominal model;
-* the bottle's mass (``payload_mass``, uniform);
-* ``gusts`` wind gusts: random start in the flight, random duration, random
-  horizontal direction, amplitude up to ``gust_force``;
-* the noise sequences (input and measurement noise with the mission's
-  variances, a fresh seed per trial);
-* under flight conditions (``conditions``: a profile, or the mission's own ``[conditions]``), everything
-  they draw from that trial seed (:mod:`uar_pin.scenario.conditions`): the rotors' thrust coefficients, the
-  bottle's offset, the sensors' noise and bias walks, the turbulence.
+Each trial flies the mission (:mod:`uar_pin.scenario.mission`) with its own draws from its own seeded
+generator (trial ``i`` of seed ``s`` draws from ``default_rng([s, i])``, so a trial is the same whatever the
+order, the batch or the machine): the true vehicle's masses and inertias, the bottle's mass, wind gusts, the
+noise sequences and what the flight conditions draw -- listed in :mod:`uar_pin.scenario.trials`, which flies
+the batches.
 
 Results are appended to ``trials.jsonl`` one line per trial as soon as it
 finishes, so an interrupted campaign resumes (``--resume``) with the trials
@@ -25,11 +15,14 @@ The paper's real flights succeeded in 5 of 16 trials (31.25 %).
 Trials run in batches through the compiled closed loop on all cores of this
 machine (threads: the C code runs without the GIL), or, with
 ``scheduler="ADDRESS"``, on a Dask distributed cluster.
+
+Each controller flies the mission's gains (its ``[controller] gains`` file for the mission's own kind, the
+built-in defaults otherwise), or the gains file given for it (``gains={"ladrc": "tuned/gains.toml"}``,
+``uar montecarlo --gains ladrc=tuned/gains.toml``): what a tuning run wrote flies the campaign.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time
@@ -37,217 +30,28 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config import Checker, parse_toml, read_toml
-from ..core.errors import UarError
 from ..control.kinds import KIND_NAMES
-from .mission import CRITERIA, evaluate_mission, mission_scenario
-from ..scenario.inputs import build_inputs, shared_inputs_key
 from ..core.cluster import connect
-from ..scenario.conditions import conditions_constants
-from ..scenario.spec import Gust, check_gains, robot_file_of, with_conditions
-from ..scenario.stats import wilson
 from ..core.files import write_atomic
+from ..scenario.stats import wilson
+from ..scenario.mission import CRITERIA, evaluate_mission
+from ..scenario.spec import check_gains, robot_file_of
+from ..scenario.trials import (MC_CONFIG, McError, campaign_mission, campaign_robot, campaign_setup, fly_trials,
+                               load_mc_config,
+                               trial_row, trial_scenario, trial_start)
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "run_trials", "replay_one_trial", "run_campaign",
            "wilson", "same_trial", "SAME_TRIAL_RTOL"]
 
-MC_CONFIG = '''\
-# uar-pin Monte-Carlo campaign over the mission (uar montecarlo --config THIS.toml). SI units.
-[montecarlo]
-mission = ""                 # mission TOML ("" = the built-in mission)
-seed = 0                     # campaign seed: trial i draws from default_rng([seed, i])
-mass_scale = [0.9, 1.1]      # true masses / nominal, uniform
-inertia_scale = [0.8, 1.25]  # true rotational inertias / nominal, uniform
-payload_mass = [0.25, 0.35]  # kg, the bottle, uniform
-gusts = 2                    # wind gusts per trial
-gust_force = 3.0             # N, largest gust (horizontal, random direction)
-gust_duration = [0.5, 2.0]   # s, uniform
-batch = 16                   # trials per compiled batch (16: two threads of 8 SIMD lanes)
-conditions = ""              # flight conditions profile ("ideal", "lab", "outdoor" or a file; "" = the mission's)
-'''
-
-class McError(UarError):
-    """An invalid Monte-Carlo config; the message names file, key, value and expectation."""
-
-
-def load_mc_config(path: str | Path | None = None) -> dict:
-    """The campaign settings: the defaults of :data:`MC_CONFIG`, updated from ``path``'s ``[montecarlo]``.
-
-    Raises
-    ------
-    McError
-        Unreadable file or bad TOML, a section other than ``[montecarlo]``, an unknown key, or a bad value
-        (ranges are ``[low, high]`` with ``0 < low <= high``, the payload's ``0 <= low``; counts are integers; the
-        gust force a number >= 0).
-    """
-    defaults = parse_toml(MC_CONFIG, "<built-in>", McError)["montecarlo"]
-    if path is None:
-        return dict(defaults, source="<built-in>")
-    chk = Checker(McError, str(path))
-    table = chk.keys(read_toml(path, "Monte-Carlo config", McError), ["montecarlo"], required=["montecarlo"],
-                     missing=lambda _: "a [montecarlo] section")
-    given = chk.keys(chk.table("montecarlo", table["montecarlo"]), defaults, "[montecarlo]")
-    out = dict(defaults, source=str(path))
-    for key, raw in given.items():
-        name = f"montecarlo.{key}"
-        if key in ("mission", "conditions"):
-            out[key] = chk.string(name, raw)
-        elif key in ("seed", "gusts", "batch"):
-            out[key] = chk.integer(name, raw, lo=1 if key == "batch" else 0)
-        elif key == "gust_force":
-            out[key] = chk.number(name, raw, lo=0.0)
-        else:                                   # mass_scale, inertia_scale, payload_mass, gust_duration
-            # a scale of 0 is no vehicle at all, a gust of 0 s none: those ranges start above 0
-            out[key] = list(chk.interval(name, raw, lo=0.0, lo_open=key != "payload_mass"))
-    for key in ("mission", "conditions"):     # files relative to the config (a profile name stays a name)
-        if out[key] and not Path(out[key]).is_absolute() and (key == "mission" or out[key].endswith(".toml")):
-            out[key] = str(Path(path).parent / out[key])
-    return out
-
-
-def trial_scenario(base, cfg: dict, index: int):
-    """The mission of trial ``index``, with its draws (module docstring); also returns the draws."""
-    rng = np.random.default_rng([int(cfg["seed"]), int(index)])
-    draws = {
-        "mass_scale": float(rng.uniform(*cfg["mass_scale"])),
-        "inertia_scale": float(rng.uniform(*cfg["inertia_scale"])),
-        "payload_mass": float(rng.uniform(*cfg["payload_mass"])),
-        "noise_seed": int(rng.integers(2 ** 31)),
-    }
-    gusts = []
-    for _ in range(int(cfg["gusts"])):
-        start = float(rng.uniform(2.0, max(2.0, base.duration - 5.0)))
-        direction = float(rng.uniform(0, 2 * np.pi))
-        amplitude = float(rng.uniform(0, cfg["gust_force"]))
-        gusts.append(Gust(start, float(rng.uniform(*cfg["gust_duration"])),
-                          (amplitude * math.cos(direction), amplitude * math.sin(direction), 0.0)))
-    draws["gusts"] = [dataclasses.asdict(g) for g in gusts]
-    scn = dataclasses.replace(base, mass_scale=draws["mass_scale"], inertia_scale=draws["inertia_scale"],
-                              payload_mass=draws["payload_mass"], seed=draws["noise_seed"],
-                              gusts=base.gusts + tuple(gusts))
-    return scn, draws
-
-
-def _campaign_robot(cfg: dict):
-    """The robot of a campaign: ``cfg["robot"]`` (a robot file; it wins over the mission file's ``[robot]``), or
-    the mission's own (its ``[robot] file``, or the paper's). Loaded once per process."""
-    from ..scenario.spec import scenario_robot
-
-    if cfg.get("robot"):
-        return scenario_robot(cfg["robot"])
-    return mission_scenario(cfg["mission"] or None).robot()
-
-
-_SETUPS: dict = {}      # the last few campaigns' robot, mission and gains (a batch need not parse its files again)
-
-
-def campaign_setup(kind: str, cfg: dict):
-    """``(robot, base mission, gains, compiled loop)`` of a campaign's trials with controller ``kind``: the
-    robot (:func:`_campaign_robot`), the mission under the campaign's conditions, its gains (the campaign's gains
-    file for ``kind`` if it has one, :func:`_kind_gains`) checked, the loop
-    of :func:`uar_pin.scenario.run.closed_loop`. Kept for the next batch of the same settings, files unchanged
-    (keyed by their paths and modification times)."""
-    from ..scenario.run import closed_loop
-
-    def stamp(path):
-        p = Path(path) if path else None
-        return (str(p), p.stat().st_mtime_ns) if p is not None and p.is_file() else path
-
-    key = (kind, stamp(cfg["mission"]), stamp(cfg.get("robot")), stamp(cfg.get("conditions")),
-           stamp((cfg.get("gains") or {}).get(kind)))
-    if key not in _SETUPS:
-        robot = _campaign_robot(cfg)
-        base = _kind_gains(with_conditions(mission_scenario(cfg["mission"] or None, kind,
-                                                            robot if cfg.get("robot") else None),
-                                           cfg.get("conditions") or None), cfg, kind)
-        if len(_SETUPS) >= 4:
-            _SETUPS.pop(next(iter(_SETUPS)))
-        _SETUPS[key] = (robot, base, check_gains(base, robot))
-    robot, base, gains = _SETUPS[key]
-    return robot, base, gains, closed_loop(robot, kind, base.dt, base.conditions, base.observer_lag)
-
-
 def run_trials(kind: str, indices, cfg: dict) -> list[dict]:
-    """Fly trials ``indices`` with controller ``kind`` as one batch; one result dict per trial.
+    """Fly trials ``indices`` with controller ``kind`` as one batch, all with the campaign's gains for ``kind``
+    (``cfg["gains"][kind]``, else the mission's); one result dict per trial (:func:`uar_pin.scenario.trials.fly_trials`).
 
     Self-contained (builds its robot -- ``cfg["robot"]``, a robot file, or the mission's -- and compiled loop),
     so that it also runs on a Dask worker. ``cfg["workers"]``: threads for this batch (``None``: all cores),
     passed to the call -- the compiled loop, shared by the process, is not changed.
-
-    No trajectory is kept: the metrics and criteria accumulate inside the compiled rollout
-    (:mod:`uar_pin.scenario.summary`), and the inputs, initial states and summaries live in buffers kept from
-    batch to batch.
     """
-    from ..scenario.summary import summary_loop
-
-    robot, base, gains, loop = campaign_setup(kind, cfg)   # the loop is shared by the process: the worker count goes with the call
-    summ = summary_loop(loop)
-    indices = [int(i) for i in indices]
-    b, n = len(indices), base.n_steps
-    W, tags = summ.acc.input_buffer(b, n)
-    X0 = np.empty((b, loop.nx))
-    scns, draws = [], []
-    for j, i in enumerate(indices):
-        scn, d, X0[j] = _trial_start(base, cfg, i, loop, gains, inputs=False)
-        scns.append(scn)
-        draws.append(d)
-    shared = shared_inputs_key(base, loop)      # what a row holds from the last batch need not be written again
-
-    def inputs(j):
-        holds, tags[j] = tags[j] == shared, None
-        build_inputs(scns[j], loop, out=W[j], shared_in_out=holds)
-        tags[j] = shared
-
-    inputs(0)                                   # here: the shared template is made once, then
-    workers = cfg.get("workers") or loop.engine.workers
-    if b > 1:             # the other trials' on the rollout's threads (NumPy's draws and copies let go of the GIL)
-        list(summ.acc.engine.pool(workers).map(inputs, range(1, b)))
-    P = np.broadcast_to(loop.parameters(gains), (b, loop.cascade.n_param))
-    t = 0.0 + np.arange(n + 1) * base.dt                      # the times of a run's states (make_result's)
-
-    def step_at(time_s):                                      # the state the mission's criteria read, if flown
-        k = int(np.searchsorted(t, time_s))
-        return k if k <= n else -1
-
-    results = summ.run(X0, W, P, [step_at(scn.grasp_time) for scn in scns],
-                       [step_at(scn.release_time) for scn in scns], [scn.failure_rule for scn in scns],
-                       workers=cfg.get("workers") or None)
-    return [_trial_row(kind, i, scn, d, res, evaluate_mission(res, scn, robot, path=False))
-            for i, scn, d, res in zip(indices, scns, draws, results)]
-
-
-def _kind_gains(base, cfg: dict, kind: str):
-    """``base`` with the gains file ``cfg["gains"][kind]`` (``run_campaign(gains=...)``), if one is given for
-    ``kind``; the mission's own gains otherwise."""
-    path = (cfg.get("gains") or {}).get(kind)
-    return dataclasses.replace(base, gains_path=str(path)) if path else base
-
-
-def _trial_start(base, cfg: dict, index: int, loop, gains, inputs: bool = True, out=None):
-    """Trial ``index``'s scenario, draws, initial closed-loop state and inputs (as every batch builds them;
-    written into ``out`` (n, nw) when given; ``inputs=False``: without them -- three values returned)."""
-    scn, d = trial_scenario(base, cfg, index)
-    if not scn.conditions.ideal:              # what the conditions drew for this trial, for the record
-        drawn = conditions_constants(scn.conditions, scn.seed, loop.plant.robot.rotors.count)
-        d["conditions"] = {"rotor_thrust_coefficient": drawn["thrust_coefficient"].tolist(),
-                           "bottle_offset_m": drawn["bottle_offset"].tolist()}
-    x0 = loop.initial_state(gains, scn.q0(), payload_mass=0.0, mass_scale=scn.mass_scale)
-    if not inputs:
-        return scn, d, x0
-    _, W = build_inputs(scn, loop, out=out)
-    return scn, d, x0, W
-
-
-def _trial_row(kind: str, index: int, scn, draws: dict, res, ev: dict) -> dict:
-    """The line of ``trials.jsonl`` for one trial: its draws, verdict and errors."""
-    return {"controller": kind, "trial": int(index), "draws": draws, "success": ev["success"],
-            "failed": ev["failed"],
-            "rmse": {c: ev["tracking"][c]["rmse"] for c in ("x", "y", "z")},
-            "max_error": {c: ev["tracking"][c]["max_error"] for c in ("x", "y", "z")},
-            "max_tilt_deg": ev["criteria"]["attitude"]["max_tilt_deg"],
-            "grasp_distance_m": ev["criteria"]["grasp"]["distance_m"],
-            "saturation_fraction": res.saturation_fraction, "diverged_at": res.divergence_time,
-            **({} if scn.conditions.ideal else {"conditions": scn.conditions.name})}
+    return fly_trials(kind, indices, cfg)
 
 
 def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, object]:
@@ -257,15 +61,16 @@ def replay_one_trial(kind: str, index: int, cfg: dict, path) -> tuple[dict, obje
     from ..scenario.replay3d import write_run_replay
 
     robot, base, gains, loop = campaign_setup(kind, cfg)
-    scn, d, x0, W = _trial_start(base, cfg, index, loop, gains)
+    scn, d, x0, W = trial_start(base, cfg, index, loop, gains)
     res = loop.run(x0, W, gains)
     ev = evaluate_mission(res, scn, robot)
     info = write_run_replay(path, res, robot, scn, ev["ee_path"],
                             title=f"Monte-Carlo trial {index} ({kind}): {'success' if ev['success'] else 'FAILED'}")
-    return _trial_row(kind, index, scn, d, res, ev), info
+    return trial_row(kind, index, scn, d, res, ev), info
 
 
 SAME_TRIAL_RTOL = 1e-9    # the integrals of a trial summed in C (a running sum) against NumPy's (pairwise)
+_SUMS = ("rmse", "tracking_rmse")   # the row's numbers that are sums over the flight
 
 
 def same_trial(a: dict, b: dict, rtol: float = SAME_TRIAL_RTOL) -> bool:
@@ -276,7 +81,7 @@ def same_trial(a: dict, b: dict, rtol: float = SAME_TRIAL_RTOL) -> bool:
     if set(a) != set(b):
         return False
     for key in a:
-        if key == "rmse":
+        if key in _SUMS:
             if set(a[key]) != set(b[key]) or not all(
                     math.isclose(a[key][c], b[key][c], rel_tol=rtol, abs_tol=0.0) for c in a[key]):
                 return False
@@ -393,6 +198,21 @@ def _plot(rows, kinds, path: Path) -> None:
     save_figure(fig, path)
 
 
+def _check_gains_files(gains: dict | None, kinds) -> dict | None:
+    """``{kind: absolute path}`` of the gains files given per controller (``None``: none), each kind one flown."""
+    if not gains:
+        return None
+    out = {}
+    for kind, path in gains.items():
+        if kind not in kinds:
+            raise McError(f"--gains {kind}={path}: expected a controller this campaign flies "
+                          f"({', '.join(kinds)})")
+        if not Path(path).is_file():
+            raise McError(f"--gains {kind}={path}: no such file: expected a gains TOML (e.g. a uar tune gains.toml)")
+        out[kind] = str(Path(path).resolve())
+    return out
+
+
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
                  progress: bool = True, robot=None, scheduler_timeout: float | None = None,
@@ -431,8 +251,8 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
         A flight-conditions profile (a shipped name or a file) for every trial; it wins over the config's
         ``conditions`` and the mission's ``[conditions]``.
     gains : dict, optional
-        ``{kind: gains TOML}``: the gains each of those kinds flies (e.g. tuned ones, :mod:`uar_pin.jobs.compare`);
-        they win over the mission's ``[controller] gains``. A kind left out flies the mission's gains.
+        ``{kind: gains file}``: the gains each of these controllers flies (a ``gains.toml`` of ``uar tune``);
+        the others fly the mission's.
     """
     from tqdm import tqdm
 
@@ -445,13 +265,10 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     cfg["robot"] = robot_file_of(robot, McError, "trials")
     if conditions is not None:
         cfg["conditions"] = str(Path(conditions).resolve()) if Path(conditions).suffix == ".toml" else conditions
-    cfg["gains"] = {k: str(Path(v).resolve()) for k, v in gains.items()} if gains else None
-    robot = _campaign_robot(cfg)                       # a bad robot or mission file fails here, before any trial
-    with_conditions(mission_scenario(cfg["mission"] or None, None, robot if cfg["robot"] else None),
-                    cfg["conditions"] or None)         # ... and a bad conditions profile
-    for kind in (cfg["gains"] or {}):                  # ... and a bad gains file
-        check_gains(_kind_gains(mission_scenario(cfg["mission"] or None, kind, robot if cfg["robot"] else None),
-                                cfg, kind), robot)
+    cfg["gains"] = _check_gains_files(gains, kinds)
+    robot = campaign_robot(cfg)                        # a bad robot or mission file fails here, before any trial
+    for kind in kinds:                                 # ... and a bad conditions profile or gains file
+        check_gains(campaign_mission(cfg, kind, robot if cfg["robot"] else None), robot)
     client = connect(scheduler, scheduler_timeout, McError) if scheduler else None   # fails here, before any output
     out = Path(out)
     log = out / "trials.jsonl"
