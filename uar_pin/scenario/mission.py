@@ -89,6 +89,7 @@ seed = 0                 # noise seed
 kind = "ladrc"           # "ladrc", "pid" or "geometric"
 gains = ""               # a gains TOML from `uar tune` ("" = built-in defaults)
 position_hold = "xyz"
+observer_lag = false     # true: the LESOs are told the thrust a model of the rotors' lag says they make (LADRC)
 
 [initial]                # on the ground: hub 0.3 m up, arm as Table 4 starts
 z = 0.3
