@@ -401,10 +401,10 @@ def _sweep(args) -> int:
 
 
 def _tune(args) -> int:
-    from .tuning.config import DEFAULT_CONFIG
+    from .tuning.config import config_text
 
     if args.print_config:
-        print(DEFAULT_CONFIG, end="")
+        print(config_text(_load_robot(args) if args.robot else None), end="")
         return 0
     from .tuning.run import run_tuning
 

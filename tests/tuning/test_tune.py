@@ -314,3 +314,19 @@ def test_resuming_with_another_config_names_the_difference(tmp_path, small_confi
     with pytest.raises(TuningError, match=r"made with another tuning config than other.toml \(line \d+: .* then, "
                                           r".* now\)"):
         run_tuning("attitude", out=tmp_path / "run", resume=True, config=other, **kw)
+
+
+def test_printed_config_names_the_robots_own_joints():
+    """`uar tune --print-config --robot X`: the arm section steps X's joints (what parse_config gives X without a
+    file), and the paper's robot gets DEFAULT_CONFIG unchanged."""
+    import uar_pin
+    from conftest import REPO
+    from uar_pin.tuning.config import config_text
+
+    assert config_text(None) == DEFAULT_CONFIG == config_text(uar_pin.load_robot())
+    robot = uar_pin.load_robot(robot_file=str(REPO / "urdf" / "x8_arm3.toml"))
+    text = config_text(robot)
+    assert '"eps1"' not in text.split("[arm]")[1]
+    printed, built_in = parse_config(text, robot=robot).loops["arm"], parse_config(None, robot=robot).loops["arm"]
+    assert printed.channels == built_in.channels == tuple(robot.loops["arm"])
+    assert printed.steps == built_in.steps and printed.duration == built_in.duration

@@ -11,6 +11,9 @@ in :mod:`uar_pin.tuning.cost`.
 
 from __future__ import annotations
 
+import json
+import re
+
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -175,10 +178,28 @@ value = -0.2
 BOX_KEYS = {name: controller_kind(name).tuning_keys for name in KIND_NAMES}
 
 
-def print_config() -> str:
-    """Print the default tuning config (every key, with its unit and meaning) and return it."""
-    print(DEFAULT_CONFIG, end="")
-    return DEFAULT_CONFIG
+def config_text(robot=None) -> str:
+    """The default tuning config for ``robot`` (default: the paper's): :data:`DEFAULT_CONFIG`, whose arm loop
+    steps the paper's joints, with ``[arm]``'s channels, duration and steps those :func:`parse_config` gives a
+    robot with other joints (:func:`_arm_defaults`)."""
+    if robot is None or tuple(robot.loops["arm"]) == tuple(LOOPS["arm"]):
+        return DEFAULT_CONFIG
+    head, arm = DEFAULT_CONFIG.split("\n[arm]\n")
+    keys = arm.split("\n[[arm.steps]]")[0]
+    arm_default = _arm_defaults(robot)
+    keys = re.sub(r"^channels = .*$", "channels = " + json.dumps(arm_default["channels"]), keys, flags=re.M)
+    keys = re.sub(r"^duration = .*$", f"duration = {float(arm_default['duration'])!r}", keys, flags=re.M)
+    steps = "".join(f"\n[[arm.steps]]\nchannel = {json.dumps(st['channel'])}\ntime = {float(st['time'])!r}\n"
+                    f"value = {float(st['value'])!r}\n" for st in arm_default["steps"])
+    return f"{head}\n[arm]\n{keys.rstrip()}\n{steps}"
+
+
+def print_config(robot=None) -> str:
+    """Print the default tuning config for ``robot`` (every key, with its unit and meaning; :func:`config_text`)
+    and return it."""
+    text = config_text(robot)
+    print(text, end="")
+    return text
 
 
 TuneStep = Step  # a reference step of a tuning scenario is a scenario's reference step

@@ -106,9 +106,9 @@ def rounding_ensemble(cascade: Cascade, p, y0, Y, R, H, n_samples: int = 16, n_c
         The controller (its :attr:`~Cascade.cases` and :attr:`~Cascade.init` are replayed).
     p : array_like (N_PARAM,)
         Parameter vector, ``cascade.parameters(gains)``.
-    y0 : array_like (8,)
-        Measurement at initialisation (m, rad).
-    Y, R, H : array_like (n, 8), (n, nr), (n,)
+    y0 : array_like (channels,)
+        Measurement at initialisation (m, rad), one per channel of the cascade.
+    Y, R, H : array_like (n, channels), (n, nr), (n,)
         Measurement, ``r`` input and horizontal flag of every tick (as :func:`uar_pin.export.embedded.write_trace`).
     n_samples, n_coherent : int
         Runs with rounding directions drawn every tick, and once per run.
