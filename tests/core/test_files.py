@@ -120,3 +120,28 @@ def test_a_run_too_large_for_memory_is_refused_before_any_work(monkeypatch, caps
             memory_limit()
     monkeypatch.setenv("UAR_PIN_MEMORY_LIMIT", "0.25")
     assert 0 < memory_limit() < 2 ** 50
+
+
+def test_savez_atomic_writes_what_numpy_reads_back_deflating_only_what_shrinks(tmp_path):
+    """Every array comes back bit for bit (dtype and shape too); a member of random doubles is stored, one of a
+    few repeated values deflated; nothing else is left in the folder."""
+    import zipfile
+
+    import numpy as np
+
+    from uar_pin.core.files import savez_atomic
+
+    rng = np.random.default_rng(7)
+    arrays = dict(noisy=rng.standard_normal((50_000, 8)), steps=np.repeat(rng.standard_normal(50), 8_000),
+                  small=np.arange(5, dtype=np.int32), names=np.array(["x", "yaw", "eps1"]), scalar=np.float64(2.5),
+                  empty=np.zeros((0, 3)))
+    path = savez_atomic(tmp_path / "trajectory.npz", **arrays)
+    with np.load(path) as back:
+        assert back.files == list(arrays)
+        for name, value in arrays.items():
+            assert back[name].dtype == np.asarray(value).dtype and np.array_equal(back[name], value), name
+    with zipfile.ZipFile(path) as zf:
+        kinds = {info.filename: info.compress_type for info in zf.infolist()}
+    assert kinds["noisy.npy"] == zipfile.ZIP_STORED
+    assert kinds["steps.npy"] == kinds["small.npy"] == kinds["names.npy"] == zipfile.ZIP_DEFLATED
+    assert list(tmp_path.iterdir()) == [path]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import time
 from pathlib import Path
 
 from .errors import UarError
@@ -109,11 +110,43 @@ def write_atomic(path, text: str) -> Path:
 
 
 def savez_atomic(path, **arrays) -> Path:
-    """``numpy.savez_compressed(path, **arrays)`` whole or not at all (as :func:`write_atomic`). Returns the path.
+    """An ``.npz`` of ``arrays`` whole or not at all (as :func:`write_atomic`); returns the path.
 
-    The compression runs in zlib, which lets other Python threads run meanwhile (the mission draws its
-    figures while its trajectory is written).
+    ``numpy.load`` reads it as it reads ``numpy.savez_compressed``'s (one ``NAME.npy`` member per array, the
+    same arrays), written faster: each member is deflated at zlib's fastest level (1; about 2 % larger than
+    the default 6, in two thirds of the time), or stored as it is when a sample of it shrinks by less than
+    10 % (:func:`_deflates`: doubles that differ in every bit from sample to sample, such as a trajectory's
+    states, which deflate barely shrinks, slowly). The compression runs in zlib, which lets other Python
+    threads run meanwhile.
     """
+    import zipfile
+
     import numpy as np
 
-    return _replace_atomic(path, lambda fh: np.savez_compressed(fh, **arrays), "wb")
+    def write(fh) -> None:
+        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1, allowZip64=True) as zf:
+            for name, value in arrays.items():
+                value = np.asanyarray(value)
+                member = name + ".npy"
+                if not _deflates(value):
+                    member = zipfile.ZipInfo(member, date_time=time.localtime(time.time())[:6])
+                    member.compress_type = zipfile.ZIP_STORED
+                with zf.open(member, "w", force_zip64=True) as out:
+                    np.lib.format.write_array(out, value, allow_pickle=True)    # as numpy.savez writes it
+
+    return _replace_atomic(path, write, "wb")
+
+
+def _deflates(value, samples: int = 4, size: int = 65536) -> bool:
+    """Whether deflating ``value`` (an array) pays: ``samples`` slices of ``size`` bytes spread over its data,
+    deflated at level 1, shrink below 90 % of their size (an array of at most ``samples * size`` bytes: always)."""
+    import zlib
+
+    import numpy as np
+
+    data = np.ascontiguousarray(value).reshape(-1).view(np.uint8) if value.dtype != object else None
+    if data is None or data.size <= samples * size:
+        return True
+    starts = np.linspace(0, data.size - size, samples).astype(int)
+    sample = b"".join(data[s:s + size].tobytes() for s in starts)
+    return len(zlib.compress(sample, 1)) < 0.9 * len(sample)

@@ -8,14 +8,17 @@ report.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ..core.files import write_atomic
-from ..core.forked import alongside
+from ..core.forked import Worker, alongside
 from ..scenario.mission import (CRITERIA, MAX_ARM_MOVE, MISSION_CONFIG, TABLE4_GRASP_DEG, bottle_position,
                                 default_arm_poses, end_effector_positions, evaluate_mission, mission_config,
                                 mission_scenario)
@@ -82,13 +85,49 @@ def _report(out: Path, runs: dict, wall: float) -> Path:
     return md
 
 
-def _mission_figures(result, scn: Scenario, robot, folder: Path, title: str, gif: bool, ee=None) -> None:
-    """The mission's own figures (:func:`uar_pin.scenario.figures.mission_figures`), the end effector's path
-    ``ee`` placed here when not given (run in the forked child of :func:`run_mission`)."""
-    from ..scenario.figures import mission_figures
+# the figures of one controller, in two halves of about equal drawing time (one per core)
+_HERE = ("path3d.png", "observer.png", "arm.png", "actuators.png")       # with the end effector's path
+_FORKED = ("position.png", "attitude.png", "velocity.png", "angular_velocity.png", "joints.png", "conditions.png")
 
-    ee = end_effector_positions(robot, result.q) if ee is None else ee
-    mission_figures(result, scn, robot, ee, folder, title=title, gif=gif)
+
+def _prepare_figures(robot) -> None:
+    """What the figure process does while the parent flies: matplotlib imported and warm
+    (:func:`uar_pin.scenario.figures.warm_up`), the end effector's placement function of ``robot`` built."""
+    from ..scenario.figures import warm_up
+
+    warm_up()
+    end_effector_positions(robot, np.zeros((1, robot.model.nq)))
+
+
+def _draw(record, mission: dict, robot, folder: Path, title: str, names, ee=None) -> None:
+    """The figures ``names`` of one mission run (``record``: its :class:`~uar_pin.scenario.figures.FlightRecord`;
+    ``ee``: the end effector's path, needed by ``path3d.png`` and ``replay.gif``)."""
+    from ..scenario.figures import (MISSION_FIGURES, SCENARIO_FIGURES, conditions_figure, mission_figures,
+                                    scenario_figures)
+
+    mine = set(names)
+    scenario = [n for n in SCENARIO_FIGURES if n in mine and n not in MISSION_FIGURES]   # the mission draws 13, 14
+    if scenario:
+        scenario_figures(record, folder, title, skip=[n for n in SCENARIO_FIGURES if n not in scenario])
+    if mine & set(MISSION_FIGURES) or "replay.gif" in mine:
+        mission_figures(record, mission, robot, ee, folder, title=title, gif="replay.gif" in mine,
+                        skip=[n for n in MISSION_FIGURES if n not in mine])
+    if "conditions.png" in mine:
+        conditions_figure(record, folder, title)     # only under flight conditions
+
+
+def _mission_figures(record, mission: dict, robot, folder: Path, title: str, gif: bool, ee=None) -> None:
+    """Every figure of one mission run (the figure process's call): half here, half (and the GIF, a third) in
+    forked children (:func:`uar_pin.core.forked.alongside`) started warm; the end effector's path ``ee``
+    placed here when not given."""
+    with contextlib.ExitStack() as halves:
+        halves.enter_context(alongside(functools.partial(_draw, record, mission, robot, folder, title, _FORKED),
+                                       "drawing the mission figures"))
+        ee = end_effector_positions(robot, record.q) if ee is None else ee
+        if gif:
+            halves.enter_context(alongside(functools.partial(_draw, record, mission, robot, folder, title,
+                                                             ("replay.gif",), ee), "drawing the mission's GIF"))
+        _draw(record, mission, robot, folder, title, _HERE, ee)
 
 
 def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
@@ -123,47 +162,41 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     dict
         Per controller: the success criteria, tracking metrics and saturation.
     """
-    import threading
-
-    from ..scenario.figures import import_matplotlib
+    from ..scenario.figures import flight_record
     from ..scenario.replay3d import replay_kinds, write_run_replay
 
     wanted = replay_kinds(replay)
     if gif is not None:
         wanted = wanted | {"gif"} if gif else wanted - {"gif"}
     start = time.perf_counter()
-    # matplotlib (~0.8 s of imports) loads in a thread while the flight is set up: it overlaps the compiler
-    # on a fresh cache and the GIL-free rollout on a warm one
-    preload = threading.Thread(target=import_matplotlib, name="import matplotlib", daemon=True)
-    preload.start()
     out = Path(out)
+    scenarios = {kind: with_conditions(mission_scenario(config, kind, robot), conditions) for kind in kinds}
+    robots = {kind: robot or scn.robot() for kind, scn in scenarios.items()}
     runs = {}
-    for kind in kinds:
-        scn = with_conditions(mission_scenario(config, kind, robot), conditions)
-        flown = robot or scn.robot()
-        progress(f"flying the mission with {kind} ...")
-        result, metrics = run_scenario(scn, flown)
-        mission = evaluate_mission(result, scn, flown, path=False)   # the path: below, for the replay and figures
-        metrics["mission"] = mission
-        folder = out / kind
-        folder.mkdir(parents=True, exist_ok=True)
-        preload.join()                          # imported before the fork: the child and the parent share it
-        import_matplotlib()                     # (raises here if the import failed in the thread)
-        ee = end_effector_positions(flown, result.q) if "html" in wanted else None   # else the child places it
-        with alongside(functools.partial(_mission_figures, result, scn, flown, folder, f"mission ({kind})",
-                                         "gif" in wanted, ee),
-                       "drawing the mission figures"):    # on the other core, while this one writes the rest
-            write_outputs(result, metrics, folder, title=f"mission ({kind})",
-                          skip_figures=("position.png", "attitude.png"))    # mission_figures draws Figs. 13, 14
+    # the figures are drawn by a process forked now: it imports matplotlib and draws a first figure (~0.7 s)
+    # on the other core while this one builds the closed loop and flies, then is sent each flight's arrays
+    with Worker(functools.partial(_prepare_figures, robots[kinds[0]]), "drawing the mission figures") as figures:
+        for kind, scn in scenarios.items():
+            flown = robots[kind]
+            progress(f"flying the mission with {kind} ...")
+            result, metrics = run_scenario(scn, flown)
+            mission = evaluate_mission(result, scn, flown, path=False)   # the path: below, for the replay and figures
+            metrics["mission"] = mission
+            folder = out / kind
+            folder.mkdir(parents=True, exist_ok=True)
+            ee = end_effector_positions(flown, result.q) if "html" in wanted else None   # else the worker places it
+            figures.submit(functools.partial(_mission_figures, flight_record(result), scn.mission, flown, folder,
+                                             f"mission ({kind})", "gif" in wanted, ee))
+            write_outputs(result, metrics, folder, title=f"mission ({kind})", figures=False)   # while they draw
             if "html" in wanted:
                 info = write_run_replay(folder / "replay.html", result, flown, scn, ee, title=f"mission ({kind})")
                 progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at {info.fps:g} "
                          f"fps, written in {info.seconds:.1f} s)")
-        runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
-        verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
-        progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(
-            f"{mission['tracking'][c]['rmse']:.3f}" for c in ("x", "y", "z")) + " m")
-    wall = time.perf_counter() - start
+            runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
+            verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
+            progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(
+                f"{mission['tracking'][c]['rmse']:.3f}" for c in ("x", "y", "z")) + " m")
+    wall = time.perf_counter() - start          # the figures drawn
     report = _report(out, runs, wall)
     write_atomic(out / "summary.json", json.dumps(runs, indent=2, default=float))
     progress(f"report: {report}")

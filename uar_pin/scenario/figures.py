@@ -8,6 +8,7 @@ pyplot's registry; importing this module has no side effect.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +17,14 @@ from ..control.kinds import controller_kind
 from .metrics import tracked_reference
 from ..sim.plant import Q_INDEX
 
-__all__ = ["import_matplotlib", "new_figure", "fixed_layout", "save_figure", "envelope", "envelope_index",
-           "scenario_figures", "mission_figures", "replay_gif"]
+__all__ = ["import_matplotlib", "warm_up", "new_figure", "fixed_layout", "save_figure", "envelope", "envelope_index",
+           "FlightRecord", "flight_record", "scenario_figures", "mission_figures", "conditions_figure", "replay_gif",
+           "SCENARIO_FIGURES", "MISSION_FIGURES"]
+
+SCENARIO_FIGURES = ("position.png", "attitude.png", "arm.png", "actuators.png", "observer.png")
+"""What :func:`scenario_figures` draws (``observer.png``: for a controller with a disturbance estimate)."""
+MISSION_FIGURES = ("position.png", "attitude.png", "velocity.png", "angular_velocity.png", "joints.png", "path3d.png")
+"""What :func:`mission_figures` draws, besides its GIF."""
 
 POS, ATT = Q_INDEX["position"], Q_INDEX["attitude"]
 PLOT_POINTS = 2000      # samples drawn per line at most (:func:`envelope`): about two per pixel column at 110 dpi
@@ -59,6 +66,26 @@ def import_matplotlib() -> None:
     import matplotlib.figure  # noqa: F401
 
 
+def warm_up() -> None:
+    """Import matplotlib (:func:`import_matplotlib`, and the 3D axes) and draw a small figure with lines, text, a
+    legend and a 3D panel to a PNG in memory: what a process's first figure pays once (the font list and the
+    font files, the PNG writer), paid before the figures are asked for (:class:`uar_pin.core.forked.Worker`)."""
+    import io
+
+    import_matplotlib()
+    import mpl_toolkits.mplot3d  # noqa: F401
+
+    fig = new_figure(figsize=(2, 2))
+    ax = fig.add_subplot(1, 2, 1)
+    ax.plot([0.0, 1.0], [0.0, 1.0], "k--", lw=1, label="warm-up")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+    fig.add_subplot(1, 2, 2, projection="3d").plot([0.0, 1.0], [0.0, 1.0], [0.0, 1.0])
+    fig.suptitle("warm-up")
+    fig.savefig(io.BytesIO(), format="png", dpi=20)
+
+
 def new_figure(**kwargs):
     """A :class:`matplotlib.figure.Figure` (``kwargs``: its arguments, e.g. ``figsize`` in inches) on its own
     Agg canvas, outside pyplot's global state (the backend of the process is left as it is)."""
@@ -87,13 +114,17 @@ def fixed_layout(fig, left: float = 0.85, right: float = 0.2, top: float = 0.5, 
 
 
 def save_figure(fig, path, dpi: int = 110) -> Path:
-    """Write ``fig`` to ``path`` (PNG) whole or not at all: a temporary file beside it, then a rename."""
+    """Write ``fig`` to ``path`` (PNG) whole or not at all: a temporary file beside it, then a rename.
+
+    The PNG is deflated at zlib's fastest level (1): the same pixels, a file about 15 % larger, written in
+    half the time (a tenth of a figure's)."""
     import os
 
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    png = path.suffix.lower() == ".png"
     try:
-        fig.savefig(tmp, dpi=dpi)
+        fig.savefig(tmp, dpi=dpi, **({"pil_kwargs": {"compress_level": 1}} if png else {}))
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -101,66 +132,141 @@ def save_figure(fig, path, dpi: int = 110) -> Path:
     return path
 
 
+@dataclass(frozen=True)
+class FlightRecord:
+    """What the figures draw of a closed-loop run, as plain arrays: picklable, so that a figure process
+    forked before the flight (:class:`uar_pin.core.forked.Worker`) can be sent it. :func:`flight_record`
+    makes one from a :class:`~uar_pin.sim.closedloop.ClosedLoopResult`; every figure function takes either.
+
+    Attributes
+    ----------
+    t : ndarray (n,)
+        Time, s.
+    q, v : ndarray (n, nq), (n, nv)
+        Configurations and velocities (the robot's coordinates: m, rad; m/s, rad/s).
+    reference : ndarray (n, channels)
+        The reference each channel tracked (:func:`uar_pin.scenario.metrics.tracked_reference`).
+    thrust : ndarray (n, rotors)
+        Rotor thrusts, N.
+    arm_torque : ndarray (n, joints)
+        Joint torque commands, N m.
+    disturbance : ndarray (n, channels) or None
+        The observer's disturbance estimate per channel (LADRC's ``z3``, channel acceleration units); None for a
+        controller without one.
+    channels, rotors, arm : tuple of str
+        The controlled channels (in ``q``'s order), the rotors' names, the arm loop's channels.
+    saturation_fraction : float
+        Fraction of attitude updates at which a limit acted.
+    measured : ndarray (n, channels) or None
+        What the controller read, with a sensor model (flight conditions); else None.
+    wind : ndarray (n - 1, 3) or None
+        Air velocity at the hub over each step, m/s, when the loop has wind; else None.
+    thrust_scale : ndarray (n - 1, rotors) or None
+        Each rotor's thrust over its nominal over each step, when the loop scales them; else None.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    reference: np.ndarray
+    thrust: np.ndarray
+    arm_torque: np.ndarray
+    disturbance: np.ndarray | None
+    channels: tuple
+    rotors: tuple
+    arm: tuple
+    saturation_fraction: float
+    measured: np.ndarray | None = None
+    wind: np.ndarray | None = None
+    thrust_scale: np.ndarray | None = None
+
+
+def flight_record(result) -> FlightRecord:
+    """The :class:`FlightRecord` of a :class:`~uar_pin.sim.closedloop.ClosedLoopResult` (a record: itself)."""
+    if isinstance(result, FlightRecord):
+        return result
+    loop = result.loop
+    state = controller_kind(loop.kind).disturbance_state
+    W = result.W[:max(len(result.t) - 1, 1)]
+    return FlightRecord(
+        t=result.t, q=result.q, v=result.v, reference=tracked_reference(result), thrust=result.thrust,
+        arm_torque=result.arm_torque, disturbance=None if state is None else result.observer[:, :, state],
+        channels=tuple(loop.channels), rotors=tuple(loop.plant.robot.rotors.names),
+        arm=tuple(loop.plant.robot.loops["arm"]), saturation_fraction=float(result.saturation_fraction),
+        measured=None if loop.sensing is None else result.measured,
+        wind=W[:, loop.w_index["wind_velocity"]] if "wind_velocity" in loop.w_index else None,
+        thrust_scale=W[:, loop.w_index["thrust_scale"]] if "thrust_scale" in loop.w_index else None)
+
+
 _UNITS = {"x": "m", "y": "m", "z": "m"}
 
 
-def _grid(result, channels, ref, title, path, degrees):
+def _grid(rec: FlightRecord, channels, title, path, degrees):
     """One panel per channel: the coordinate against the reference it tracked."""
     scale = np.degrees(1.0) if degrees else 1.0
-    idx = [result.loop.channels.index(c) for c in channels]
+    idx = [rec.channels.index(c) for c in channels]
     unit = "deg" if degrees else ("m" if channels[0] in _UNITS else "rad")
-    return _series(result.t, result.q[:, idx].T * scale, channels, unit, title, path, ref[:, idx].T * scale)
+    return _series(rec.t, rec.q[:, idx].T * scale, channels, unit, title, path, rec.reference[:, idx].T * scale)
 
 
 def scenario_figures(result, out: str | Path, title: str = "", skip=()) -> list[Path]:
-    """Write position, attitude, arm, actuator and observer figures of ``result`` into ``out``; return the paths.
+    """Write position, attitude, arm, actuator and observer figures (:data:`SCENARIO_FIGURES`) of ``result`` (a
+    closed-loop result or its :class:`FlightRecord`) into ``out``; return the paths.
 
     ``skip``: file names not to draw (the mission draws its own ``position.png`` and ``attitude.png``).
     """
+    rec = flight_record(result)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    ref = tracked_reference(result)
-    arm = tuple(result.loop.plant.robot.loops["arm"])
-    paths = [_grid(result, channels, ref, f"{title}: {what}", out / name, degrees)
+    arm = rec.arm
+    paths = [_grid(rec, channels, f"{title}: {what}", out / name, degrees)
              for channels, what, name, degrees in ((("x", "y", "z"), "position", "position.png", False),
                                                    (("yaw", "pitch", "roll"), "attitude", "attitude.png", True),
                                                    (arm, "arm joints", "arm.png", True))
              if channels and name not in skip]
+    if "actuators.png" not in skip:
+        paths.append(_actuators(rec, out / "actuators.png", title))
+    if rec.disturbance is not None and "observer.png" not in skip:
+        paths.append(_observer(rec, out / "observer.png", title))
+    return paths
+
+
+def _actuators(rec: FlightRecord, path: Path, title: str) -> Path:
+    """``actuators.png``: each rotor's thrust and each joint's torque command."""
+    arm = rec.arm
     fig = new_figure(figsize=(8, 5))
     a1, a2 = fig.subplots(2, 1, sharex=True)
-    for k, name in enumerate(result.loop.plant.robot.rotors.names):
-        a1.plot(*envelope(result.t, result.thrust[:, k]), lw=1, label=name)
+    for k, name in enumerate(rec.rotors):
+        a1.plot(*envelope(rec.t, rec.thrust[:, k]), lw=1, label=name)
     a1.set_ylabel("rotor thrust [N]")
     a1.legend(ncol=3, fontsize=8)
     a1.grid(alpha=0.3)
     for k, c in enumerate(arm):
-        a2.plot(*envelope(result.t, result.arm_torque[:, k]), lw=1, label=f"{c} torque")
+        a2.plot(*envelope(rec.t, rec.arm_torque[:, k]), lw=1, label=f"{c} torque")
     a2.set_ylabel("joint torque [N m]")
     a2.set_xlabel("t [s]")
     a2.legend(fontsize=8)
     a2.grid(alpha=0.3)
-    fig.suptitle(f"{title}: actuators (saturated {100 * result.saturation_fraction:.1f} % of attitude updates)")
+    fig.suptitle(f"{title}: actuators (saturated {100 * rec.saturation_fraction:.1f} % of attitude updates)")
     fixed_layout(fig)
-    save_figure(fig, out / "actuators.png")
-    paths.append(out / "actuators.png")
-    state = controller_kind(result.loop.kind).disturbance_state
-    if state is not None:
-        z = result.observer
-        channels = result.loop.channels
-        rows = (len(channels) + 1) // 2
-        fig = new_figure(figsize=(9, 2 * rows))
-        axes = fig.subplots(rows, 2, sharex=True, squeeze=False)
-        for ax, (i, c) in zip(axes.T.ravel(), enumerate(channels)):
-            ax.plot(*envelope(result.t, z[:, i, state]), lw=1)
-            ax.set_ylabel(f"z3 {c}")
-            ax.grid(alpha=0.3)
-        for ax in axes[-1]:
-            ax.set_xlabel("t [s]")
-        fig.suptitle(f"{title}: LESO disturbance estimates z3 (channel accel. units: m/s^2, rad/s^2)")
-        fixed_layout(fig)
-        save_figure(fig, out / "observer.png")
-        paths.append(out / "observer.png")
-    return paths
+    return save_figure(fig, path)
+
+
+def _observer(rec: FlightRecord, path: Path, title: str) -> Path:
+    """``observer.png``: the disturbance estimate of every channel's observer."""
+    channels = rec.channels
+    rows = (len(channels) + 1) // 2
+    fig = new_figure(figsize=(9, 2 * rows))
+    axes = fig.subplots(rows, 2, sharex=True, squeeze=False)
+    for ax, (i, c) in zip(axes.T.ravel(), enumerate(channels)):
+        ax.plot(*envelope(rec.t, rec.disturbance[:, i]), lw=1)
+        ax.set_ylabel(f"z3 {c}")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(f"{title}: LESO disturbance estimates z3 (channel accel. units: m/s^2, rad/s^2)")
+    fixed_layout(fig)
+    return save_figure(fig, path)
 
 
 def _series(t, ys, labels, ylabel, title, path, refs=None):
@@ -193,42 +299,62 @@ def _robot_points(robot, q):
     return hub, rotors, arm
 
 
-def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gif: bool = True) -> list:
-    """Figs. 13-17 of the paper for a mission run, the 3D path, and a 3D replay (animated GIF)."""
+def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gif: bool = True, skip=()) -> list:
+    """Figs. 13-17 of the paper for a mission run (a closed-loop result or its :class:`FlightRecord`), the 3D
+    path, and a 3D replay (animated GIF); ``scn``: the mission's scenario or its ``mission`` dict; ``ee``: the
+    end effector's path (n, 3), m; ``skip``: file names of :data:`MISSION_FIGURES` not to draw."""
+    rec = flight_record(result)
     out = Path(out)
-    t, q, v = result.t, result.q, result.v
-    ref = tracked_reference(result)
+    t, q, v = rec.t, rec.q, rec.v
+    ref = rec.reference
     deg = np.degrees(1.0)
-    paths = [
-        _series(t, q[:, POS].T, ("x", "y", "z"), "m", f"{title}: position (Fig. 13)", out / "position.png",
-                ref[:, POS].T),
-        _series(t, q[:, ATT].T * deg, ("yaw", "pitch", "roll"), "deg", f"{title}: attitude (Fig. 14)",
-                out / "attitude.png", ref[:, ATT].T * deg),
-        _series(t, v[:, POS].T, ("dx/dt", "dy/dt", "dz/dt"), "m/s", f"{title}: linear velocity (Fig. 15)",
-                out / "velocity.png"),
-        _series(t, v[:, ATT].T * deg, ("dyaw/dt", "dpitch/dt", "droll/dt"), "deg/s",
-                f"{title}: angular velocity (Fig. 16)", out / "angular_velocity.png"),
-    ]
-    arm = robot.loops["arm"]
+    paths = [_series(t, y, labels, unit, f"{title}: {what}", out / name, r)
+             for name, y, labels, unit, what, r in (
+                 ("position.png", q[:, POS].T, ("x", "y", "z"), "m", "position (Fig. 13)", ref[:, POS].T),
+                 ("attitude.png", q[:, ATT].T * deg, ("yaw", "pitch", "roll"), "deg", "attitude (Fig. 14)",
+                  ref[:, ATT].T * deg),
+                 ("velocity.png", v[:, POS].T, ("dx/dt", "dy/dt", "dz/dt"), "m/s", "linear velocity (Fig. 15)",
+                  None),
+                 ("angular_velocity.png", v[:, ATT].T * deg, ("dyaw/dt", "dpitch/dt", "droll/dt"), "deg/s",
+                  "angular velocity (Fig. 16)", None))
+             if name not in skip]
+    m = scn if isinstance(scn, dict) else scn.mission
+    if "joints.png" not in skip:
+        paths.append(_joints(rec, out / "joints.png", title))
+    if "path3d.png" not in skip:
+        paths.append(_path3d(rec, ee, m, out / "path3d.png", title))
+    if gif:
+        paths.append(replay_gif(robot, t, q, ee, m, out / "replay.gif", title))
+    return paths
+
+
+def _joints(rec: FlightRecord, path: Path, title: str) -> Path:
+    """``joints.png`` (Fig. 17): each arm joint against its reference, and its torque."""
+    t, q, ref = rec.t, rec.q, rec.reference
+    deg = np.degrees(1.0)
+    arm = rec.arm
     fig = new_figure(figsize=(5 * max(1, len(arm)), 5))
     axes = fig.subplots(2, max(1, len(arm)), sharex=True, squeeze=False)
-    first = len(robot.channels) - len(arm)
+    first = len(rec.channels) - len(arm)
     for k, c in enumerate(arm):
         axes[0, k].plot(*envelope(t, ref[:, first + k] * deg), "k--", lw=1, label="reference (the knots)")
         axes[0, k].plot(*envelope(t, q[:, first + k] * deg), lw=1.2, label=c)
         axes[0, k].set_ylabel(f"{c} [deg]")
         axes[0, k].legend(fontsize=8)
-        axes[1, k].plot(*envelope(t, result.arm_torque[:, k]), lw=1)
+        axes[1, k].plot(*envelope(t, rec.arm_torque[:, k]), lw=1)
         axes[1, k].set_ylabel(f"{c} torque [N m]")
         axes[1, k].set_xlabel("t [s]")
         for ax in axes[:, k]:
             ax.grid(alpha=0.3)
     fig.suptitle(f"{title}: joints (Fig. 17)")
     fixed_layout(fig)
-    save_figure(fig, out / "joints.png")
-    paths.append(out / "joints.png")
+    return save_figure(fig, path)
 
-    m = scn.mission
+
+def _path3d(rec: FlightRecord, ee: np.ndarray, m: dict, path: Path, title: str) -> Path:
+    """``path3d.png``: the hub's and the end effector's paths in 3D with the reference, the bottle and the
+    drop area (``m``: the mission's floor plan)."""
+    q, ref = rec.q, rec.reference
     fig = new_figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     ax.plot(*q[envelope_index(q[:, POS]), POS].T, lw=1.5, label="hub")
@@ -244,11 +370,7 @@ def mission_figures(result, scn, robot, ee: np.ndarray, out, title: str = "", gi
     ax.legend(fontsize=8)
     ax.set_title(f"{title}: 3D path")
     fig.tight_layout()
-    save_figure(fig, out / "path3d.png")
-    paths.append(out / "path3d.png")
-    if gif:
-        paths.append(replay_gif(robot, t, q, ee, m, out / "replay.gif", title))
-    return paths
+    return save_figure(fig, path)
 
 
 def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60) -> Path:
@@ -300,37 +422,37 @@ def replay_gif(robot, t, q, ee, mission, path, title: str = "", frames: int = 60
 def conditions_figure(result, out: str | Path, title: str = "") -> Path | None:
     """``conditions.png``: what the flight conditions did (:mod:`uar_pin.scenario.conditions`) -- the measured
     x and roll against the true ones (the sensors' latency, rate, noise and bias), the air's velocity at the
-    hub (mean wind and turbulence) and each rotor's thrust scale; None for a loop without conditions."""
-    loop = result.loop
-    if loop.sensing is None and "wind_velocity" not in loop.w_index:
+    hub (mean wind and turbulence) and each rotor's thrust scale; None for a loop without conditions.
+    ``result``: a closed-loop result or its :class:`FlightRecord`."""
+    rec = flight_record(result)
+    if rec.measured is None and rec.wind is None:
         return None
     out = Path(out)
     fig = new_figure(figsize=(9, 8))
     axes = fig.subplots(3, 1, sharex=True)
-    n = len(result.t)
-    W = result.W[:max(n - 1, 1)]
-    tw = result.t[:len(W)]
-    channels = loop.channels
+    n = len(rec.t)
+    tw = rec.t[:max(n - 1, 1)]
+    channels = rec.channels
     ax = axes[0]
     for c, scale, unit in (("x", 100.0, "cm"), ("roll", np.degrees(1.0), "deg")):
         i = channels.index(c)
-        ax.plot(result.t, result.q[:, i] * scale, lw=1, label=f"{c} true [{unit}]")
-        if loop.sensing is not None:
-            ax.step(result.t, result.measured[:, i] * scale, where="post", lw=0.8, label=f"{c} read [{unit}]")
+        ax.plot(rec.t, rec.q[:, i] * scale, lw=1, label=f"{c} true [{unit}]")
+        if rec.measured is not None:
+            ax.step(rec.t, rec.measured[:, i] * scale, where="post", lw=0.8, label=f"{c} read [{unit}]")
     ax.set_ylabel("true and read")
     ax.legend(fontsize=8, ncol=2, loc="upper right")
     ax.grid(alpha=0.3)
     ax = axes[1]
-    if "wind_velocity" in loop.w_index:
+    if rec.wind is not None:
         for k, c in enumerate("xyz"):
-            ax.plot(tw, W[:, loop.w_index["wind_velocity"]][:, k], lw=0.8, label=f"air velocity {c}")
+            ax.plot(tw, rec.wind[:, k], lw=0.8, label=f"air velocity {c}")
         ax.legend(fontsize=8, ncol=3, loc="upper right")
     ax.set_ylabel("wind [m/s]")
     ax.grid(alpha=0.3)
     ax = axes[2]
-    if "thrust_scale" in loop.w_index:
-        for k, name in enumerate(loop.plant.robot.rotors.names):
-            ax.plot(tw, W[:, loop.w_index["thrust_scale"]][:, k], lw=1, label=name)
+    if rec.thrust_scale is not None:
+        for k, name in enumerate(rec.rotors):
+            ax.plot(tw, rec.thrust_scale[:, k], lw=1, label=name)
         ax.legend(fontsize=8, ncol=3, loc="lower left")
     ax.set_ylabel("thrust / nominal [1]")
     ax.set_xlabel("t [s]")

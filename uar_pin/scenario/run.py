@@ -77,17 +77,18 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
 
 
 def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "", replay: str = "none",
-                  scn: Scenario | None = None, report: bool = False, skip_figures=()) -> list[Path]:
+                  scn: Scenario | None = None, report: bool = False, skip_figures=(), figures: bool = True
+                  ) -> list[Path]:
     """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths.
 
     ``replay`` (``uar simulate --replay``): also ``replay.html`` (:mod:`uar_pin.scenario.replay3d`), ``replay.gif``,
     both or none; ``report``: also ``report.md`` and ``report.html`` (:func:`write_report`); ``scn``: the scenario
     run (its source and controller name the report); ``skip_figures``: figure file names left to the caller
-    (:func:`uar_pin.scenario.figures.scenario_figures`).
+    (:func:`uar_pin.scenario.figures.scenario_figures`); ``figures=False``: no PNG figure at all (the caller
+    draws them elsewhere: ``uar mission``'s figure process), and matplotlib is not imported.
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    from .figures import conditions_figure, replay_gif, scenario_figures
     from .replay3d import replay_kinds, write_run_replay
 
     wanted = replay_kinds(replay)
@@ -98,17 +99,25 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
     arrays = dict(t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),
                   rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
                   observer=result.observer, inputs=result.W[:max(n - 1, 0)], channels=np.array(result.loop.channels))
-    with ThreadPoolExecutor(1) as pool:        # the trajectory compresses (zlib, GIL released) while figures draw
-        npz = pool.submit(savez_atomic, out / "trajectory.npz", **arrays)
-        figures = scenario_figures(result, out, title, skip_figures)
-        extra = conditions_figure(result, out, title)      # only under flight conditions
-        figures += [extra] if extra is not None else []
-        npz.result()                           # re-raises a failed write
-    paths = [out / "metrics.json", out / "trajectory.npz"] + figures
+    drawn = []
+    if figures:
+        from .figures import conditions_figure, scenario_figures
+
+        with ThreadPoolExecutor(1) as pool:    # the trajectory compresses (zlib, GIL released) while figures draw
+            npz = pool.submit(savez_atomic, out / "trajectory.npz", **arrays)
+            drawn = scenario_figures(result, out, title, skip_figures)
+            extra = conditions_figure(result, out, title)      # only under flight conditions
+            drawn += [extra] if extra is not None else []
+            npz.result()                       # re-raises a failed write
+    else:
+        savez_atomic(out / "trajectory.npz", **arrays)
+    paths = [out / "metrics.json", out / "trajectory.npz"] + drawn
     robot = result.loop.plant.robot
     if "html" in wanted:
         paths.append(write_run_replay(out / "replay.html", result, robot, scn, title=title).path)
     if "gif" in wanted:          # the hub's path bounds the view (the GIF draws the arm from the model)
+        from .figures import replay_gif
+
         paths.append(replay_gif(robot, result.t, result.q, result.q[:, :3], None, out / "replay.gif", title))
     if report:
         paths += list(write_report(metrics, out, title))
