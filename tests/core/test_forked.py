@@ -152,3 +152,22 @@ def test_a_call_that_does_not_pickle_is_refused_in_the_parent():
         if can_fork():
             with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):
                 worker.submit(lambda: None)
+
+
+def _steps_forever(path):
+    """A prepare whose optional steps never end: only a call arriving stops them."""
+    def steps():
+        while True:
+            with open(path, "a") as fh:
+                fh.write("step\n")
+            yield
+    return steps()
+
+
+def test_the_optional_steps_of_prepare_give_way_to_the_first_call(tmp_path):
+    """Never-ending steps: the call still runs (the worker stops stepping when it arrives; in line the steps
+    are not run at all)."""
+    with Worker(functools.partial(_steps_forever, tmp_path / "steps.txt"), "stepping") as worker:
+        worker.submit(functools.partial(_write, tmp_path / "call.txt", "call"))
+    assert (tmp_path / "call.txt").read_text().startswith("call")
+    assert (tmp_path / "steps.txt").exists() == can_fork()

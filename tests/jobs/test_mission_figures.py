@@ -74,3 +74,23 @@ def test_a_figure_process_that_dies_fails_the_mission_naming_it(tmp_path, robot,
     monkeypatch.setattr(figures, "_observer", _dead_observer)
     with pytest.raises(RuntimeError, match="drawing the mission figures stopped"):
         run_mission(out=tmp_path / "out", replay="none", robot=robot, progress=lambda _: None)
+
+
+def test_figures_made_ahead_draw_the_same_pixels_and_are_taken(tmp_path, robot):
+    """:func:`prebuild` (what the figure process does while the flight is computed): every figure drawn on its
+    empty figure made ahead is pixel for pixel the one made when asked for; each made-ahead figure is taken."""
+    scn = with_conditions(parse_scenario(SHORT, "<short>"), "lab")
+    result, _ = run_scenario(scn, robot)
+    ee = end_effector_positions(robot, result.q)
+    mission = mission_scenario().mission
+    names = [*figures.MISSION_FIGURES, "arm.png", "actuators.png", "observer.png", "conditions.png"]
+    for name in ("fresh", "ahead"):
+        if name == "ahead":
+            assert list(figures.prebuild(names, robot.channels, tuple(robot.loops["arm"]))) == names
+        out = tmp_path / name
+        scenario_figures(result, out, "t", skip=("position.png", "attitude.png"))
+        mission_figures(result, mission, robot, ee, out, "t", gif=False)
+        conditions_figure(result, out, "t")
+    assert not any(figures._READY.values())
+    for name in names:
+        assert np.array_equal(_pixels(tmp_path / "fresh" / name), _pixels(tmp_path / "ahead" / name)), name

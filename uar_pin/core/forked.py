@@ -92,12 +92,15 @@ class ChildTraceback(Exception):
 
 
 def _serve(prepare, jobs, answers) -> None:
-    """The worker's loop: ``prepare()``, then each call received, one answer (None or a failure) per call;
-    a failed ``prepare`` is every call's answer. Ends at ``None`` or when the parent's end of the pipe closes."""
+    """The worker's loop: ``prepare()`` (and the steps of the iterator it returns, while no call is waiting),
+    then each call received, one answer (None or a failure) per call; a failed ``prepare`` is every call's
+    answer. Ends at ``None`` or when the parent's end of the pipe closes."""
+    broken = None
     try:
-        if prepare is not None:
-            prepare()
-        broken = None
+        ahead = prepare() if prepare is not None else None
+        for _ in ahead if ahead is not None else ():
+            if jobs.poll():                             # a call is waiting: it goes first, the rest is dropped
+                break
     except BaseException as exc:                        # noqa: BLE001 -- it goes back with the first call
         broken = _failure(exc)
     while True:
@@ -138,12 +141,15 @@ class Worker:
     worker died without a word. A failed ``prepare`` fails every call with its exception. An exception in
     the block wins, after the calls already sent have finished (no file is left half written).
 
-    Where :func:`can_fork` is False, ``prepare`` and the calls run in line, in the parent, when the block ends.
+    Where :func:`can_fork` is False, ``prepare`` and the calls run in line, in the parent, when the block ends
+    (the iterator it returns is dropped: it could only make the calls faster).
 
     Parameters
     ----------
     prepare : callable, optional
-        Run first in the worker (no arguments); its return value is dropped.
+        Run first in the worker (no arguments). It may return an iterator of optional steps (work that makes
+        the calls faster, e.g. figures made ahead): the worker runs them one by one until a call arrives, and
+        drops the rest.
     what : str
         What the calls do, named in the error of a worker that stopped without an answer.
     """

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import itertools
 import json
 import math
 import time
@@ -22,7 +23,7 @@ from ..core.forked import Worker, alongside
 from ..scenario.mission import (CRITERIA, MAX_ARM_MOVE, MISSION_CONFIG, TABLE4_GRASP_DEG, bottle_position,
                                 default_arm_poses, end_effector_positions, evaluate_mission, mission_config,
                                 mission_scenario)
-from ..scenario.run import run_scenario, write_outputs
+from ..scenario.run import fly_scenario, run_metrics, write_outputs
 from ..scenario.spec import Scenario, with_conditions
 
 __all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses",
@@ -90,13 +91,19 @@ _HERE = ("path3d.png", "observer.png", "arm.png", "actuators.png")       # with 
 _FORKED = ("position.png", "attitude.png", "velocity.png", "angular_velocity.png", "joints.png", "conditions.png")
 
 
-def _prepare_figures(robot) -> None:
-    """What the figure process does while the parent flies: matplotlib imported and warm
-    (:func:`uar_pin.scenario.figures.warm_up`), the end effector's placement function of ``robot`` built."""
-    from ..scenario.figures import warm_up
+def _prepare_figures(robot, scn: Scenario):
+    """What the figure process does while the parent flies ``scn`` with ``robot``: matplotlib imported and warm
+    (:func:`uar_pin.scenario.figures.warm_up`), the end effector's placement function built; then, returned as
+    steps, the figures made ahead, empty (:func:`uar_pin.scenario.figures.prebuild`, both halves in turn)."""
+    from ..control.kinds import controller_kind
+    from ..scenario.figures import prebuild, warm_up
 
     warm_up()
     end_effector_positions(robot, np.zeros((1, robot.model.nq)))
+    skip = {"observer.png"} if controller_kind(scn.kind).disturbance_state is None else set()
+    skip |= {"conditions.png"} if scn.conditions.ideal else set()
+    ahead = [n for pair in itertools.zip_longest(_HERE, _FORKED) for n in pair if n is not None and n not in skip]
+    return prebuild(ahead, robot.channels, tuple(robot.loops["arm"]))     # one by one, until the flight is sent
 
 
 def _draw(record, mission: dict, robot, folder: Path, title: str, names, ee=None) -> None:
@@ -175,19 +182,23 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     runs = {}
     # the figures are drawn by a process forked now: it imports matplotlib and draws a first figure (~0.7 s)
     # on the other core while this one builds the closed loop and flies, then is sent each flight's arrays
-    with Worker(functools.partial(_prepare_figures, robots[kinds[0]]), "drawing the mission figures") as figures:
+    with Worker(functools.partial(_prepare_figures, robots[kinds[0]], scenarios[kinds[0]]),
+                "drawing the mission figures") as figures:
         for kind, scn in scenarios.items():
             flown = robots[kind]
             progress(f"flying the mission with {kind} ...")
-            result, metrics = run_scenario(scn, flown)
-            mission = evaluate_mission(result, scn, flown, path=False)   # the path: below, for the replay and figures
-            metrics["mission"] = mission
+            result = fly_scenario(scn, flown)
             folder = out / kind
             folder.mkdir(parents=True, exist_ok=True)
-            ee = end_effector_positions(flown, result.q) if "html" in wanted else None   # else the worker places it
+            # the figures first (they need the flight alone), then the metrics and the files while they draw;
+            # with the HTML replay, which needs the end effector's path here, the figure process is sent it
+            ee = end_effector_positions(flown, result.q) if "html" in wanted else None
             figures.submit(functools.partial(_mission_figures, flight_record(result), scn.mission, flown, folder,
                                              f"mission ({kind})", "gif" in wanted, ee))
-            write_outputs(result, metrics, folder, title=f"mission ({kind})", figures=False)   # while they draw
+            metrics = run_metrics(result, scn)
+            mission = evaluate_mission(result, scn, flown, path=False)   # the path: above, for the replay and figures
+            metrics["mission"] = mission
+            write_outputs(result, metrics, folder, title=f"mission ({kind})", figures=False)
             if "html" in wanted:
                 info = write_run_replay(folder / "replay.html", result, flown, scn, ee, title=f"mission ({kind})")
                 progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at {info.fps:g} "

@@ -18,7 +18,7 @@ from .metrics import tracked_reference
 from ..sim.plant import Q_INDEX
 
 __all__ = ["import_matplotlib", "warm_up", "new_figure", "fixed_layout", "save_figure", "envelope", "envelope_index",
-           "FlightRecord", "flight_record", "scenario_figures", "mission_figures", "conditions_figure", "replay_gif",
+           "FlightRecord", "flight_record", "prebuild", "scenario_figures", "mission_figures", "conditions_figure", "replay_gif",
            "SCENARIO_FIGURES", "MISSION_FIGURES"]
 
 SCENARIO_FIGURES = ("position.png", "attitude.png", "arm.png", "actuators.png", "observer.png")
@@ -95,6 +95,61 @@ def new_figure(**kwargs):
     fig = Figure(**kwargs)
     FigureCanvasAgg(fig)
     return fig
+
+
+def _layouts(channels, arm) -> dict:
+    """File name -> ``(figsize in inches, rows, columns, projection)`` of each figure this module draws from a
+    run, for a robot with these controlled ``channels`` and ``arm`` loop channels (what :func:`_panels` is asked
+    for, and :func:`prebuild` makes ahead)."""
+    observer_rows = (len(channels) + 1) // 2
+    joints = max(1, len(arm))
+    return {**{name: _series_layout(3) for name in ("position.png", "attitude.png", "velocity.png",
+                                                    "angular_velocity.png")},    # x, y, z; yaw, pitch, roll
+            "arm.png": _series_layout(len(arm)), "actuators.png": ((8, 5), 2, 1, None),
+            "observer.png": ((9, 2 * observer_rows), observer_rows, 2, None),
+            "joints.png": ((5 * joints, 5), 2, joints, None), "conditions.png": ((9, 8), 3, 1, None),
+            "path3d.png": ((7, 6), 1, 1, "3d")}
+
+
+def _series_layout(n: int) -> tuple:
+    """:func:`_series`'s figure of ``n`` panels, one above the other."""
+    return (8, 2.2 * n), n, 1, None
+
+
+_READY: dict = {}       # layout -> figures (with their axes) made ahead by prebuild, taken by _panels
+_TICKS = 8              # ticks made ahead per axis: what the locators place on these figures, at most
+
+
+def prebuild(names, channels, arm):
+    """Make the figures ``names`` (file names, :func:`_layouts`) of a run ahead, empty, one per step of this
+    generator (it yields each name when its figure is made): the figure, its axes (x shared between panels)
+    and their ticks -- a third of the time a figure takes, spent before the run's data are there (the
+    mission's figure process, while the flight is computed, :class:`uar_pin.core.forked.Worker`). The figure
+    functions take them (:func:`_panels`); what is not taken is never drawn, what was not made ahead is made
+    when asked for."""
+    layouts = _layouts(channels, arm)
+    for name in names:
+        layout = layouts[name]
+        fig, axes = _make_panels(*layout)
+        for ax in axes.ravel():
+            for axis in (ax.xaxis, ax.yaxis, *([ax.zaxis] if layout[3] == "3d" else [])):
+                axis.get_major_ticks(_TICKS)           # the ticks a first draw would create
+        _READY.setdefault(layout, []).append((fig, axes))
+        yield name
+
+
+def _make_panels(figsize, rows, cols, projection):
+    fig = new_figure(figsize=figsize)
+    if projection is not None:
+        return fig, np.array([[fig.add_subplot(projection=projection)]])
+    return fig, fig.subplots(rows, cols, sharex=True, squeeze=False)
+
+
+def _panels(figsize, rows: int, cols: int = 1, projection=None):
+    """A new figure ``figsize`` (in inches) with ``rows`` x ``cols`` axes sharing x, as a (rows, cols) array --
+    or one axes of ``projection`` ("3d") -- made ahead by :func:`prebuild` when there is one of this layout."""
+    ready = _READY.get((figsize, rows, cols, projection))
+    return ready.pop() if ready else _make_panels(figsize, rows, cols, projection)
 
 
 def fixed_layout(fig, left: float = 0.85, right: float = 0.2, top: float = 0.5, bottom: float = 0.5,
@@ -234,8 +289,8 @@ def scenario_figures(result, out: str | Path, title: str = "", skip=()) -> list[
 def _actuators(rec: FlightRecord, path: Path, title: str) -> Path:
     """``actuators.png``: each rotor's thrust and each joint's torque command."""
     arm = rec.arm
-    fig = new_figure(figsize=(8, 5))
-    a1, a2 = fig.subplots(2, 1, sharex=True)
+    fig, axes = _panels(*_layouts(rec.channels, arm)["actuators.png"])
+    a1, a2 = axes[:, 0]
     for k, name in enumerate(rec.rotors):
         a1.plot(*envelope(rec.t, rec.thrust[:, k]), lw=1, label=name)
     a1.set_ylabel("rotor thrust [N]")
@@ -255,9 +310,7 @@ def _actuators(rec: FlightRecord, path: Path, title: str) -> Path:
 def _observer(rec: FlightRecord, path: Path, title: str) -> Path:
     """``observer.png``: the disturbance estimate of every channel's observer."""
     channels = rec.channels
-    rows = (len(channels) + 1) // 2
-    fig = new_figure(figsize=(9, 2 * rows))
-    axes = fig.subplots(rows, 2, sharex=True, squeeze=False)
+    fig, axes = _panels(*_layouts(channels, rec.arm)["observer.png"])
     for ax, (i, c) in zip(axes.T.ravel(), enumerate(channels)):
         ax.plot(*envelope(rec.t, rec.disturbance[:, i]), lw=1)
         ax.set_ylabel(f"z3 {c}")
@@ -270,8 +323,7 @@ def _observer(rec: FlightRecord, path: Path, title: str) -> Path:
 
 
 def _series(t, ys, labels, ylabel, title, path, refs=None):
-    fig = new_figure(figsize=(8, 2.2 * len(ys)))
-    axes = fig.subplots(len(ys), 1, sharex=True, squeeze=False)
+    fig, axes = _panels(*_series_layout(len(ys)))
     for k, (ax, y, label) in enumerate(zip(axes[:, 0], ys, labels)):
         if refs is not None:
             ax.plot(*envelope(t, refs[k]), "k--", lw=1, label="reference")
@@ -333,8 +385,7 @@ def _joints(rec: FlightRecord, path: Path, title: str) -> Path:
     t, q, ref = rec.t, rec.q, rec.reference
     deg = np.degrees(1.0)
     arm = rec.arm
-    fig = new_figure(figsize=(5 * max(1, len(arm)), 5))
-    axes = fig.subplots(2, max(1, len(arm)), sharex=True, squeeze=False)
+    fig, axes = _panels(*_layouts(rec.channels, arm)["joints.png"])
     first = len(rec.channels) - len(arm)
     for k, c in enumerate(arm):
         axes[0, k].plot(*envelope(t, ref[:, first + k] * deg), "k--", lw=1, label="reference (the knots)")
@@ -355,8 +406,8 @@ def _path3d(rec: FlightRecord, ee: np.ndarray, m: dict, path: Path, title: str) 
     """``path3d.png``: the hub's and the end effector's paths in 3D with the reference, the bottle and the
     drop area (``m``: the mission's floor plan)."""
     q, ref = rec.q, rec.reference
-    fig = new_figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
+    fig, axes = _panels(*_layouts(rec.channels, rec.arm)["path3d.png"])
+    ax = axes[0, 0]
     ax.plot(*q[envelope_index(q[:, POS]), POS].T, lw=1.5, label="hub")
     ax.plot(*ee[envelope_index(ee)].T, lw=1, label="end effector")
     ax.plot(*ref[envelope_index(ref[:, POS]), POS].T, "k--", lw=0.8, label="reference")
@@ -427,12 +478,12 @@ def conditions_figure(result, out: str | Path, title: str = "") -> Path | None:
     rec = flight_record(result)
     if rec.measured is None and rec.wind is None:
         return None
+    channels = rec.channels
     out = Path(out)
-    fig = new_figure(figsize=(9, 8))
-    axes = fig.subplots(3, 1, sharex=True)
+    fig, axes = _panels(*_layouts(channels, rec.arm)["conditions.png"])
+    axes = axes[:, 0]
     n = len(rec.t)
     tw = rec.t[:max(n - 1, 1)]
-    channels = rec.channels
     ax = axes[0]
     for c, scale, unit in (("x", 100.0, "cm"), ("roll", np.degrees(1.0), "deg")):
         i = channels.index(c)

@@ -19,7 +19,7 @@ from ..sim.closedloop import input_layout
 from ..sim.plant import PlantLayout
 from ..control.cascade import CascadeOptions
 
-__all__ = ["run_scenario", "write_outputs", "check_scenario_memory"]
+__all__ = ["run_scenario", "fly_scenario", "run_metrics", "write_outputs", "check_scenario_memory"]
 
 _LOOPS: dict = {}
 
@@ -58,8 +58,8 @@ def check_scenario_memory(scn: Scenario, robot) -> None:
                  f"{scn.source}: sim.duration = {scn.duration:g} s at sim.dt = {scn.dt:g} s ({scn.n_steps} steps)")
 
 
-def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
-    """Simulate ``scn``; return the result and its metrics (:func:`uar_pin.scenario.metrics.scenario_metrics`)."""
+def fly_scenario(scn: Scenario, robot=None) -> ClosedLoopResult:
+    """Simulate ``scn`` (its robot, or ``robot``); return the closed-loop result (no metrics: :func:`run_scenario`)."""
     robot = robot or scn.robot()
     check_scenario_memory(scn, robot)          # before the gains, the compile and the inputs
     gains = check_gains(scn, robot)
@@ -67,13 +67,24 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     _, W = build_inputs(scn, loop)
     x0 = loop.initial_state(gains, scn.q0(), payload_mass=scn.payload_mass if scn.grasp_time <= 0 else 0.0,
                             mass_scale=scn.mass_scale)
-    result = loop.run(x0, W, gains)
+    return loop.run(x0, W, gains)
+
+
+def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
+    """Simulate ``scn``; return the result and its metrics (:func:`run_metrics`)."""
+    result = fly_scenario(scn, robot)
+    return result, run_metrics(result, scn)
+
+
+def run_metrics(result: ClosedLoopResult, scn: Scenario) -> dict:
+    """The metrics of a run of ``scn`` (:func:`uar_pin.scenario.metrics.scenario_metrics`, with the controller,
+    the scenario's source and its flight conditions named)."""
     metrics = scenario_metrics(result, scn.steps, scn.failure_rule)
     metrics["controller"] = scn.kind
     metrics["scenario"] = scn.source
     if not scn.conditions.ideal:
         metrics["conditions"] = scn.conditions.name
-    return result, metrics
+    return metrics
 
 
 def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "", replay: str = "none",
