@@ -169,6 +169,8 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     dict
         Per controller: the success criteria, tracking metrics and saturation.
     """
+    from concurrent.futures import ThreadPoolExecutor
+
     from ..scenario.figures import flight_record
     from ..scenario.replay3d import replay_kinds, write_run_replay
 
@@ -198,11 +200,15 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
             metrics = run_metrics(result, scn)
             mission = evaluate_mission(result, scn, flown, path=False)   # the path: above, for the replay and figures
             metrics["mission"] = mission
-            write_outputs(result, metrics, folder, title=f"mission ({kind})", figures=False)
-            if "html" in wanted:
-                info = write_run_replay(folder / "replay.html", result, flown, scn, ee, title=f"mission ({kind})")
-                progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at {info.fps:g} "
-                         f"fps, written in {info.seconds:.1f} s)")
+            with ThreadPoolExecutor(1) as pool:   # trajectory.npz compresses (zlib, GIL released) meanwhile
+                written = pool.submit(write_outputs, result, metrics, folder, title=f"mission ({kind})",
+                                      figures=False)
+                if "html" in wanted:
+                    info = write_run_replay(folder / "replay.html", result, flown, scn, ee,
+                                            title=f"mission ({kind})")
+                    progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at "
+                             f"{info.fps:g} fps, written in {info.seconds:.1f} s)")
+                written.result()                  # re-raises a failed write
             runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
             verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
             progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(
