@@ -16,13 +16,11 @@ import math
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..core.files import write_atomic
 from ..core.forked import Worker, alongside
 from ..scenario.mission import (CRITERIA, MAX_ARM_MOVE, MISSION_CONFIG, TABLE4_GRASP_DEG, bottle_position,
                                 default_arm_poses, end_effector_positions, evaluate_mission, mission_config,
-                                mission_scenario)
+                                mission_scenario, placement_map)
 from ..scenario.run import fly_scenario, run_metrics, write_outputs
 from ..scenario.spec import Scenario, with_conditions
 
@@ -93,13 +91,14 @@ _FORKED = ("position.png", "attitude.png", "velocity.png", "angular_velocity.png
 
 def _prepare_figures(robot, scn: Scenario):
     """What the figure process does while the parent flies ``scn`` with ``robot``: matplotlib imported and warm
-    (:func:`uar_pin.scenario.figures.warm_up`), the end effector's placement function built; then, returned as
+    (:func:`uar_pin.scenario.figures.warm_up`), the end effector's placement function built for the flight's
+    length (:func:`uar_pin.scenario.mission.placement_map`); then, returned as
     steps, the figures made ahead, empty (:func:`uar_pin.scenario.figures.prebuild`, both halves in turn)."""
     from ..control.kinds import controller_kind
     from ..scenario.figures import prebuild, warm_up
 
     warm_up()
-    end_effector_positions(robot, np.zeros((1, robot.model.nq)))
+    placement_map(robot, scn.n_steps + 1)       # the end effector's path: one per state of the flight
     skip = {"observer.png"} if controller_kind(scn.kind).disturbance_state is None else set()
     skip |= {"conditions.png"} if scn.conditions.ideal else set()
     ahead = [n for pair in itertools.zip_longest(_HERE, _FORKED) for n in pair if n is not None and n not in skip]

@@ -72,7 +72,7 @@ from ..sim.plant import Q_INDEX
 from ..robot.model import LOOPS as PAPER_LOOPS
 
 __all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses", "bottle_position",
-           "end_effector_positions", "evaluate_mission", "CRITERIA"]
+           "end_effector_positions", "placement_map", "evaluate_mission", "CRITERIA"]
 
 CRITERIA = ("grasp", "release", "landed", "attitude", "in_control")
 
@@ -284,19 +284,31 @@ def mission_scenario(path: str | Path | None = None, kind: str | None = None, ro
     return scn
 
 
-_PLACEMENTS: dict = {}      # the payload frame's placement function of the last few robots (built once each)
+_PLACEMENTS: dict = {}      # the payload frame's placement function of the last few robots, and its last map
 
 
 def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
     """World positions (n, 3) of the payload frame for the configurations ``q`` (n, nq) on the Euler root, one
-    vectorized call."""
+    vectorized call (:func:`placement_map`)."""
+    _, p = placement_map(robot, q.shape[0])(ca.DM(q.T))
+    return np.asarray(p).T
+
+
+def placement_map(robot, n: int) -> ca.Function:
+    """The payload frame's placement function of ``robot`` mapped over ``n`` configurations (``q`` (nq, n) ->
+    ``R`` (3, 3 n), ``p`` (3, n)): built once per robot, its map kept for the last ``n`` (building the map for a
+    50 s mission's 50,001 samples takes about 0.05 s, which the mission's figure process spends before the
+    flight arrives)."""
     key = (robot.urdf_text, repr(robot.spec), robot.root, robot.payload_frame)      # all the kinematics reads
     if key not in _PLACEMENTS:
         if len(_PLACEMENTS) >= 4:
             _PLACEMENTS.pop(next(iter(_PLACEMENTS)))
-        _PLACEMENTS[key] = frame_functions(robot, robot.payload_frame)["placement"]
-    _, p = _PLACEMENTS[key].map(q.shape[0])(ca.DM(q.T))
-    return np.asarray(p).T
+        _PLACEMENTS[key] = (frame_functions(robot, robot.payload_frame)["placement"], {})
+    placement, maps = _PLACEMENTS[key]
+    if n not in maps:
+        maps.clear()
+        maps[n] = placement.map(n)
+    return maps[n]
 
 
 def evaluate_mission(result, scn: Scenario, robot, path: bool = True) -> dict:
