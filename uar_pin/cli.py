@@ -372,7 +372,8 @@ def _compare(args) -> int:
 
     res = run_comparison(args.trials, args.out, profiles=args.profiles, kinds=args.kinds, seed=args.seed,
                          tune_budget=args.tune_budget, tune_trials=args.tune_trials, tune_loop=args.tune_loop,
-                         resume=args.resume, workers=args.workers, progress=not args.no_progress, robot=args.robot)
+                         resume=args.resume, workers=args.workers, progress=not args.no_progress, robot=args.robot,
+                         tune_config=args.tune_config)
     print(f"{res['tuning']}; {res['trials']} paired trials per kind per profile")
     for name, prof in res["profiles"].items():
         print(f"{name}: " + "; ".join(
@@ -618,8 +619,11 @@ def _parser() -> argparse.ArgumentParser:
                     help="tune each kind per profile with this many evaluations of the mission cost first "
                     "(default: fly the built-in gains)")
     cp.add_argument("--tune-trials", type=_POSITIVE_INT, default=4, help="trials the robust cost averages (default 4)")
-    cp.add_argument("--tune-loop", choices=("attitude", "position", "arm"), default="position",
-                    help="the loop tuned (default position)")
+    cp.add_argument("--tune-loop", choices=("attitude", "position", "arm", "all"), default="position",
+                    help="the loop tuned (all: every loop's channels; default position)")
+    cp.add_argument("--tune-config", default=None, metavar="FILE",
+                    help="tuning config TOML every kind is tuned with (its [abc] colony and [mission] weights; "
+                    "uar tune --print-config; default: the built-in config)")
     _paired_campaign_options(cp, "comparison", "the campaigns and the tuners",
                              "comparison.json, comparison.md, report.html")
     cp.set_defaults(func=_compare)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from uar_pin.cli import main
+from uar_pin.core.errors import UarError
 from uar_pin.control.kinds import kind_names
 from uar_pin.jobs.compare import CompareError, mc_config_text, profile_statistics, run_comparison
 from uar_pin.jobs.montecarlo import load_mc_config, run_campaign
@@ -138,6 +139,10 @@ def test_settings_refuse_changes_but_let_kinds_grow(tmp_path):
     ({"kinds": ("ladrc", "nope")}, CompareError, "--kinds = 'ladrc,nope': expected distinct registered"),
     ({"kinds": ("pid",)}, CompareError, "at least two kinds"),
     ({"profiles": ("lab", "lab")}, CompareError, "distinct profile"),
+    ({"tune_config": "t.toml"}, CompareError, "--tune-config = t.toml: expected --tune-budget with it"),
+    ({"tune_budget": 10, "tune_loop": "wings"}, CompareError,
+     r"--tune-loop = 'wings': expected one of \['position', 'attitude', 'arm', 'all'\]"),
+    ({"tune_budget": 10, "tune_config": "no_such_tuning.toml"}, UarError, "no_such_tuning.toml"),
 ])
 def test_bad_comparison_requests_fail_before_any_work(tmp_path, kwargs, error, match):
     with pytest.raises(error, match=match):
@@ -184,11 +189,13 @@ def test_tuned_comparison_flies_each_kinds_tuned_gains(tiny, tmp_path, monkeypat
     from uar_pin.control.gains import CascadeGains, default_gains
     from uar_pin.control.kinds import controller_kind
 
-    calls = []
+    calls, configs = [], []
 
     def fake_run_tuning(loop_name, controller="ladrc", budget=8000, seed=0, out=None, resume=False,
-                        progress=True, robot=None, cost="step", conditions=None, trials=None, trial_seed=None):
+                        progress=True, robot=None, config=None, cost="step", conditions=None, trials=None,
+                        trial_seed=None):
         calls.append((loop_name, controller, budget, seed, cost, conditions, trials, trial_seed))
+        configs.append(config)
         g = default_gains(uar_pin.load_robot(), controller)
         fields = controller_kind(controller).gain_fields()
         scaled = CascadeGains(controller, {c: dataclasses.replace(v, **{f: 0.8 * getattr(v, f) for f in fields})
@@ -199,19 +206,28 @@ def test_tuned_comparison_flies_each_kinds_tuned_gains(tiny, tmp_path, monkeypat
 
     monkeypatch.setattr(tuning_run, "run_tuning", fake_run_tuning)
     out = tmp_path / "tuned"
+    cfg = tmp_path / "tuning.toml"
+    cfg.write_text("[abc]\nfood_sources = 6\n[mission]\nmargin_weight = 2.0\n")
     res = run_comparison(3, out, profiles=("ideal",), kinds=KINDS, tune_budget=50, tune_trials=2, seed=0,
-                         progress=False)
+                         progress=False, tune_config=cfg, tune_loop="all")
     assert sorted(c[1] for c in calls) == sorted(KINDS)
-    assert {c[:1] + c[2:] for c in calls} == {("position", 50, 0, "mission", "ideal", 2, 1)}
-    assert res["tuned"] and "50 evaluations" in res["tuning"]
+    assert {c[:1] + c[2:] for c in calls} == {("all", 50, 0, "mission", "ideal", 2, 1)}
+    # every kind tuned under the one config given, recorded for --resume
+    assert {(c.food_sources, c.mission.margin_weight) for c in configs} == {(6, 2.0)}
+    assert json.loads((out / "compare.json").read_text())["tune_config"] == cfg.read_text()
+    assert res["tuned"] and "50 evaluations" in res["tuning"] and str(cfg) in res["tuning"]
     camp = json.loads((out / "ideal" / "campaign" / "campaign.json").read_text())
     assert set(camp["gains"]) == set(KINDS)
     untuned = tiny[1]["profiles"]["ideal"]["kinds"]
     for k in KINDS:                                  # other gains, other flights
         assert res["profiles"]["ideal"]["kinds"][k]["rmse_median"] != untuned[k]["rmse_median"]
     run_comparison(3, out, profiles=("ideal",), kinds=KINDS, tune_budget=50, tune_trials=2, seed=0, progress=False,
-                   resume=True)
+                   resume=True, tune_config=cfg, tune_loop="all")
     assert len(calls) == len(KINDS)           # a finished tuning is not run again
+    cfg.write_text("[mission]\nmargin_weight = 0.5\n")
+    with pytest.raises(CompareError, match="tune_config = .* in the comparison being resumed"):
+        run_comparison(3, out, profiles=("ideal",), kinds=KINDS, tune_budget=50, tune_trials=2, seed=0,
+                       progress=False, resume=True, tune_config=cfg, tune_loop="all")
 
 
 def test_outputs_of_a_profile_where_every_trial_failed(tmp_path):

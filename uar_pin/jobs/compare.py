@@ -5,8 +5,10 @@ For each profile (``ideal``, ``lab``, ``outdoor`` or a profile file):
 1. optionally (``tune_budget``), every kind is tuned with **the same budget and the same cost**: the robust
    mission cost of :func:`uar_pin.tuning.run.run_tuning` (``cost="mission"``: the mission under that profile,
    measurement noise on, averaged over ``tune_trials`` sampled trials with common random numbers) on the
-   ``tune_loop`` loop, seeded with ``seed`` and trial seed ``seed + 1`` -- trials the campaign never flies
-   (campaign trial ``i`` draws from ``default_rng([seed, i])``). Without a budget every kind flies its built-in
+   ``tune_loop`` loop (or every loop: ``"all"``), seeded with ``seed`` and trial seed ``seed + 1`` -- trials
+   the campaign never flies (campaign trial ``i`` draws from ``default_rng([seed, i])``) -- under one tuning
+   config for every kind (``tune_config``: its ``[abc]`` colony and its ``[mission]`` weights; default the
+   built-in config). Without a budget every kind flies its built-in
    gains, and the outputs say so;
 2. one Monte-Carlo campaign (:func:`uar_pin.jobs.montecarlo.run_campaign`) with every kind on the same trials:
    trial ``i`` draws the same vehicle, bottle, gusts, noise and conditions for every kind, so the samples are
@@ -117,10 +119,13 @@ def profile_statistics(rows: list[dict], kinds) -> dict:
     return out
 
 
-def _settings(trials, profiles, kinds, seed, tune_budget, tune_trials, tune_loop, robot) -> dict:
-    return {"trials": trials, "profiles": list(profiles), "kinds": list(kinds), "seed": seed,
+def _settings(trials, profiles, kinds, seed, tune_budget, tune_trials, tune_loop, robot, tune_config=None) -> dict:
+    mine = {"trials": trials, "profiles": list(profiles), "kinds": list(kinds), "seed": seed,
             "tune_budget": tune_budget, "tune_trials": tune_trials if tune_budget else None,
             "tune_loop": tune_loop if tune_budget else None, "robot": robot}
+    if tune_budget and tune_config is not None:     # the config's text: a resumed comparison tunes the same way
+        mine["tune_config"] = tune_config.text
+    return mine
 
 
 def check_settings(path: Path, mine: dict, resume: bool, what: str, error=CompareError) -> None:
@@ -146,7 +151,7 @@ def check_settings(path: Path, mine: dict, resume: bool, what: str, error=Compar
 
 
 def _tuned_gains(profile: str, kinds, folder: Path, budget: int, trials: int, loop: str, seed: int,
-                 robot, progress: bool) -> dict:
+                 robot, progress: bool, config=None) -> dict:
     """``{kind: gains.toml}`` of every kind tuned on ``profile`` with the same budget and robust cost; a run
     whose ``gains.toml`` and ``tuning.json`` exist is not run again, a cut one resumes from its checkpoint."""
     from ..tuning.run import run_tuning
@@ -157,7 +162,7 @@ def _tuned_gains(profile: str, kinds, folder: Path, budget: int, trials: int, lo
         if not ((where / "gains.toml").exists() and (where / "tuning.json").exists()):
             run_tuning(loop, controller=kind, budget=budget, seed=seed, out=where,
                        resume=(where / "checkpoint.json").exists(), progress=progress, robot=robot,
-                       cost="mission", conditions=profile, trials=trials, trial_seed=seed + TUNE_SEED_OFFSET)
+                       config=config, cost="mission", conditions=profile, trials=trials, trial_seed=seed + TUNE_SEED_OFFSET)
         out[kind] = where / "gains.toml"
     return out
 
@@ -176,7 +181,7 @@ def _check_tuning_available() -> None:
 def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds=None, seed: int = 0,
                    tune_budget: int | None = None, tune_trials: int = 4, tune_loop: str = "position",
                    resume: bool = False, workers: int | None = None, progress: bool = True,
-                   robot: str | None = None) -> dict:
+                   robot: str | None = None, tune_config=None) -> dict:
     """Run (or resume) the comparison (module docstring); return ``comparison.json``'s content.
 
     Parameters
@@ -196,7 +201,7 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
     tune_trials : int
         Sampled mission trials the robust cost averages.
     tune_loop : str
-        The loop tuned (``attitude``, ``position`` or ``arm``).
+        The loop tuned (``attitude``, ``position`` or ``arm``), or ``"all"``: every loop's channels.
     resume : bool
         Continue the comparison in ``out`` (the same settings).
     workers : int, optional
@@ -205,6 +210,10 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
         Progress bars (profiles, then each campaign's trials).
     robot : str, optional
         A robot file (default: the paper's hexarotor).
+    tune_config : path, optional
+        The tuning config TOML every kind is tuned with (``uar tune --print-config``; its ``[abc]`` colony
+        and ``[mission]`` weights; the trials, their seed and the profile are the comparison's). Default: the
+        built-in config.
     """
     from tqdm import tqdm
 
@@ -227,19 +236,33 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
         if tune_budget < 1 or tune_trials < 1:
             raise CompareError(f"--tune-budget = {tune_budget}, --tune-trials = {tune_trials}: expected both >= 1")
         _check_tuning_available()
+    elif tune_config is not None:
+        raise CompareError(f"--tune-config = {tune_config}: expected --tune-budget with it (without a budget "
+                           "nothing is tuned)")
     robot_obj = None
     if robot is not None:
         from ..robot.model import load_robot
 
         robot_obj = load_robot(robot_file=robot)
+    tuning_config = None
+    if tune_budget is not None:
+        from ..robot.model import load_robot
+        from ..tuning.config import load_config
+        from ..tuning.mission_cost import ALL_LOOPS
+
+        loops = [n for n, chans in (robot_obj or load_robot()).loops.items() if chans]
+        if tune_loop != ALL_LOOPS and tune_loop not in loops:
+            raise CompareError(f"--tune-loop = {tune_loop!r}: expected one of {[*loops, ALL_LOOPS]}")
+        tuning_config = load_config(tune_config, robot_obj)   # a bad tuning config fails here, before any trial
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     check_settings(out / "compare.json", _settings(trials, profiles, kinds, seed, tune_budget, tune_trials,
-                                                   tune_loop, robot), resume, "comparison")
+                                                   tune_loop, robot, tuning_config), resume, "comparison")
     mc_config = write_atomic(out / "montecarlo.toml", mc_config_text(seed=seed))
     result = {"trials": trials, "kinds": list(kinds), "seed": seed, "tuned": tune_budget is not None,
               "tuning": (f"each kind's {tune_loop} loop tuned on the mission cost under the profile, "
-                         f"{tune_budget} evaluations, {tune_trials} trials (trial seed {seed + TUNE_SEED_OFFSET})"
+                         f"{tune_budget} evaluations, {tune_trials} trials (trial seed {seed + TUNE_SEED_OFFSET}), "
+                         f"tuning config {tuning_config.source}"
                          if tune_budget else "not tuned: every kind flies its built-in gains"),
               "profiles": {}}
     start = time.perf_counter()
@@ -249,7 +272,7 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
         gains = None
         if tune_budget:
             gains = _tuned_gains(profile, kinds, out / name / "tuning", tune_budget, tune_trials, tune_loop, seed,
-                                 robot_obj, progress)
+                                 robot_obj, progress, tuning_config)
         summary = run_campaign(trials, out / name / "campaign", kinds=kinds, config=mc_config, resume=True,
                                workers=workers, progress=progress, robot=robot, conditions=profile, gains=gains)
         rows = _read_rows(out / name / "campaign")
