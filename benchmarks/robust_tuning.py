@@ -111,19 +111,33 @@ def _rows(path: Path) -> list[dict]:
 
 def paired(before: dict, after: dict) -> dict:
     """Trial-by-trial comparison of two campaigns on the same trials: the horizontal RMSE
-    ``sqrt(rmse_x^2 + rmse_y^2)`` (m) -- its median difference and how many trials it lowered -- and the trials
-    each one alone succeeded in (McNemar's discordant pairs)."""
+    ``sqrt(rmse_x^2 + rmse_y^2)`` (m) -- its median difference and how many trials it lowered -- the trials
+    each one alone succeeded in (McNemar's discordant pairs, with the exact test's p) and Wilcoxon's signed-rank
+    test of the tuned against the default RMSE on x, y, z and the 3D position (a diverged trial ranked worst;
+    :mod:`uar_pin.scenario.stats`)."""
     import numpy as np
+
+    from uar_pin.scenario.stats import paired_success, rmse_3d, wilcoxon_paired
 
     common = sorted(set(before) & set(after))
     h = {k: np.array([math.hypot(r[t]["rmse"]["x"], r[t]["rmse"]["y"]) for t in common])
          for k, r in (("before", before), ("after", after))}
     d = h["after"] - h["before"]
+    success = paired_success([after[t]["success"] for t in common], [before[t]["success"] for t in common])
+
+    def sample(rows, axis):
+        return [rmse_3d(rows[t]["rmse"]) if axis == "3d" else rows[t]["rmse"][axis] for t in common]
+
+    def diverged(rows):
+        return [rows[t]["diverged_at"] is not None for t in common]
+
+    wilcoxon = {axis: wilcoxon_paired(sample(after, axis), sample(before, axis), diverged(after), diverged(before))
+                for axis in ("x", "y", "z", "3d")}
     return {"trials": len(common), "xy_rmse_median_m": {"default": float(np.median(h["before"])),
                                                         "tuned": float(np.median(h["after"]))},
             "xy_rmse_median_difference_m": float(np.median(d)), "trials_xy_rmse_lower": int(np.sum(d < 0)),
-            "only_default_succeeded": int(sum(before[t]["success"] and not after[t]["success"] for t in common)),
-            "only_tuned_succeeded": int(sum(after[t]["success"] and not before[t]["success"] for t in common))}
+            "only_default_succeeded": success["only_b"], "only_tuned_succeeded": success["only_a"],
+            "mcnemar_p": success["p"], "wilcoxon_tuned_minus_default": wilcoxon}
 
 
 def table(report: dict) -> str:
@@ -137,8 +151,9 @@ def table(report: dict) -> str:
              f"campaigns: {a['campaign']} fresh trials (seed {a['campaign_seed']}), the "
              "same trials for every gain set.", "",
              "| controller | gains | tuning cost (default -> tuned) | median RMSE x / y / z (cm) | median xy RMSE (cm), "
-             "paired: trials lowered | success | 95 % Wilson |",
-             "|---|---|---|---|---|---|---|"]
+             "paired: trials lowered | 3D RMSE, tuned - default: median (cm), Wilcoxon p | success | 95 % Wilson "
+             "| only default / only tuned succeeded, McNemar p |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for kind, r in report["controllers"].items():
         for label in [k for k in r if not k.startswith("tuning ")]:
             c = r[label]
@@ -146,11 +161,17 @@ def table(report: dict) -> str:
             t = r.get(f"tuning {label}")
             tc = "" if t is None else f"{t['cost_default']:.4g} -> {t['cost_tuned']:.4g}"
             p = c.get("paired")
-            xy = ("" if p is None else f"{100 * p['xy_rmse_median_m']['tuned']:.2f} (default "
-                  f"{100 * p['xy_rmse_median_m']['default']:.2f}), {p['trials_xy_rmse_lower']}/{p['trials']}")
+            xy = w3 = mc = ""
+            if p is not None:
+                xy = (f"{100 * p['xy_rmse_median_m']['tuned']:.2f} (default "
+                      f"{100 * p['xy_rmse_median_m']['default']:.2f}), {p['trials_xy_rmse_lower']}/{p['trials']}")
+                w = p["wilcoxon_tuned_minus_default"]["3d"]
+                md = w["median_difference"]
+                w3 = f"{'n/a' if md is None else f'{100 * md:+.3f}'}, p {w['p']:.2g}"
+                mc = f"{p['only_default_succeeded']} / {p['only_tuned_succeeded']}, p {p['mcnemar_p']:.2g}"
             lines.append(f"| {kind} | {label} | {tc} | {100 * m['x']:.2f} / {100 * m['y']:.2f} / {100 * m['z']:.2f} "
-                         f"| {xy} | {c['successes']}/{c['trials']} | {100 * c['wilson95'][0]:.1f}-"
-                         f"{100 * c['wilson95'][1]:.1f} % |")
+                         f"| {xy} | {w3} | {c['successes']}/{c['trials']} | {100 * c['wilson95'][0]:.1f}-"
+                         f"{100 * c['wilson95'][1]:.1f} % | {mc} |")
     return "\n".join(lines) + "\n"
 
 
