@@ -99,3 +99,12 @@ def test_the_lag_aware_observers_margins(tmp_path):
     for c in ("x", "y", *robot.loops["arm"]):          # ... the others are the same loops
         assert pm["aware"][c] == pm["plain"][c], c
     assert "observer_lag" in (tmp_path / "aware" / "margins.md").read_text()
+
+
+def test_run_analysis_defaults_to_every_registered_kind(tmp_path):
+    """Called from Python without ``kinds`` it analyses what ``uar analyze --kind all`` does, in the same order."""
+    from uar_pin.jobs.analyze import run_analysis
+
+    robot = uar_pin.load_robot()
+    res = run_analysis(tmp_path / "all", robot, plots=False, progress=None)
+    assert [(r["kind"], r["channel"]) for r in res["rows"]] == [(k, c) for k in KIND_NAMES for c in robot.channels]

@@ -158,7 +158,7 @@ def _nyquist(loops_by_kind: dict, channels, loop_name: str, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeGains | None = None,
+def run_analysis(out: str | Path, robot, kinds=None, gains: CascadeGains | None = None,
                  gains_source: str | None = None, delay: int = COMPUTATION_DELAY, plots: bool = True,
                  progress=print, observer_lag: bool = False) -> dict:
     """Margins of every channel of ``robot`` for each of ``kinds``; writes the files of the module docstring.
@@ -168,8 +168,8 @@ def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeG
     out : path
         Output folder (made if missing; checked by the caller before the work).
     robot : Robot
-    kinds : sequence of str
-        Registered controller kinds.
+    kinds : sequence of str, optional
+        Registered controller kinds (default: every registered kind, as ``uar analyze --kind all``).
     gains : CascadeGains, optional
         Analysed for its own kind (the others take the defaults).
     gains_source : str, optional
@@ -190,6 +190,10 @@ def run_analysis(out: str | Path, robot, kinds=("ladrc", "pid"), gains: CascadeG
         ``rows`` (the margins, kinds in order, channels in ``robot.channels`` order) and ``paths`` (written).
     """
     out = Path(out)
+    if kinds is None:
+        from ..control.kinds import kind_names
+
+        kinds = kind_names()
     sets = analysis_gains(robot, tuple(kinds), gains)
     rows, loops_by_kind = [], {}
     for kind, g in sets.items():
