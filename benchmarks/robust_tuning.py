@@ -12,7 +12,11 @@ For each controller kind (every registered one, or ``--controllers``), on the pa
    the same N trials for all three (paired).
 
 Writes ``robust_tuning.json`` (every number) and ``robust_tuning.md`` (the table: median x/y RMSE, success with
-its 95 % Wilson interval) into ``--out``. An experiment, not a test: what it prints is what it measured.
+its 95 % Wilson interval, the paired tests against the default gains, and the *fresh cost*: the mission cost's
+per-trial score, :func:`uar_pin.tuning.mission_cost.trial_score`, on the campaign's fresh trials -- the job the
+tuner was given, measured where it did not tune) into ``--out``. ``--rescore`` recomputes the fresh costs and the
+tables of a finished run from its campaigns' ``trials.jsonl`` without flying anything. An experiment, not a test:
+what it prints is what it measured.
 """
 
 from __future__ import annotations
@@ -46,7 +50,11 @@ def main(argv=None) -> int:
     parser.add_argument("--margin-weight", type=float, default=0.0,
                         help="the mission cost's [mission] margin_weight (default 0: off)")
     parser.add_argument("--conditions", default="lab", help="flight conditions of tuning and campaigns (default lab)")
+    parser.add_argument("--rescore", action="store_true", help="recompute the fresh costs and tables of the run in "
+                        "--out from its campaigns (nothing is flown)")
     args = parser.parse_args(argv)
+    if args.rescore:
+        return rescore(Path(args.out))
     if args.campaign_seed == args.trial_seed:
         parser.error("--campaign-seed must differ from --trial-seed: the check flies fresh seeds")
 
@@ -91,6 +99,7 @@ def main(argv=None) -> int:
                              gains=None if gains is None else {kind: str(gains)}, progress=True,
                              resume=(folder / "trials.jsonl").exists())[kind]
             runs[label] = {r["trial"]: r for r in _rows(folder / "trials.jsonl")}
+            mine.setdefault("campaign_folders", {})[label] = str(folder)
             lo, hi = wilson(s["successes"], s["trials"])
             mine[label] = {"trials": s["trials"], "successes": s["successes"], "success_rate": s["success_rate"],
                            "wilson95": [lo, hi], "rmse_median_m": s["rmse_median"],
@@ -99,6 +108,59 @@ def main(argv=None) -> int:
                 mine[label]["paired"] = paired(runs["default"], runs[label])
             print(f"{kind} {label}: {s['successes']}/{s['trials']} successes, median x/y RMSE "
                   f"{100 * s['rmse_median']['x']:.2f}/{100 * s['rmse_median']['y']:.2f} cm", flush=True)
+    add_fresh_costs(report, out)
+    write_atomic(out / "robust_tuning.json", json.dumps(report, indent=2, default=float))
+    write_atomic(out / "robust_tuning.md", table(report))
+    print(table(report))
+    return 0
+
+
+def add_fresh_costs(report: dict, out: Path) -> None:
+    """Score every campaign's trials with the mission cost the tuner used (the same scales, weights, K and
+    margin weight): per gain set the mean fresh cost and, against the default gains, Wilcoxon's signed-rank test
+    on the per-trial scores (``fresh_cost``)."""
+    import dataclasses
+
+    import numpy as np
+
+    import uar_pin
+    from uar_pin.scenario.stats import wilcoxon_paired
+    from uar_pin.tuning.config import load_config
+    from uar_pin.tuning.mission_cost import mission_problem
+
+    a = report["settings"]
+    robot = uar_pin.load_robot()
+    cfg = load_config(out / "tuning_mission.toml", robot)
+    cfg = dataclasses.replace(cfg, mission=dataclasses.replace(cfg.mission, conditions=a["conditions"],
+                                                               trials=a["trials"], trial_seed=a["trial_seed"]))
+    for kind, mine in report["controllers"].items():
+        problem = mission_problem(a["loop"], kind, cfg, robot)
+        folders = mine.get("campaign_folders") or {
+            label: str(out / kind / ("campaign_" + label.replace(" (", "").replace(")", "")))
+            for label in mine if not label.startswith("tuning ") and label != "campaign_folders"}
+        scores = {}
+        for label, folder in folders.items():
+            rows = {r["trial"]: r for r in _rows(Path(folder) / "trials.jsonl")}
+            scores[label] = rows
+        base = scores["default"]
+        for label, rows in scores.items():
+            common = sorted(set(base) & set(rows))
+            s = np.array(problem.cost_of_rows([rows[t] for t in common])["scores"])
+            entry = {"mean": float(np.mean(s)), "median": float(np.median(s)), "trials": len(common)}
+            if label != "default":
+                b = np.array(problem.cost_of_rows([base[t] for t in common])["scores"])
+                w = wilcoxon_paired(s, b)
+                entry["wilcoxon_tuned_minus_default"] = {"p": w["p"], "median_difference": w["median_difference"],
+                                                         "tuned_better": w["a_better"], "default_better": w["b_better"]}
+            mine[label]["fresh_cost"] = entry
+
+
+def rescore(out: Path) -> int:
+    """``--rescore``: the fresh costs and tables of the finished run in ``out``, from its files."""
+    from uar_pin.core.files import write_atomic
+
+    report = json.loads((out / "robust_tuning.json").read_text())
+    add_fresh_costs(report, out)
     write_atomic(out / "robust_tuning.json", json.dumps(report, indent=2, default=float))
     write_atomic(out / "robust_tuning.md", table(report))
     print(table(report))
@@ -152,10 +214,10 @@ def table(report: dict) -> str:
              "same trials for every gain set.", "",
              "| controller | gains | tuning cost (default -> tuned) | median RMSE x / y / z (cm) | median xy RMSE (cm), "
              "paired: trials lowered | 3D RMSE, tuned - default: median (cm), Wilcoxon p | success | 95 % Wilson "
-             "| only default / only tuned succeeded, McNemar p |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| only default / only tuned succeeded, McNemar p | fresh cost: mean (tuned - default: median, Wilcoxon p) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for kind, r in report["controllers"].items():
-        for label in [k for k in r if not k.startswith("tuning ")]:
+        for label in [k for k in r if not k.startswith("tuning ") and k != "campaign_folders"]:
             c = r[label]
             m = c["rmse_median_m"]
             t = r.get(f"tuning {label}")
@@ -169,9 +231,17 @@ def table(report: dict) -> str:
                 md = w["median_difference"]
                 w3 = f"{'n/a' if md is None else f'{100 * md:+.3f}'}, p {w['p']:.2g}"
                 mc = f"{p['only_default_succeeded']} / {p['only_tuned_succeeded']}, p {p['mcnemar_p']:.2g}"
+            f = c.get("fresh_cost")
+            fc = ""
+            if f is not None:
+                fc = f"{f['mean']:.4g}"
+                fw = f.get("wilcoxon_tuned_minus_default")
+                if fw is not None:
+                    md = fw["median_difference"]
+                    fc += f" ({'n/a' if md is None else f'{md:+.3g}'}, p {fw['p']:.2g})"
             lines.append(f"| {kind} | {label} | {tc} | {100 * m['x']:.2f} / {100 * m['y']:.2f} / {100 * m['z']:.2f} "
                          f"| {xy} | {w3} | {c['successes']}/{c['trials']} | {100 * c['wilson95'][0]:.1f}-"
-                         f"{100 * c['wilson95'][1]:.1f} % | {mc} |")
+                         f"{100 * c['wilson95'][1]:.1f} % | {mc} | {fc} |")
     return "\n".join(lines) + "\n"
 
 
