@@ -18,7 +18,8 @@ from pathlib import Path
 
 from .errors import UarError
 
-__all__ = ["OutputError", "check_output_dir", "check_output_file", "write_atomic", "savez_atomic"]
+__all__ = ["OutputError", "check_output_dir", "check_output_file", "write_atomic", "savez_atomic",
+           "check_resumed_settings"]
 
 
 class OutputError(UarError):
@@ -117,3 +118,29 @@ def savez_atomic(path, **arrays) -> Path:
     import numpy as np
 
     return _replace_atomic(path, lambda fh: np.savez_compressed(fh, **arrays), "wb")
+
+
+def check_resumed_settings(path: Path, mine: dict, what: str, error, label=str, missing=None,
+                           may_grow=()) -> None:
+    """Refuse to resume the job recorded in ``path`` (a JSON object of its settings) with other settings.
+
+    ``mine`` maps each setting to its value now (compared after a JSON round trip, as it was recorded); the first
+    that differs raises ``error`` naming ``label(key)``, both values and what was expected. ``missing(key)`` is
+    the value of a setting a record predates (default None); a setting in ``may_grow`` is a list that may have
+    gained items (e.g. kinds added to a finished comparison). A file that is not such a JSON object is refused.
+    """
+    import json
+
+    try:
+        theirs = json.loads(Path(path).read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise error(f"{path}: not the JSON this command writes: expected the {what}'s settings") from None
+    if not isinstance(theirs, dict):
+        raise error(f"{path}: expected the {what}'s settings (a JSON object)")
+    for key, value in mine.items():
+        recorded = theirs.get(key, None if missing is None else missing(key))
+        if key in may_grow and isinstance(recorded, list) and set(recorded) <= set(value):
+            continue
+        if json.loads(json.dumps(value, default=float)) != recorded:
+            raise error(f"{path}: {label(key)} = {recorded!r} in the {what} being resumed, {value!r} now: "
+                        "expected the same settings to resume it (or another --out)")

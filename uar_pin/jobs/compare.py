@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import UarError
-from ..core.files import write_atomic
+from ..core.files import check_resumed_settings, write_atomic
 from ..scenario.stats import paired_success, rmse_3d, wilcoxon_paired, wilson
 
 __all__ = ["CompareError", "check_kinds", "mc_config_text", "profile_statistics", "run_comparison"]
@@ -135,18 +135,7 @@ def check_settings(path: Path, mine: dict, resume: bool, what: str, error=Compar
     if path.exists():
         if not resume:
             raise error(f"{path} exists: expected --resume to continue that {what}, or another --out")
-        try:
-            theirs = json.loads(path.read_text())
-        except (UnicodeDecodeError, json.JSONDecodeError):
-            raise error(f"{path}: not the JSON this command writes: expected the {what}'s settings") from None
-        if not isinstance(theirs, dict):
-            raise error(f"{path}: expected the {what}'s settings (a JSON object)")
-        for key, value in mine.items():
-            if key == "kinds" and isinstance(theirs.get(key), list) and set(theirs[key]) <= set(value):
-                continue
-            if json.loads(json.dumps(value)) != theirs.get(key):
-                raise error(f"{path}: {key} = {theirs.get(key)!r} in the {what} being resumed, {value!r} now: "
-                            "expected the same settings to resume it (or another --out)")
+        check_resumed_settings(path, mine, what, error, may_grow=("kinds",))
     write_atomic(path, json.dumps(mine, indent=2))
 
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..control.kinds import KIND_NAMES
 from ..core.cluster import connect
-from ..core.files import write_atomic
+from ..core.files import check_resumed_settings, write_atomic
 from ..scenario.stats import wilson
 from ..scenario.mission import CRITERIA, evaluate_mission
 from ..scenario.spec import check_gains, robot_file_of
@@ -146,16 +146,8 @@ def _check_campaign(out: Path, cfg: dict, resume: bool) -> None:
     path = out / "campaign.json"
     mine = {k: cfg.get(k) for k in CAMPAIGN_KEYS}
     if path.exists() and resume:
-        try:
-            theirs = json.loads(path.read_text())
-        except (UnicodeDecodeError, json.JSONDecodeError):
-            raise McError(f"{path}: not the JSON this command writes: expected the campaign's settings") from None
-        if not isinstance(theirs, dict):
-            raise McError(f"{path}: expected the campaign's settings (a JSON object)")
-        for k in CAMPAIGN_KEYS:
-            if json.loads(json.dumps(mine[k])) != theirs.get(k, "" if k == "conditions" else None):
-                raise McError(f"{path}: montecarlo.{k} = {theirs.get(k)!r} in the campaign being resumed, "
-                              f"{mine[k]!r} now: expected the same settings to resume it (or another --out)")
+        check_resumed_settings(path, mine, "campaign", McError, label=lambda k: f"montecarlo.{k}",
+                               missing=lambda k: "" if k == "conditions" else None)
     write_atomic(path, json.dumps(mine, indent=2, default=float))
 
 
