@@ -215,8 +215,12 @@ def test_tuning_lowers_the_cost_of_the_default_gains(tmp_path, small_config, opt
         assert (tmp_path / name).stat().st_size > 10_000
 
 
-def test_gains_toml_loads_and_only_the_tuned_loop_changed(tmp_path, small_config):
+def test_gains_toml_loads_and_only_the_tuned_loop_changed(tmp_path, small_config, capsys):
     res = run_tuning("attitude", "ladrc", budget=40, seed=2, out=tmp_path, config=small_config, progress=False)
+    cycles = (40 - small_config.food_sources) / (2 * small_config.food_sources)
+    assert cycles < 5                    # a budget that hardly lets the colony search is said to be one
+    assert (f"uar: warning: budget = 40 with abc.food_sources = {small_config.food_sources} is {cycles:.1f} colony "
+            "cycles") in capsys.readouterr().err
     g = load_gains(tmp_path / "gains.toml")
     assert g == res.gains
     p = res.problem

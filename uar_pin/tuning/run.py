@@ -105,6 +105,9 @@ def _validate_request(loop_name, controller, budget, seed, optimizer, cost="step
         raise TuningError(f"seed = {seed!r}: expected an integer >= 0")
 
 
+FEW_CYCLES = 5          # ABC cycles below which `uar tune` warns that the budget hardly lets the colony search
+
+
 def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, seed: int = 0, out=None,
                resume: bool = False, optimizer: str = "abc", config=None, progress: bool = True,
                max_cycles: int | None = None, callback=None, robot=None, plots: bool = True,
@@ -176,6 +179,13 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
     if optimizer == "abc" and budget < cfg.food_sources:
         raise TuningError(f"budget = {budget}: expected >= abc.food_sources = {cfg.food_sources} (the first "
                           f"colony alone costs that many evaluations)")
+    cycles = (budget - cfg.food_sources) / (2 * cfg.food_sources)
+    if optimizer == "abc" and cycles < FEW_CYCLES and not resume:
+        import sys
+
+        print(f"uar: warning: budget = {budget} with abc.food_sources = {cfg.food_sources} is {cycles:.1f} colony "
+              f"cycles (2 x {cfg.food_sources} evaluations each, after the first colony): mostly a random search; "
+              "a smaller colony searches longer (README \"Tuning on the mission\")", file=sys.stderr)
     identity = {"loop": loop_name, "controller": controller, "optimizer": optimizer, "seed": seed,
                 "config": cfg.text}
     if cost == "mission":
