@@ -19,7 +19,7 @@ from ..sim.closedloop import input_layout
 from ..sim.plant import PlantLayout
 from ..control.cascade import CascadeOptions
 
-__all__ = ["run_scenario", "write_outputs", "check_scenario_memory"]
+__all__ = ["run_scenario", "fly_scenario", "run_metrics", "write_outputs", "check_scenario_memory"]
 
 _LOOPS: dict = {}
 
@@ -58,8 +58,8 @@ def check_scenario_memory(scn: Scenario, robot) -> None:
                  f"{scn.source}: sim.duration = {scn.duration:g} s at sim.dt = {scn.dt:g} s ({scn.n_steps} steps)")
 
 
-def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
-    """Simulate ``scn``; return the result and its metrics (:func:`uar_pin.scenario.metrics.scenario_metrics`)."""
+def fly_scenario(scn: Scenario, robot=None) -> ClosedLoopResult:
+    """Simulate ``scn`` (its robot, or ``robot``); return the closed-loop result (no metrics: :func:`run_scenario`)."""
     robot = robot or scn.robot()
     check_scenario_memory(scn, robot)          # before the gains, the compile and the inputs
     gains = check_gains(scn, robot)
@@ -67,27 +67,39 @@ def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
     _, W = build_inputs(scn, loop)
     x0 = loop.initial_state(gains, scn.q0(), payload_mass=scn.payload_mass if scn.grasp_time <= 0 else 0.0,
                             mass_scale=scn.mass_scale)
-    result = loop.run(x0, W, gains)
+    return loop.run(x0, W, gains)
+
+
+def run_scenario(scn: Scenario, robot=None) -> tuple[ClosedLoopResult, dict]:
+    """Simulate ``scn``; return the result and its metrics (:func:`run_metrics`)."""
+    result = fly_scenario(scn, robot)
+    return result, run_metrics(result, scn)
+
+
+def run_metrics(result: ClosedLoopResult, scn: Scenario) -> dict:
+    """The metrics of a run of ``scn`` (:func:`uar_pin.scenario.metrics.scenario_metrics`, with the controller,
+    the scenario's source and its flight conditions named)."""
     metrics = scenario_metrics(result, scn.steps, scn.failure_rule)
     metrics["controller"] = scn.kind
     metrics["scenario"] = scn.source
     if not scn.conditions.ideal:
         metrics["conditions"] = scn.conditions.name
-    return result, metrics
+    return metrics
 
 
 def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, title: str = "", replay: str = "none",
-                  scn: Scenario | None = None, report: bool = False, skip_figures=()) -> list[Path]:
+                  scn: Scenario | None = None, report: bool = False, skip_figures=(), figures: bool = True
+                  ) -> list[Path]:
     """Write ``metrics.json``, ``trajectory.npz`` and the PNG figures into ``out``; return the paths.
 
     ``replay`` (``uar simulate --replay``): also ``replay.html`` (:mod:`uar_pin.scenario.replay3d`), ``replay.gif``,
     both or none; ``report``: also ``report.md`` and ``report.html`` (:func:`write_report`); ``scn``: the scenario
     run (its source and controller name the report); ``skip_figures``: figure file names left to the caller
-    (:func:`uar_pin.scenario.figures.scenario_figures`).
+    (:func:`uar_pin.scenario.figures.scenario_figures`); ``figures=False``: no PNG figure at all (the caller
+    draws them elsewhere: ``uar mission``'s figure process), and matplotlib is not imported.
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    from .figures import conditions_figure, replay_gif, scenario_figures
     from .replay3d import replay_kinds, write_run_replay
 
     wanted = replay_kinds(replay)
@@ -98,17 +110,25 @@ def write_outputs(result: ClosedLoopResult, metrics: dict, out: str | Path, titl
     arrays = dict(t=result.t, q=result.q, v=result.v, reference=tracked_reference(result),
                   rotor_thrust=result.thrust, thrust_cmd=result.thrust_cmd, joint_torque=result.arm_torque,
                   observer=result.observer, inputs=result.W[:max(n - 1, 0)], channels=np.array(result.loop.channels))
-    with ThreadPoolExecutor(1) as pool:        # the trajectory compresses (zlib, GIL released) while figures draw
-        npz = pool.submit(savez_atomic, out / "trajectory.npz", **arrays)
-        figures = scenario_figures(result, out, title, skip_figures)
-        extra = conditions_figure(result, out, title)      # only under flight conditions
-        figures += [extra] if extra is not None else []
-        npz.result()                           # re-raises a failed write
-    paths = [out / "metrics.json", out / "trajectory.npz"] + figures
+    drawn = []
+    if figures:
+        from .figures import conditions_figure, scenario_figures
+
+        with ThreadPoolExecutor(1) as pool:    # the trajectory compresses (zlib, GIL released) while figures draw
+            npz = pool.submit(savez_atomic, out / "trajectory.npz", **arrays)
+            drawn = scenario_figures(result, out, title, skip_figures)
+            extra = conditions_figure(result, out, title)      # only under flight conditions
+            drawn += [extra] if extra is not None else []
+            npz.result()                       # re-raises a failed write
+    else:
+        savez_atomic(out / "trajectory.npz", **arrays)
+    paths = [out / "metrics.json", out / "trajectory.npz"] + drawn
     robot = result.loop.plant.robot
     if "html" in wanted:
         paths.append(write_run_replay(out / "replay.html", result, robot, scn, title=title).path)
     if "gif" in wanted:          # the hub's path bounds the view (the GIF draws the arm from the model)
+        from .figures import replay_gif
+
         paths.append(replay_gif(robot, result.t, result.q, result.q[:, :3], None, out / "replay.gif", title))
     if report:
         paths += list(write_report(metrics, out, title))
