@@ -156,6 +156,26 @@ def test_every_construct_translates_bitwise(rng):
     assert bad[4] >= 0 and (np.delete(bad, 4) == -1).sum() >= 6
 
 
+def test_sin_cos_beyond_the_polynomial_range_bitwise(rng):
+    """Lanes whose sin/cos argument is beyond trig.h.in's range (|x| > 1e5 rad, inf, NaN), mixed with lanes
+    within it in the same vector: the out-of-line C library path (lanes.c.in's v_sincos_far) for those lanes
+    only -- lanes vs the scalar loop bitwise, 13 rollouts (a partial last group) of 50 steps."""
+    x, u, p = ca.SX.sym("x", 2), ca.SX.sym("u", 1), ca.SX.sym("p", 1)
+    nxt = ca.vertcat(x[0] + 1e-3 * ca.sin(p[0] * x[0]) + u[0], x[1] + 1e-3 * ca.cos(p[0] * x[1]))
+    step = ca.Function("far_trig_step", [x, u, p], [nxt])
+    xb = ca.SX.sym("x", 2)
+    bounds = ca.Function("far_trig_bounds", [xb], [ca.fabs(xb[0]) + ca.fabs(xb[1]) < 1e300])
+    engine = CompiledRollout(step, bounds, "uar_test_lane_far_trig")
+    b, n = 13, 50
+    X0 = rng.uniform(0.5, 1.5, (b, 2))
+    U = rng.normal(0, 1e-3, (b, n, 1))
+    P = rng.uniform(-2.0, 2.0, (b, 1))
+    P[[1, 5, 12], 0] = [3e5, -7e6, 1e9]             # beyond 1e5 rad
+    P[9, 0] = np.inf                                 # sin(inf): NaN, the guard stops the rollout
+    X, bad = _assert_same(engine, X0, U, P, "sin/cos beyond the polynomial's range")
+    assert bad[9] == 1 and (np.delete(bad, 9) == -1).all()
+
+
 def test_untranslatable_function_is_refused():
     """An MX function (not expanded) has no lane program: a clear LaneError, never wrong code."""
     x = ca.MX.sym("x", 2)
