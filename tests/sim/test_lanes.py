@@ -176,6 +176,37 @@ def test_sin_cos_beyond_the_polynomial_range_bitwise(rng):
     assert bad[9] == 1 and (np.delete(bad, 9) == -1).all()
 
 
+def test_call_nodes_translate_bitwise_one_copy(rng):
+    """A step calling a ``never_inline`` function of two outputs at two stages (one output unused at the first):
+    its lane program holds one ``noinline`` copy of the callee, called twice, and runs bitwise the scalar loop,
+    whose step has the callee inlined -- as Plant.lane_step against Plant.step."""
+    from uar_pin.sim.lanes import lane_program
+
+    x, u, p = ca.SX.sym("x", 3), ca.SX.sym("u", 1), ca.SX.sym("p", 1)
+    body = [ca.vertcat(x[1] * u[0] - p[0] * x[0], ca.sin(x[0]) * x[2] / (1.0 + x[1] ** 2), x[0] - x[2]),
+            ca.sqrt(1.0 + x[2] ** 2)]
+    stage = {inline: ca.Function(f"call_stage_{inline}", [x, u, p], body, {"never_inline": not inline})
+             for inline in (True, False)}
+
+    def step(stage_fn):
+        k1, _ = stage_fn(x, u, p)
+        k2, extra = stage_fn(x + 0.01 * k1, u, p)
+        return ca.Function("call_step", [x, u, p], [x + 0.005 * (k1 + k2) + 1e-4 * extra])
+
+    xb = ca.SX.sym("x", 3)
+    bounds = ca.Function("call_bounds", [xb], [ca.fabs(xb[0]) + ca.fabs(xb[1]) + ca.fabs(xb[2]) < 1e6])
+    lane_step = step(stage[False])
+    source = lane_program("uar_test_calls", [lane_step], None, bounds, 4)
+    assert source.count("static void __attribute__((noinline)) lane_call") == 1
+    assert source.count("lane_call0(arg+") == 2
+    engine = CompiledRollout(step(stage[True]), bounds, "uar_test_lane_calls", lane_step=lane_step)
+    b, n = 7, 200
+    X0 = rng.uniform(-1, 1, (b, 3))
+    U = rng.normal(0, 0.5, (b, n, 1))
+    P = rng.uniform(0.5, 1.5, (b, 1))
+    _assert_same(engine, X0, U, P, "call nodes (never_inline) vs inlined")
+
+
 def test_untranslatable_function_is_refused():
     """An MX function (not expanded) has no lane program: a clear LaneError, never wrong code."""
     x = ca.MX.sym("x", 2)

@@ -120,28 +120,77 @@ _PATTERNS = [
 ]
 
 
-def _function_body(f: ca.Function) -> list[str]:
-    """The statements of ``f``'s generated C (its ``casadi_f0``), stripped."""
+# the statements of a call node (an SX function calling one kept ``never_inline``, e.g. the plant's ode at every
+# RK4 stage): the arguments and results pass through CasADi's work vector ``w`` and the spare ``arg``/``res`` slots
+_CALL_PATTERNS = [
+    (re.compile(rf"^({_VAR}) = w\[(\d+)\];$"), "wload"),
+    (re.compile(rf"^w\[(\d+)\] = ({_OPERAND});$"), "wstore"),
+    (re.compile(r"^(arg|res)\[(\d+)\] = \1\[(\d+)\]\? \1\[\3\] \+ (\d+) : 0;$"), "pointer"),
+    (re.compile(r"^(arg|res)\[(\d+)\]=w\+(\d+);$"), "wpointer"),
+    (re.compile(r"^(arg|res)\[(\d+)\]=0;$"), "null"),
+    (re.compile(r"^if \(casadi_f(\d+)\(arg\+(\d+), res\+(\d+), iw, w\+\d+, 0\)\) return 1;$"), "call"),
+]
+
+
+def _function_bodies(f: ca.Function) -> dict[int, list[str]]:
+    """The statements of ``f``'s generated C, stripped: ``{k: lines of casadi_fk}`` -- 0 is ``f`` itself, the others
+    the functions its call nodes call."""
     gen = ca.CodeGenerator("lane_src.c", {"casadi_real": "double", "casadi_int": "long long int"})
     gen.add(f)
     text = gen.dump()
-    start = text.find("static int casadi_f0(")
-    if start < 0 or "static int casadi_f1(" in text:
-        raise LaneError(f"{f.name()}: expected one generated function (an SX function without calls)")
-    body = text[text.index("{", start) + 1:text.index("\n}\n", start)]
-    return [ln.strip() for ln in body.splitlines() if ln.strip()]
+    bodies = {}
+    for m in re.finditer(r"^static int casadi_f(\d+)\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, "
+                         r"casadi_real\* w, int mem\) \{$", text, flags=re.M):
+        body = text[m.end():text.index("\n}\n", m.end())]
+        bodies[int(m.group(1))] = [ln.strip() for ln in body.splitlines() if ln.strip()]
+    if 0 not in bodies:
+        raise LaneError(f"{f.name()}: no generated function found")
+    return bodies
 
 
-def _translate(f: ca.Function, c_name: str, suffix: str, math: set) -> str:
-    """``static void c_name(const vreal** arg, vreal** res)``: ``f``'s statements on vectors of lanes."""
+def _translate(f: ca.Function, c_name: str, suffix: str, math: set, shared: dict | None = None) -> str:
+    """``static void c_name(const vreal** arg, vreal** res)``: ``f``'s statements on vectors of lanes, preceded by
+    the functions its call nodes call (one ``noinline`` C function each, shared through ``shared`` -- generated
+    text to name -- by every function of a lane program that calls the same one)."""
     if not f.is_a("SXFunction"):
         raise LaneError(f"{f.name()}: expected an SX function (expand it first)")
+    bodies = _function_bodies(f)
+    shared = {} if shared is None else shared
+    out, names = [], {}
+    # entries a callee reads or writes through one of its arg/res pointers: the room each pointer into w needs
+    io = 1 + max((int(n) for k, lines in bodies.items() if k for ln in lines
+                  for n in re.findall(r"(?:arg|res)\[\d+\]\[(\d+)\]", ln)), default=0)
+    for k in sorted(bodies, reverse=True):          # callees first (CasADi numbers them after their callers)
+        if k == 0:
+            continue
+        text = _translate_body(f, bodies[k], "@CALLEE@", suffix, math, names, f.sz_arg(), f.sz_res(), io,
+                               callee=True)
+        if text not in shared:
+            shared[text] = f"lane_call{len(shared)}"
+            out.append("static void __attribute__((noinline)) " + text.replace("@CALLEE@", shared[text]))
+        names[k] = shared[text]
+    out.append("static void " + _translate_body(f, bodies[0], c_name, suffix, math, names, f.sz_arg(), f.sz_res(),
+                                                io))
+    return "\n\n".join(out)
 
+
+def _translate_body(f: ca.Function, lines: list[str], c_name: str, suffix: str, math: set, names: dict,
+                    sz_arg: int, sz_res: int, io: int, callee: bool = False) -> str:
+    """One generated C function's statements as a lane function ``c_name(const vreal** arg, vreal** res)``;
+    ``names``: the lane function of each ``casadi_fk`` it calls; ``sz_arg``, ``sz_res``: CasADi's bounds of the
+    arg/res slots; ``io``: the entries behind one arg/res pointer into w; ``callee``: a function called by another,
+    whose arg/res pointers may be null (the caller's unused results), as in CasADi's code."""
     def op(s: str) -> str:         # a literal is cast to the lane type (float literals for float32)
         return s if re.fullmatch(_VAR, s) else f"(({suffix and 'float' or 'double'}){s})"
 
-    out = [f"static void {c_name}(const vreal** arg, vreal** res) {{"]
-    lines = _function_body(f)
+    calls = any(p.match(ln) for ln in lines for p, _ in _CALL_PATTERNS)
+    out = [f"{c_name}(const vreal** arg{'_in' if calls else ''}, vreal** res{'_in' if calls else ''}) {{"]
+    if calls:   # CasADi's spare arg/res slots and the work vector the calls' values pass through
+        sizes = [int(n) for ln in lines for n in re.findall(r"\bw(?:\[|\+)(\d+)", ln)]
+        out += [f"  const vreal* arg[{sz_arg}];", f"  vreal* res[{sz_res}];",
+                f"  vreal w[{max(sizes, default=0) + io}];",
+                f"  for (int i = 0; i < {f.n_in()}; ++i) arg[i] = arg_in[i];",
+                f"  for (int i = 0; i < {f.n_out()}; ++i) res[i] = res_in[i];"]
     starts, ends = _pair_sincos(lines)
     if starts:
         out.append("  vreal " + ", ".join(f"sc{k}" for k in range(len(starts))) + ";")
@@ -154,7 +203,7 @@ def _translate(f: ca.Function, c_name: str, suffix: str, math: set) -> str:
             k, cos_var = ends[i]
             out.append(f"  {cos_var}=sc{k};")
             continue
-        for pattern, kind in _PATTERNS:
+        for pattern, kind in _PATTERNS + _CALL_PATTERNS:
             m = pattern.match(line)
             if m:
                 break
@@ -164,9 +213,10 @@ def _translate(f: ca.Function, c_name: str, suffix: str, math: set) -> str:
         if kind == "decl":
             stmt = f"vreal {g[0]};"
         elif kind == "input":
-            stmt = f"{g[0]}=arg[{g[1]}][{g[2]}];"
+            stmt = (f"{g[0]}=arg[{g[1]}] ? arg[{g[1]}][{g[2]}] : v_splat(0);" if callee else
+                    f"{g[0]}=arg[{g[1]}][{g[2]}];")
         elif kind == "output":
-            stmt = f"res[{g[0]}][{g[1]}]={g[2]};"
+            stmt = f"{'if (res[' + g[0] + ']) ' if callee else ''}res[{g[0]}][{g[1]}]={g[2]};"
         elif kind == "const":
             stmt = f"{g[0]}=v_splat({op(g[1])});"
         elif kind == "arith":
@@ -205,6 +255,20 @@ def _translate(f: ca.Function, c_name: str, suffix: str, math: set) -> str:
                 raise LaneError(f"{f.name()}: generated call {line!r}: expected one of {_BINARY}")
             math.add((g[1], 2))
             stmt = f"{g[0]}=v_{g[1]}({_vec(g[2], op)},{_vec(g[3], op)});"
+        elif kind == "wload":
+            stmt = f"{g[0]}=w[{g[1]}];"
+        elif kind == "wstore":
+            stmt = f"w[{g[0]}]={_vec(g[1], op)};"
+        elif kind == "pointer":
+            stmt = f"{g[0]}[{g[1]}]={g[0]}[{g[2]}]+{g[3]};"
+        elif kind == "wpointer":
+            stmt = f"{g[0]}[{g[1]}]=w+{g[2]};"
+        elif kind == "null":
+            stmt = f"{g[0]}[{g[1]}]=0;"
+        elif kind == "call":
+            if int(g[0]) not in names:
+                raise LaneError(f"{f.name()}: generated call {line!r} to a function not generated")
+            stmt = f"{names[int(g[0])]}(arg+{g[1]}, res+{g[2]});"
         else:   # return
             stmt = None
         if stmt:
@@ -275,10 +339,11 @@ def lane_program(name: str, cases, case_of, bounds, lanes: int, dtype=np.float64
         raise LaneError(f"{name}: {len(cases)} cases need a case_of selector")
     real, maskint, suffix = DTYPES[dtype]
     math: set = set()
-    functions = [_translate(c, f"lane_case{k}", suffix, math) for k, c in enumerate(cases)]
-    functions.append(_translate(bounds, "lane_bounds", suffix, math))
+    shared: dict = {}                  # the functions the cases' call nodes call, one copy each
+    functions = [_translate(c, f"lane_case{k}", suffix, math, shared) for k, c in enumerate(cases)]
+    functions.append(_translate(bounds, "lane_bounds", suffix, math, shared))
     if len(cases) > 1:
-        functions.append(_translate(case_of, "lane_case_of", suffix, math))
+        functions.append(_translate(case_of, "lane_case_of", suffix, math, shared))
     dispatch = ["static inline void run_case(int k, const vreal** arg, vreal** res) {", "  switch (k) {"]
     dispatch += [f"  case {k}: lane_case{k}(arg, res); break;" for k in range(len(cases) - 1)]
     dispatch += [f"  default: lane_case{len(cases) - 1}(arg, res); break;", "  }", "}"]

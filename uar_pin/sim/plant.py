@@ -448,6 +448,10 @@ class Plant:
         nv entries; :func:`uar_pin.dynamics.integrate.euler_view`; the identity on the Euler root).
     from_euler : casadi.Function
         ``from_euler(q_euler, v_euler) -> (q, v)``: its inverse (:func:`uar_pin.dynamics.integrate.freeflyer_state`).
+    lane_step : casadi.Function
+        :attr:`step` with the ode a call node (``never_inline``) at each stage rather than inlined: the same
+        operations on the same values, the step the lane-parallel rollouts compile (:mod:`uar_pin.sim.lanes`,
+        bitwise :attr:`step`'s rollouts in float64, tested).
     """
 
     robot: Robot
@@ -459,6 +463,7 @@ class Plant:
     layout: PlantLayout = field(repr=False, default=PAPER_LAYOUT)
     euler: ca.Function | None = field(repr=False, default=None)
     from_euler: ca.Function | None = field(repr=False, default=None)
+    lane_step: ca.Function | None = field(repr=False, default=None)
 
     @staticmethod
     def build(robot: Robot, options: PlantOptions | None = None) -> "Plant":
@@ -519,21 +524,31 @@ class Plant:
         gforce = ca.Function("generalized_force", [x, u], [tau], ["x", "u"], ["tau"])
 
         h = options.dt
-        if free:
-            x_next = manifold_step(ode, x, u, h, L, robot.model, options.integrator)
-        elif options.integrator == "rk4":
-            k1 = ode(x, u)
-            k2 = ode(x + h / 2 * k1, u)
-            k3 = ode(x + h / 2 * k2, u)
-            k4 = ode(x + h * k3, u)
-            x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        else:  # semi-implicit Euler: velocities first, positions with the new velocities
-            a = ode(x, u)
-            v_next = v + h * a[STATE_INDEX["v"]]
-            x_next = ca.vertcat(q + h * v_next, v_next, f + h * a[STATE_INDEX["thrust"]])
-        if not lag:
-            x_next[STATE_INDEX["thrust"]] = f_cmd
-        step = ca.Function("plant_step", [x, u], [x_next], ["x", "u"], ["x_next"])
+
+        def integrated(stage: ca.Function):          # x_next of one step, the stages evaluated by ``stage``
+            if free:
+                x_next = manifold_step(stage, x, u, h, L, robot.model, options.integrator)
+            elif options.integrator == "rk4":
+                k1 = stage(x, u)
+                k2 = stage(x + h / 2 * k1, u)
+                k3 = stage(x + h / 2 * k2, u)
+                k4 = stage(x + h * k3, u)
+                x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            else:  # semi-implicit Euler: velocities first, positions with the new velocities
+                a = stage(x, u)
+                v_next = v + h * a[STATE_INDEX["v"]]
+                x_next = ca.vertcat(q + h * v_next, v_next, f + h * a[STATE_INDEX["thrust"]])
+            if not lag:
+                x_next[STATE_INDEX["thrust"]] = f_cmd
+            return x_next
+
+        step = ca.Function("plant_step", [x, u], [integrated(ode)], ["x", "u"], ["x_next"])
+        # the same step with the ode kept as one function called at every stage (a call node, never inlined):
+        # what the lane-parallel rollouts compile (uar_pin.sim.lanes), one copy of the ode's code run four times
+        # rather than four copies, which fits the instruction cache (the inlined RK4 step is ~100 KB of vector
+        # code, fetched from L2 at every step)
+        ode_call = ca.Function("plant_ode_call", [x, u], [xdot], ["x", "u"], ["xdot"], {"never_inline": True})
+        lane_step = ca.Function("plant_lane_step", [x, u], [integrated(ode_call)], ["x", "u"], ["x_next"])
 
         pos = Q_INDEX["position"]
         if free:
@@ -567,7 +582,7 @@ class Plant:
         to_euler = ca.Function("plant_euler_view", [x], list(view), ["x"], ["q_euler", "v_euler"])
         from_euler = ca.Function("plant_from_euler", [q_e, v_e], list(native), ["q_euler", "v_euler"], ["q", "v"])
         return Plant(robot=robot, options=options, ode=ode, step=step, generalized_force=gforce,
-                     in_bounds=in_bounds, layout=L, euler=to_euler, from_euler=from_euler)
+                     in_bounds=in_bounds, layout=L, euler=to_euler, from_euler=from_euler, lane_step=lane_step)
 
     def hover_state(self, z: float = HOVER_HEIGHT, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
         """State (nx) at rest at height ``z`` (m; the hover start by default), level, arm at zero, rotors at the
