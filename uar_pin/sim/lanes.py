@@ -9,7 +9,24 @@ operation on all lanes, and compiles it with a time loop
 (``templates/lanes.c.in``) that runs ``L`` rollouts at once. The compiler
 emits vector instructions for the arithmetic (AVX2: 4 doubles, AVX-512: 8);
 math calls (``sin``, ``cos``, ``fmod``, ...) run the C library's scalar
-function on each lane.
+function on each lane. A function the step calls through a call node (kept
+``never_inline``: the plant's ode at every RK4 stage, :attr:`uar_pin.sim.plant.Plant.lane_step`)
+becomes one ``noinline`` lane function, called at each stage and shared by
+the cases that call it: one copy of its code rather than one per stage and
+case (the paper's closed loop: 306 -> 94 KB of machine code).
+
+**Where the time goes** (paper plant, 8 double lanes, AVX-512, measured with
+``objdump`` and timings at 1 and 2 threads; no hardware counters in this VM):
+the RK4 step is ~6,400 flops + 64 sin/cos + ~300 selects per environment,
+~11,000 zmm-wide instructions per 8 environments, a third of them stack
+spills and reloads (~300 live values against 32 registers), at ~1.3 vector
+arithmetic instructions per cycle (2.6 GHz). Not the instruction cache (the step's code
+shrunk 2.3x with the ode outlined: no change), not latency (two independent
+vectors interleaved per statement: no change, the closed loop 10 % slower),
+not the input gather (broadcasting shared inputs: no change); -O2,
+-fschedule-insns, -fno-tree-pre, -fno-trapping-math: no gain. What did pay: the
+sin/cos range check as one vector test, the C library's path for far arguments
+out of line (lanes.c.in's ``v_sincos_far``): 1.15-1.2x.
 
 **Exactness.** Each lane performs exactly the scalar code's operations in the
 same order: ``+ - * /`` and ``sqrt`` are correctly rounded in IEEE arithmetic
@@ -74,8 +91,9 @@ class LaneError(UarError):
 
 def default_lanes(dtype=np.float64) -> int:
     """Lanes per call for this CPU: one vector register of elements -- AVX-512: 8 doubles (16 floats), AVX: 4 (8),
-    else 2 (4), SSE2. Measured on a 2-core AVX-512 Xeon (``uar bench``): 8 double lanes ~1.5x faster than 4 per
-    core (the step is long enough to keep the wide registers busy)."""
+    else 2 (4), SSE2 (probed from /proc/cpuinfo; the libraries are built with -march=native and the CPU is in their
+    cache key). Measured on a 2-core AVX-512 Xeon: 8 double lanes 1.35-1.5x faster per core than 4; 16 (two
+    vectors per statement) no faster for the plant, 10 % slower for the closed loop."""
     flags = _cpu_flags()
     width = 64 if "avx512f" in flags else 32 if "avx" in flags else 16
     return width // np.dtype(dtype).itemsize
