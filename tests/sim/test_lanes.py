@@ -178,33 +178,80 @@ def test_sin_cos_beyond_the_polynomial_range_bitwise(rng):
 
 def test_call_nodes_translate_bitwise_one_copy(rng):
     """A step calling a ``never_inline`` function of two outputs at two stages (one output unused at the first):
-    its lane program holds one ``noinline`` copy of the callee, called twice, and runs bitwise the scalar loop,
-    whose step has the callee inlined -- as Plant.lane_step against Plant.step."""
+    its lane program holds one ``noinline`` copy of the callee, called twice; its scalar and lane rollouts are
+    bitwise those of the same step with the callee inlined -- as Plant.outlined_step against Plant.step."""
     from uar_pin.sim.lanes import lane_program
 
     x, u, p = ca.SX.sym("x", 3), ca.SX.sym("u", 1), ca.SX.sym("p", 1)
     body = [ca.vertcat(x[1] * u[0] - p[0] * x[0], ca.sin(x[0]) * x[2] / (1.0 + x[1] ** 2), x[0] - x[2]),
             ca.sqrt(1.0 + x[2] ** 2)]
-    stage = {inline: ca.Function(f"call_stage_{inline}", [x, u, p], body, {"never_inline": not inline})
-             for inline in (True, False)}
 
-    def step(stage_fn):
-        k1, _ = stage_fn(x, u, p)
-        k2, extra = stage_fn(x + 0.01 * k1, u, p)
+    def step(outlined: bool):
+        stage = ca.Function(f"call_stage_{outlined}", [x, u, p], body, {"never_inline": outlined})
+        k1, _ = stage(x, u, p)
+        k2, extra = stage(x + 0.01 * k1, u, p)
         return ca.Function("call_step", [x, u, p], [x + 0.005 * (k1 + k2) + 1e-4 * extra])
 
     xb = ca.SX.sym("x", 3)
     bounds = ca.Function("call_bounds", [xb], [ca.fabs(xb[0]) + ca.fabs(xb[1]) + ca.fabs(xb[2]) < 1e6])
-    lane_step = step(stage[False])
-    source = lane_program("uar_test_calls", [lane_step], None, bounds, 4)
+    source = lane_program("uar_test_calls", [step(True)], None, bounds, 4)
     assert source.count("static void __attribute__((noinline)) lane_call") == 1
     assert source.count("lane_call0(arg+") == 2
-    engine = CompiledRollout(step(stage[True]), bounds, "uar_test_lane_calls", lane_step=lane_step)
+    inlined = CompiledRollout(step(False), bounds, "uar_test_calls_inlined", lanes=False)
+    outlined = CompiledRollout(step(True), bounds, "uar_test_calls_outlined")
     b, n = 7, 200
     X0 = rng.uniform(-1, 1, (b, 3))
     U = rng.normal(0, 0.5, (b, n, 1))
     P = rng.uniform(0.5, 1.5, (b, 1))
-    _assert_same(engine, X0, U, P, "call nodes (never_inline) vs inlined")
+    X, bad = inlined.run_batch(X0, U, P)
+    assert (bad == -1).all()
+    for lanes in (False, True):
+        Xo, bado = outlined.run_batch(X0, U, P, lanes=lanes)
+        assert np.array_equal(Xo, X) and np.array_equal(bado, bad), f"lanes={lanes}: {np.abs(Xo - X).max():.3e}"
+    assert outlined.lane_engine() is not None, outlined.lane_error
+    ERRORS["call nodes (never_inline) vs inlined, scalar and lanes"] = 0.0
+
+
+@pytest.mark.parametrize("name,root", [("paper", "euler"), ("paper", "freeflyer")])
+def test_outlined_plant_step_is_the_inlined_one_bitwise(name, root, rng):
+    """Plant.outlined_step (the ode a call at every stage: what the compiled rollouts run) against Plant.step (all
+    inlined), scalar loops, 5 excited rollouts of 300 steps: bitwise (x8_arm3: in the closed-loop test below)."""
+    sim = Simulator(_robot(name, root), PlantOptions(dt=1e-3))
+    inlined = CompiledRollout(sim.plant.step, sim.plant.in_bounds, "uar_test_plant_inlined", lanes=False)
+    n, b = 300, 5
+    t = sim.times(n)
+    hover = sim.plant.hover_thrust(0.0)
+    U = np.stack([sim.inputs(n, thrust_cmd=hover + 0.3 * np.sin(2 * np.pi * np.outer(t, rng.uniform(0.5, 2.0, len(hover)))),
+                             tau_D=rng.normal(0, 0.02, sim.plant.layout.nv)) for _ in range(b)])
+    X0 = np.stack([sim.plant.hover_state()] * b)
+    X, bad = inlined.run_batch(X0, U)
+    Xo, bado = sim.engine.run_batch(X0, U, lanes=False)
+    assert (bad == -1).all() and np.array_equal(bado, bad)      # every rollout flew the 300 steps
+    assert np.array_equal(Xo, X), f"{name} {root}: outlined differs by {np.abs(Xo - X).max():.3e}"
+    ERRORS[f"outlined vs inlined plant step, {name} {root}"] = 0.0
+
+
+def test_outlined_closed_loop_is_the_inlined_one_bitwise(loops, rng, monkeypatch):
+    """The closed loop on Plant.outlined_step against the same loop built on Plant.step (all inlined), x8_arm3,
+    rollouts through every controller case: bitwise."""
+    from dataclasses import replace
+
+    from uar_pin.sim import closedloop
+    from uar_pin.sim.plant import Plant
+
+    robot = _robot("x8_arm3")
+    outlined = _loop(loops, "x8_arm3")
+    build = Plant.build
+    monkeypatch.setattr(closedloop.Plant, "build", staticmethod(
+        lambda *a, **k: (lambda plant: replace(plant, outlined_step=plant.step))(build(*a, **k))))
+    inlined = ClosedLoop(robot, "ladrc", PlantOptions(dt=1e-3))
+    assert inlined.plant.outlined_step is inlined.plant.step
+    X0, W, P = _scenario(outlined, 3, 400, rng, counters=np.arange(3))
+    X, bad = inlined.engine.run_batch(X0, W, P, lanes=False)
+    Xo, bado = outlined.engine.run_batch(X0, W, P, lanes=False)
+    assert (bad == -1).all() and np.array_equal(bado, bad)
+    assert np.array_equal(Xo, X), f"outlined closed loop differs by {np.abs(Xo - X).max():.3e}"
+    ERRORS["outlined vs inlined closed loop, x8_arm3"] = 0.0
 
 
 def test_untranslatable_function_is_refused():

@@ -61,14 +61,15 @@ def n_wrench_inputs(plant: Plant) -> int:
     return 4 + plant.layout.nu - plant.layout.n_rotors
 
 
-def allocated_step(plant: Plant, lanes: bool = False) -> ca.Function:
+def allocated_step(plant: Plant, outlined: bool = False) -> ca.Function:
     """``step(x, w) -> x_next`` where ``w`` = [wrench (4), the plant's inputs after the thrusts]
-    (:func:`n_wrench_inputs`); ``lanes``: on :attr:`Plant.lane_step` (the ode a call at every stage)."""
+    (:func:`n_wrench_inputs`); ``outlined``: on :attr:`Plant.outlined_step` (the ode a call at every stage, as the
+    compiled rollouts run it), else on :attr:`Plant.step` (every operation inlined: :func:`operation_count`)."""
     alloc = allocator(plant.robot)
     x = ca.SX.sym("x", plant.step.size1_in(0))
     w = ca.SX.sym("w", n_wrench_inputs(plant))
     thrust, _ = alloc.expression(w[0:4])
-    step = plant.lane_step if lanes else plant.step
+    step = plant.outlined_step if outlined else plant.step
     return ca.Function("allocated_plant_step", [x, w], [step(x, ca.vertcat(thrust, w[4:]))])
 
 
@@ -348,8 +349,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
              f"{fd['pinocchio_python_ns_per_call']:.0f} ns/call -> {fd['speedup']:.1f}x")
 
     # 2. plant RK4 step with allocation
-    engine = CompiledRollout(allocated_step(plant), plant.in_bounds, "uar_bench_plant",
-                             lane_step=allocated_step(plant, lanes=True))
+    engine = CompiledRollout(allocated_step(plant, outlined=True), plant.in_bounds, "uar_bench_plant")
     shift = L.n_rotors - 4                        # the wrench's 4 columns replace the rotors' thrust commands
     hover_w = np.zeros(n_wrench_inputs(plant))
     hover_w[0] = robot.weight

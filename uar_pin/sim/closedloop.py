@@ -211,37 +211,29 @@ class ClosedLoop:
             {k: slice(NX + nc + s.start, NX + nc + s.stop) for k, s in self.sensing.layout[0].items()}
         self.nx = NX + nc + ns + 1
         # one function per controller case (position + attitude update, attitude update, hold) calling the one
-        # plant step; an MX switch on the step counter picks the case, so the C code does the controller work
-        # only at the steps where a loop runs, and holds a single copy of the plant's code
-        def case_functions(plant_step: ca.Function, label: str) -> list:
-            cases = []
-            for k, case in enumerate(self.cascade.cases):
-                x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
-                xp, xc, xs, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc:NX + nc + ns], x[NX + nc + ns]
-                q_measured = xp[L.state["q"]] if L.root == "euler" else self.plant.euler(xp)[0]   # Euler view
-                y = q_measured + w[W_INDEX["measurement_noise"]]
-                if self.sensing is not None:                          # late and at the sensors' rates
-                    xs_next, y = self.sensing.step(xs, y)
-                refs = ca.vertcat(w[W_INDEX["reference"]], w[W_INDEX["reference_rate"]],
-                                  w[W_INDEX["reference_accel"]])
-                xc_next, f_cmd, tau_arm, sat = case(xc, y, refs, w[W_INDEX["horizontal"]], p)
-                noise = w[W_INDEX["input_noise"]]
-                parts = {"thrust_cmd": f_cmd + ca.mtimes(ca.DM(self.cascade.allocator.B_pinv),
-                                                         noise[NOISE_INDEX["wrench"]]),
-                         "arm_torque": tau_arm + noise[NOISE_INDEX["arm_torque"]]}
-                parts.update({name: w[W_INDEX[name]] for name in ("tau_D", "wind", "payload_mass", "mass_scale",
-                                                                   "inertia_scale", "thrust_scale", "wind_velocity")
-                              if name in L.input})
-                u = ca.vertcat(*[parts[name] for name in sorted(L.input, key=lambda n: L.input[n].start)])
-                sensors = [] if self.sensing is None else [xs_next]
-                x_next = ca.vertcat(plant_step(xp, u), xc_next, *sensors, sat_count + sat)
-                cases.append(ca.Function(f"closed_loop_{kind}_{label}{k}", [x, w, p], [x_next]))
-            return cases
-
-        cases = case_functions(self.plant.step, "case")
-        # the same cases on the plant's lane step (its ode a call: one copy of its code, run at every stage), for
-        # the lane-parallel batches
-        self.lane_cases = tuple(case_functions(self.plant.lane_step, "lane_case"))
+        # plant step (its ode a call at every stage: Plant.outlined_step); an MX switch on the step counter picks
+        # the case, so the C code does the controller work only at the steps where a loop runs, and holds a single
+        # copy of the plant's code
+        cases = []
+        for k, case in enumerate(self.cascade.cases):
+            x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
+            xp, xc, xs, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc:NX + nc + ns], x[NX + nc + ns]
+            q_measured = xp[L.state["q"]] if L.root == "euler" else self.plant.euler(xp)[0]   # Euler view
+            y = q_measured + w[W_INDEX["measurement_noise"]]
+            if self.sensing is not None:                          # late and at the sensors' rates
+                xs_next, y = self.sensing.step(xs, y)
+            refs = ca.vertcat(w[W_INDEX["reference"]], w[W_INDEX["reference_rate"]], w[W_INDEX["reference_accel"]])
+            xc_next, f_cmd, tau_arm, sat = case(xc, y, refs, w[W_INDEX["horizontal"]], p)
+            noise = w[W_INDEX["input_noise"]]
+            parts = {"thrust_cmd": f_cmd + ca.mtimes(ca.DM(self.cascade.allocator.B_pinv), noise[NOISE_INDEX["wrench"]]),
+                     "arm_torque": tau_arm + noise[NOISE_INDEX["arm_torque"]]}
+            parts.update({name: w[W_INDEX[name]] for name in ("tau_D", "wind", "payload_mass", "mass_scale",
+                                                               "inertia_scale", "thrust_scale", "wind_velocity")
+                          if name in L.input})
+            u = ca.vertcat(*[parts[name] for name in sorted(L.input, key=lambda n: L.input[n].start)])
+            sensors = [] if self.sensing is None else [xs_next]
+            x_next = ca.vertcat(self.plant.outlined_step(xp, u), xc_next, *sensors, sat_count + sat)
+            cases.append(ca.Function(f"closed_loop_{kind}_case{k}", [x, w, p], [x_next]))
         self.cases = tuple(cases)
         switch = ca.Function.conditional(f"closed_loop_{kind}_switch", cases[:2], cases[2])
         xm, wm, pm = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
@@ -253,7 +245,7 @@ class ClosedLoop:
         name = f"uar_closed_loop_{kind}" if L.root == "euler" else f"uar_closed_loop_{kind}_freeflyer"
         if self.sensing is not None or plant_options is not None and plant_options.conditions:
             name += "_conditions"
-        self.engine = CompiledRollout(self.step, in_bounds, name, cases=self.lane_cases, case_of=self.case_of)
+        self.engine = CompiledRollout(self.step, in_bounds, name, cases=self.cases, case_of=self.case_of)
 
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
         """Input array (n_steps, nw) from named signals (``self.w_index``); others take :data:`W_DEFAULTS` or 0."""

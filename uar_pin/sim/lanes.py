@@ -10,10 +10,11 @@ operation on all lanes, and compiles it with a time loop
 emits vector instructions for the arithmetic (AVX2: 4 doubles, AVX-512: 8);
 math calls (``sin``, ``cos``, ``fmod``, ...) run the C library's scalar
 function on each lane. A function the step calls through a call node (kept
-``never_inline``: the plant's ode at every RK4 stage, :attr:`uar_pin.sim.plant.Plant.lane_step`)
+``never_inline``: the plant's ode at every RK4 stage, :attr:`uar_pin.sim.plant.Plant.outlined_step`)
 becomes one ``noinline`` lane function, called at each stage and shared by
 the cases that call it: one copy of its code rather than one per stage and
-case (the paper's closed loop: 306 -> 94 KB of machine code).
+case (the paper's closed loop: 306 -> 94 KB of machine code, its C compiled
+in 10 s rather than 48 s).
 
 **Where the time goes** (paper plant, 8 double lanes, AVX-512, measured with
 ``objdump`` and timings at 1 and 2 threads; no hardware counters in this VM):
@@ -21,7 +22,8 @@ the RK4 step is ~6,400 flops + 64 sin/cos + ~300 selects per environment,
 ~11,000 zmm-wide instructions per 8 environments, a third of them stack
 spills and reloads (~300 live values against 32 registers), at ~1.3 vector
 arithmetic instructions per cycle (2.6 GHz). Not the instruction cache (the step's code
-shrunk 2.3x with the ode outlined: no change), not latency (two independent
+shrunk 2.3x with the ode outlined: 1.0-1.03x), not the divider (all 150 divisions
+made multiplications: 1.14x), not latency (two independent
 vectors interleaved per statement: no change, the closed loop 10 % slower),
 not the input gather (broadcasting shared inputs: no change); -O2,
 -fschedule-insns, -fno-tree-pre, -fno-trapping-math: no gain. What did pay: the

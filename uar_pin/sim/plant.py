@@ -448,10 +448,10 @@ class Plant:
         nv entries; :func:`uar_pin.dynamics.integrate.euler_view`; the identity on the Euler root).
     from_euler : casadi.Function
         ``from_euler(q_euler, v_euler) -> (q, v)``: its inverse (:func:`uar_pin.dynamics.integrate.freeflyer_state`).
-    lane_step : casadi.Function
+    outlined_step : casadi.Function
         :attr:`step` with the ode a call node (``never_inline``) at each stage rather than inlined: the same
-        operations on the same values, the step the lane-parallel rollouts compile (:mod:`uar_pin.sim.lanes`,
-        bitwise :attr:`step`'s rollouts in float64, tested).
+        operations on the same values, the step the compiled rollouts run (:class:`uar_pin.sim.rollout.Simulator`,
+        :class:`uar_pin.sim.closedloop.ClosedLoop`, their lanes: bitwise :attr:`step`'s rollouts, tested).
     """
 
     robot: Robot
@@ -463,7 +463,7 @@ class Plant:
     layout: PlantLayout = field(repr=False, default=PAPER_LAYOUT)
     euler: ca.Function | None = field(repr=False, default=None)
     from_euler: ca.Function | None = field(repr=False, default=None)
-    lane_step: ca.Function | None = field(repr=False, default=None)
+    outlined_step: ca.Function | None = field(repr=False, default=None)
 
     @staticmethod
     def build(robot: Robot, options: PlantOptions | None = None) -> "Plant":
@@ -544,11 +544,11 @@ class Plant:
 
         step = ca.Function("plant_step", [x, u], [integrated(ode)], ["x", "u"], ["x_next"])
         # the same step with the ode kept as one function called at every stage (a call node, never inlined):
-        # what the lane-parallel rollouts compile (uar_pin.sim.lanes), one copy of the ode's code run four times
-        # rather than four copies, which fits the instruction cache (the inlined RK4 step is ~100 KB of vector
-        # code, fetched from L2 at every step)
+        # what the compiled rollouts run (uar_pin.sim.rollout, uar_pin.sim.lanes) -- one copy of the ode's code
+        # called four times rather than four copies: the C compiles ~4x faster and the scalar step runs ~1.1x
+        # faster (measured interleaved), the same operations on the same values (bitwise, tested)
         ode_call = ca.Function("plant_ode_call", [x, u], [xdot], ["x", "u"], ["xdot"], {"never_inline": True})
-        lane_step = ca.Function("plant_lane_step", [x, u], [integrated(ode_call)], ["x", "u"], ["x_next"])
+        outlined_step = ca.Function("plant_outlined_step", [x, u], [integrated(ode_call)], ["x", "u"], ["x_next"])
 
         pos = Q_INDEX["position"]
         if free:
@@ -582,7 +582,8 @@ class Plant:
         to_euler = ca.Function("plant_euler_view", [x], list(view), ["x"], ["q_euler", "v_euler"])
         from_euler = ca.Function("plant_from_euler", [q_e, v_e], list(native), ["q_euler", "v_euler"], ["q", "v"])
         return Plant(robot=robot, options=options, ode=ode, step=step, generalized_force=gforce,
-                     in_bounds=in_bounds, layout=L, euler=to_euler, from_euler=from_euler, lane_step=lane_step)
+                     in_bounds=in_bounds, layout=L, euler=to_euler, from_euler=from_euler,
+                     outlined_step=outlined_step)
 
     def hover_state(self, z: float = HOVER_HEIGHT, payload_mass: float = 0.0, mass_scale: float = 1.0) -> np.ndarray:
         """State (nx) at rest at height ``z`` (m; the hover start by default), level, arm at zero, rotors at the

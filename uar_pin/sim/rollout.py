@@ -245,10 +245,7 @@ class CompiledRollout:
     case_of : casadi.Function, optional
         ``case_of(x) -> k``, which (out of range: the last): for the lane-parallel batches
         (:mod:`uar_pin.sim.lanes`), which run the cases of ``step`` rather than its switch. Default: ``step``
-        is the one case (or ``lane_step``).
-    lane_step : casadi.Function, optional
-        With no ``cases``: the step the lanes run, ``step``'s operations with call nodes kept (e.g.
-        :attr:`uar_pin.sim.plant.Plant.lane_step`, the ode called at every stage); default ``step``.
+        is the one case.
     lanes : bool
         Run batches of two or more rollouts lane-parallel (bitwise the scalar rollouts in float64); ``False``:
         always the scalar loop.
@@ -259,21 +256,16 @@ class CompiledRollout:
     """
 
     def __init__(self, step: ca.Function, in_bounds: ca.Function, name: str, cases=None, case_of=None,
-                 lanes: bool = True, lane_step: ca.Function | None = None):
+                 lanes: bool = True):
         self.nx = step.size1_in(0)
         self.nu = step.size1_in(1)
         self.np = step.size1_in(2) if step.n_in() > 2 else 0
-
-        def uniform(f):        # give every step the same signature: (x, u, p)
-            if f.n_in() == 2:
-                x, u, p = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.nu), ca.MX.sym("p", 0)
-                return ca.Function(f"{name}_step", [x, u, p], [f(x, u)])
-            args = f.mx_in()
-            return ca.Function(f"{name}_step", args, [f(*args)])
-
-        step = uniform(step)
-        if not cases and lane_step is not None:
-            cases = (uniform(lane_step),)
+        if step.n_in() == 2:   # give every step the same signature: (x, u, p)
+            x, u, p = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.nu), ca.MX.sym("p", 0)
+            step = ca.Function(f"{name}_step", [x, u, p], [step(x, u)])
+        else:
+            args = step.mx_in()
+            step = ca.Function(f"{name}_step", args, [step(*args)])
         args = in_bounds.mx_in()
         bounds = ca.Function(f"{name}_bounds", args, [in_bounds(*args)])
         lib, compiled = load_library([step, bounds], name, extra_source=driver_source(name, step, bounds))
@@ -435,7 +427,7 @@ class Simulator:
         self.plant = Plant.build(robot, options)
         self.options = self.plant.options
         name = "uar_plant" if self.plant.layout.root == "euler" else "uar_plant_freeflyer"
-        self.engine = CompiledRollout(self.plant.step, self.plant.in_bounds, name, lane_step=self.plant.lane_step)
+        self.engine = CompiledRollout(self.plant.outlined_step, self.plant.in_bounds, name)
 
     @property
     def dt(self) -> float:
