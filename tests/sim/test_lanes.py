@@ -60,6 +60,15 @@ def _scenario(loop, b, n, rng, counters=None):
     return X0, np.stack(W), P
 
 
+def _plant_scenario(sim, b, n, rng):
+    """``b`` plant rollouts of ``n`` steps from hover: thrust commands swinging at seeded rates, seeded tau_D."""
+    t = sim.times(n)
+    hover = sim.plant.hover_thrust(0.0)
+    U = np.stack([sim.inputs(n, thrust_cmd=hover + 0.3 * np.sin(2 * np.pi * np.outer(t, rng.uniform(0.5, 2.0, len(hover)))),
+                             tau_D=rng.normal(0, 0.02, sim.plant.layout.nv)) for _ in range(b)])
+    return np.stack([sim.plant.hover_state()] * b), U
+
+
 def _assert_same(engine, X0, W, P, what, keep="all"):
     Xs, bs = engine.run_batch(X0, W, P, keep=keep, lanes=False)
     Xl, bl = engine.run_batch(X0, W, P, keep=keep, lanes=True)
@@ -75,12 +84,7 @@ def _assert_same(engine, X0, W, P, what, keep="all"):
 def test_plant_lanes_bitwise_equal_scalar(name, root, rng):
     """A batch of 7 (not a multiple of the lanes: the last group padded) of excited plant rollouts, both roots."""
     sim = Simulator(_robot(name, root), PlantOptions(dt=1e-3))
-    n, b = 400, 7
-    t = sim.times(n)
-    hover = sim.plant.hover_thrust(0.0)
-    U = np.stack([sim.inputs(n, thrust_cmd=hover + 0.3 * np.sin(2 * np.pi * np.outer(t, rng.uniform(0.5, 2.0, len(hover)))),
-                             tau_D=rng.normal(0, 0.02, sim.plant.layout.nv)) for _ in range(b)])
-    X0 = np.stack([sim.plant.hover_state()] * b)
+    X0, U = _plant_scenario(sim, 7, 400, rng)
     for keep in ("all", "final"):
         X, bad = _assert_same(sim.engine, X0, U, None, f"{name} {root} plant, keep={keep}", keep=keep)
     assert (bad == -1).all() and np.ptp(X[:, 0]) > 0      # every rollout flew, and they differ
@@ -218,12 +222,7 @@ def test_outlined_plant_step_is_the_inlined_one_bitwise(name, root, rng):
     inlined), scalar loops, 5 excited rollouts of 300 steps: bitwise (x8_arm3: in the closed-loop test below)."""
     sim = Simulator(_robot(name, root), PlantOptions(dt=1e-3))
     inlined = CompiledRollout(sim.plant.step, sim.plant.in_bounds, "uar_test_plant_inlined", lanes=False)
-    n, b = 300, 5
-    t = sim.times(n)
-    hover = sim.plant.hover_thrust(0.0)
-    U = np.stack([sim.inputs(n, thrust_cmd=hover + 0.3 * np.sin(2 * np.pi * np.outer(t, rng.uniform(0.5, 2.0, len(hover)))),
-                             tau_D=rng.normal(0, 0.02, sim.plant.layout.nv)) for _ in range(b)])
-    X0 = np.stack([sim.plant.hover_state()] * b)
+    X0, U = _plant_scenario(sim, 5, 300, rng)
     X, bad = inlined.run_batch(X0, U)
     Xo, bado = sim.engine.run_batch(X0, U, lanes=False)
     assert (bad == -1).all() and np.array_equal(bado, bad)      # every rollout flew the 300 steps
