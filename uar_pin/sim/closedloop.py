@@ -211,8 +211,9 @@ class ClosedLoop:
             {k: slice(NX + nc + s.start, NX + nc + s.stop) for k, s in self.sensing.layout[0].items()}
         self.nx = NX + nc + ns + 1
         # one function per controller case (position + attitude update, attitude update, hold) calling the one
-        # plant step; an MX switch on the step counter picks the case, so the C code does the controller work
-        # only at the steps where a loop runs, and holds a single copy of the plant's code
+        # plant step (its ode a call at every stage: Plant.outlined_step); an MX switch on the step counter picks
+        # the case, so the C code does the controller work only at the steps where a loop runs, and holds a single
+        # copy of the plant's code
         cases = []
         for k, case in enumerate(self.cascade.cases):
             x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
@@ -231,7 +232,7 @@ class ClosedLoop:
                           if name in L.input})
             u = ca.vertcat(*[parts[name] for name in sorted(L.input, key=lambda n: L.input[n].start)])
             sensors = [] if self.sensing is None else [xs_next]
-            x_next = ca.vertcat(self.plant.step(xp, u), xc_next, *sensors, sat_count + sat)
+            x_next = ca.vertcat(self.plant.outlined_step(xp, u), xc_next, *sensors, sat_count + sat)
             cases.append(ca.Function(f"closed_loop_{kind}_case{k}", [x, w, p], [x_next]))
         self.cases = tuple(cases)
         switch = ca.Function.conditional(f"closed_loop_{kind}_switch", cases[:2], cases[2])

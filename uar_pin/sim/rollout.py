@@ -427,7 +427,7 @@ class Simulator:
         self.plant = Plant.build(robot, options)
         self.options = self.plant.options
         name = "uar_plant" if self.plant.layout.root == "euler" else "uar_plant_freeflyer"
-        self.engine = CompiledRollout(self.plant.step, self.plant.in_bounds, name)
+        self.engine = CompiledRollout(self.plant.outlined_step, self.plant.in_bounds, name)
 
     @property
     def dt(self) -> float:
