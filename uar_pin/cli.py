@@ -389,7 +389,7 @@ def _sweep(args) -> int:
 
     res = run_sweep(args.variable, args.levels, args.trials, args.out, kinds=args.kinds, base=args.base,
                     seed=args.seed, resume=args.resume, workers=args.workers, progress=not args.no_progress,
-                    robot=args.robot)
+                    robot=args.robot, gains=_gains_files(args.gains))
     def level(v, top):
         return "no level" if v is None else f"{args.variable} = {v:g} {res['unit']}" + (
             " (the largest level swept)" if top else "")
@@ -636,6 +636,9 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--trials", type=_POSITIVE_INT, default=100, help="paired trials per kind per level (default 100)")
     sw.add_argument("--base", default="lab", help="conditions profile every level starts from (default lab)")
     _paired_campaign_options(sw, "sweep", "the campaigns, the same at every level", "sweep.json, sweep.md, sweep.png")
+    sw.add_argument("--gains", action="append", default=None, metavar="KIND=FILE",
+                    help="fly controller KIND with the gains in FILE at every level (e.g. a uar tune gains.toml); "
+                    "repeatable")
     sw.set_defaults(func=_sweep)
     return parser
 

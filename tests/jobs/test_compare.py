@@ -243,3 +243,43 @@ def test_outputs_of_a_profile_where_every_trial_failed(tmp_path):
     assert result["profiles"]["windy"]["kinds"]["a"]["ci95"][0] == pytest.approx(0.0, abs=1e-12)
     assert "| windy | a | 0/4 | 0.0 % |" in (tmp_path / "comparison.md").read_text()
     assert (tmp_path / "comparison.png").stat().st_size > 10_000
+
+
+def test_sweep_flies_the_gains_given(tmp_path):
+    """``gains``: that kind flies the file's gains at every level (its campaigns record it, its flights differ
+    from the built-in gains'); a gains file of a kind not flown is refused before any output, and a resumed sweep
+    whose gains file changed is refused."""
+    import dataclasses
+
+    import uar_pin
+    from uar_pin.control.gains import CascadeGains, default_gains
+    from uar_pin.control.kinds import controller_kind
+    from uar_pin.jobs.montecarlo import McError
+
+    g = default_gains(uar_pin.load_robot(), "pid")
+    fields = controller_kind("pid").gain_fields()
+    softer = CascadeGains("pid", {c: dataclasses.replace(v, **{f: 0.8 * getattr(v, f) for f in fields})
+                                  for c, v in g.channels.items()})
+    path = tmp_path / "pid.toml"
+    path.write_text(softer.to_toml())
+    with pytest.raises(McError, match="--gains geometric=.*: expected a controller this campaign flies"):
+        run_sweep("mass_error", [0.0], 2, tmp_path / "bad", base="ideal", kinds=("ladrc", "pid"), progress=False,
+                  gains={"geometric": str(path)})
+    assert not (tmp_path / "bad").exists()
+    plain = run_sweep("mass_error", [0.0], 2, tmp_path / "plain", base="ideal", kinds=("ladrc", "pid"),
+                      progress=False)
+    tuned = run_sweep("mass_error", [0.0], 2, tmp_path / "tuned", base="ideal", kinds=("ladrc", "pid"),
+                      progress=False, gains={"pid": str(path)})
+    camp = json.loads((tmp_path / "tuned" / "mass_error_0" / "campaign" / "campaign.json").read_text())
+    assert camp["gains"] == {"pid": str(path.resolve())} and tuned["gains"] == {"pid": str(path.resolve())}
+    assert "pid from " in (tmp_path / "tuned" / "sweep.md").read_text()
+    rows = {name: [json.loads(line) for line in (tmp_path / name / "mass_error_0" / "campaign" / "trials.jsonl")
+                   .read_text().splitlines()] for name in ("plain", "tuned")}
+    rmse = {name: {(r["controller"], r["trial"]): r["rmse"] for r in rs} for name, rs in rows.items()}
+    assert all(rmse["plain"][("ladrc", i)] == rmse["tuned"][("ladrc", i)] for i in range(2))   # the same trials
+    assert all(rmse["plain"][("pid", i)] != rmse["tuned"][("pid", i)] for i in range(2))       # other gains
+    assert plain["gains"] == "built-in"
+    path.write_text(g.to_toml())
+    with pytest.raises(CompareError, match="gains = .* in the sweep being resumed"):
+        run_sweep("mass_error", [0.0], 2, tmp_path / "tuned", base="ideal", kinds=("ladrc", "pid"), progress=False,
+                  gains={"pid": str(path)}, resume=True)

@@ -190,7 +190,7 @@ def _plot(rows, kinds, path: Path) -> None:
     save_figure(fig, path)
 
 
-def _check_gains_files(gains: dict | None, kinds) -> dict | None:
+def check_gains_files(gains: dict | None, kinds) -> dict | None:
     """``{kind: absolute path}`` of the gains files given per controller (``None``: none), each kind one flown."""
     if not gains:
         return None
@@ -257,7 +257,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     cfg["robot"] = robot_file_of(robot, McError, "trials")
     if conditions is not None:
         cfg["conditions"] = str(Path(conditions).resolve()) if Path(conditions).suffix == ".toml" else conditions
-    cfg["gains"] = _check_gains_files(gains, kinds)
+    cfg["gains"] = check_gains_files(gains, kinds)
     robot = campaign_robot(cfg)                        # a bad robot or mission file fails here, before any trial
     for kind in kinds:                                 # ... and a bad conditions profile or gains file
         check_gains(campaign_mission(cfg, kind, robot if cfg["robot"] else None), robot)

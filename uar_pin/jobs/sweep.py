@@ -87,7 +87,7 @@ def _level_files(variable: str, level: float, base: str, seed: int) -> dict:
 
 def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "lab", seed: int = 0,
               resume: bool = False, workers: int | None = None, progress: bool = True,
-              robot: str | None = None) -> dict:
+              robot: str | None = None, gains: dict | None = None) -> dict:
     """Run (or resume) the sweep (module docstring); return ``sweep.json``'s content.
 
     Parameters
@@ -113,11 +113,14 @@ def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "
         Progress bars.
     robot : str, optional
         A robot file (default: the paper's hexarotor).
+    gains : dict, optional
+        ``{kind: gains TOML}``: those kinds fly these gains at every level (e.g. a ``uar tune`` result); the
+        others their built-in gains.
     """
     from tqdm import tqdm
 
     from ..scenario.conditions import load_conditions
-    from .montecarlo import run_campaign
+    from .montecarlo import check_gains_files, run_campaign
 
     if variable not in VARIABLES:
         raise CompareError(f"--variable = {variable!r}: expected one of {list(VARIABLES)}")
@@ -128,16 +131,19 @@ def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "
     if trials < 1:
         raise CompareError(f"--trials = {trials}: expected at least 1")
     kinds = check_kinds(kinds)
+    gains = check_gains_files(gains, kinds)             # each gains file is read against the robot at level one
     load_conditions(base, source="--base")
     levels = sorted(levels)
     files = {level: _level_files(variable, level, base, seed) for level in levels}   # all checked before any trial
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     check_settings(out / "sweep_settings.json", {"variable": variable, "levels": levels, "trials": trials,
-                                                 "kinds": list(kinds), "base": base, "seed": seed, "robot": robot},
+                                                 "kinds": list(kinds), "base": base, "seed": seed, "robot": robot,
+                                                 **({"gains": _gains_texts(gains)} if gains else {})},
                    resume, "sweep")
     result = {"variable": variable, "meaning": VARIABLES[variable][0], "unit": VARIABLES[variable][1],
               "base": base, "trials": trials, "kinds": list(kinds), "seed": seed, "target": SUCCESS_TARGET,
+              "gains": gains or "built-in",
               "min_trials_for_strict_limit": min_trials_for_target(), "levels": []}
     start = time.perf_counter()
     for level in tqdm(levels, desc=f"{variable} levels", unit="level", disable=not progress):
@@ -146,7 +152,8 @@ def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "
         written = {name: write_atomic(folder / name, text) for name, text in files[level].items()}
         conditions = str(written["profile.toml"]) if "profile.toml" in written else base
         summary = run_campaign(trials, folder / "campaign", kinds=kinds, config=written["montecarlo.toml"],
-                               resume=True, workers=workers, progress=progress, robot=robot, conditions=conditions)
+                               resume=True, workers=workers, progress=progress, robot=robot, conditions=conditions,
+                               gains=gains)
         result["levels"].append({"level": level, **{k: {
             "trials": summary[k]["trials"], "successes": summary[k]["successes"],
             "success_rate": summary[k]["success_rate"], "ci95": summary[k]["ci95"],
@@ -163,6 +170,11 @@ def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "
         result["wall_time_s"] = time.perf_counter() - start
         write_outputs(result, out)
     return result
+
+
+def _gains_texts(gains: dict) -> dict:
+    """``{kind: the gains file's text}``: what a resumed sweep must fly again (the file, not only its name)."""
+    return {k: Path(v).read_text() for k, v in gains.items()}
 
 
 def _fmt_level(v, at_top: bool = False) -> str:
@@ -205,7 +217,9 @@ def write_outputs(result: dict, out: Path) -> None:
     rep.text(f"Base profile {result['base']}; {result['trials']} paired trials per kind per level, the same trials "
              f"at every level (seed {result['seed']}). Limit: the largest level up to which the success rate "
              f"stays >= {100 * result['target']:g} % ('>=': it never fell below in the levels swept); strict: the same "
-             f"for the Wilson lower bound{strict_note}.")
+             f"for the Wilson lower bound{strict_note}. Gains: "
+             + ("the built-in ones." if result.get("gains", "built-in") == "built-in" else
+                "; ".join(f"{k} from {v}" for k, v in result["gains"].items()) + ", the others built-in."))
     rep.table(["kind", f"limit ({unit})", f"strict limit ({unit})"],
               [[k, _fmt_level(v["limit"], v["limit_at_top"]), _fmt_level(v["strict_limit"], v["strict_limit_at_top"])]
                for k, v in result["limits"].items()])
