@@ -43,6 +43,8 @@ from test_tune import SMALL  # noqa: E402  the small attitude config (2 s, two s
 
 KILLS = {"tune": 16, "montecarlo": 15}      # SIGKILLs per command (>= 30 in all)
 TUNE_BUDGET = 200                           # evaluations: ~12 ABC cycles of the small config
+CTRL_C_TUNE_BUDGET = 100 * TUNE_BUDGET      # the Ctrl-C test's: the whole 200 take ~0.2 s, less than the time
+                                            # between the first checkpoint and the signal on a fast machine
 MC_TRIALS = 6                               # trials of LADRC, one per batch
 COUNTS: dict[str, dict] = {}                # measured numbers, printed at the end
 
@@ -200,8 +202,8 @@ def configs(tmp_path_factory):
     return d
 
 
-def _tune_argv(configs: Path, out: Path) -> list[str]:
-    return ["tune", "--loop", "attitude", "--budget", str(TUNE_BUDGET), "--config", str(configs / "small.toml"),
+def _tune_argv(configs: Path, out: Path, budget: int = TUNE_BUDGET) -> list[str]:
+    return ["tune", "--loop", "attitude", "--budget", str(budget), "--config", str(configs / "small.toml"),
             "--out", str(out), "--no-progress"]
 
 
@@ -275,7 +277,8 @@ def _interrupt(argv, log: Path, ready) -> str:
 def test_ctrl_c_exits_130_and_leaves_resumable_state(command, configs, tmp_path):
     out = tmp_path / "out"
     if command == "tune":
-        _interrupt(_tune_argv(configs, out), tmp_path / "log", lambda: (out / "checkpoint.json").exists())
+        _interrupt(_tune_argv(configs, out, CTRL_C_TUNE_BUDGET), tmp_path / "log",
+                   lambda: (out / "checkpoint.json").exists())
         from uar_pin.tuning.checkpoint import read_checkpoint
         from uar_pin.tuning.config import load_config
         from uar_pin.tuning.optimizers import OPTIMIZER_CLASSES
@@ -285,7 +288,7 @@ def test_ctrl_c_exits_130_and_leaves_resumable_state(command, configs, tmp_path)
                                                           "optimizer": "abc", "seed": 0, "config": cfg.text},
                                 cfg.source)
         OPTIMIZER_CLASSES["abc"].from_state(state["optimizer_state"])
-        assert state["history"]["evaluations"][-1] < TUNE_BUDGET
+        assert state["history"]["evaluations"][-1] < CTRL_C_TUNE_BUDGET
         info = json.loads((out / "tuning.json").read_text())
         assert info["interrupted"] and not info["finished"] and (out / "gains.toml").exists()
     elif command == "montecarlo":
