@@ -138,12 +138,9 @@ def add_fresh_costs(report: dict, out: Path) -> None:
         folders = mine.get("campaign_folders") or {
             label: str(out / kind / ("campaign_" + label.replace(" (", "").replace(")", "")))
             for label in mine if not label.startswith("tuning ") and label != "campaign_folders"}
-        scores = {}
-        for label, folder in folders.items():
-            rows = {r["trial"]: r for r in _rows(Path(folder) / "trials.jsonl")}
-            scores[label] = rows
-        base = scores["default"]
-        for label, rows in scores.items():
+        runs = {label: {r["trial"]: r for r in _rows(Path(folder) / "trials.jsonl")} for label, folder in folders.items()}
+        base = runs["default"]
+        for label, rows in runs.items():
             common = sorted(set(base) & set(rows))
             s = np.array(problem.cost_of_rows([rows[t] for t in common])["scores"])
             entry = {"mean": float(np.mean(s)), "median": float(np.median(s)), "trials": len(common)}
