@@ -106,6 +106,32 @@ def test_closed_loop_lanes_bitwise_equal_scalar(loops, name, rng):
     _assert_same(loop.engine, X0, W1, P, f"{name} closed loop, inputs shared by the batch (1, n, nw)")
 
 
+def test_free_flyer_closed_loop_across_180_degrees_lanes_bitwise_equal_scalar(rng):
+    """The free-flyer closed loop holding headings around 180 deg with yaw steps to either side and measurement
+    noise, 6 rollouts at different counter phases: the unwrapped yaw (floor in the generated C, the last measured
+    angles in the state) runs bitwise alike in lanes and in the scalar loop."""
+    loop = ClosedLoop(_robot("paper", "freeflyer"), "ladrc", PlantOptions(dt=1e-3))
+    E = loop.plant.layout.euler
+    gains = default_gains(loop.plant.robot, "ladrc")
+    b, n = 6, 600
+    t = np.arange(n) * loop.dt
+    q0 = E.hover_pose()
+    q0[E.q["psi"]] = np.pi
+    W = []
+    for _ in range(b):
+        ref = np.tile(q0, (n, 1))
+        ref[t >= 0.1, E.q["psi"]] += rng.uniform(-0.3, 0.3)
+        ref[t >= 0.3, E.q["psi"]] = np.pi + rng.uniform(-0.3, 0.3)
+        W.append(loop.inputs(n, reference=ref, measurement_noise=rng.normal(0, 1e-3, (n, E.nq))))
+    X0 = np.stack([loop.initial_state(gains, q0=q0)] * b)
+    X0[:, loop.plant.layout.nx + loop.cascade.index["counter"].start] = np.arange(b) % loop.cascade.options.position_divider
+    P = np.stack([loop.parameters(gains)] * b) * rng.uniform(0.8, 1.2, (b, loop.cascade.n_param))
+    X, bad = _assert_same(loop.engine, X0, np.stack(W), P, "paper free-flyer closed loop across 180 deg")
+    assert (bad == -1).all()
+    view = np.stack([loop.plant.euler_states(x[:, :loop.plant.layout.nx])[0][:, E.q["psi"]] for x in X])
+    assert (np.abs(np.diff(view, axis=1)) > np.pi).any(axis=1).sum() >= b // 2      # most of them crossed
+
+
 def test_one_diverging_lane_stops_alone(loops, rng):
     """A disturbance throws rollout 2 of 5 out of its bounds: its first bad state and the states before it are the
     scalar loop's, and its neighbours in the same group of lanes run on unchanged (bitwise)."""

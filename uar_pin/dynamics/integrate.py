@@ -15,7 +15,10 @@ spaces and ``q + dt v`` is not a configuration. This module writes, over
 * :func:`zyx_from_quaternion` / :func:`quaternion_from_zyx` -- the ZYX Euler
   angles of a quaternion and back;
 * :func:`euler_view` / :func:`freeflyer_state` -- a free-flyer state seen as
-  an Euler-root state and back.
+  an Euler-root state and back;
+* :func:`unwrap_near` -- an angle of that view (yaw and roll wrap at +-pi)
+  moved by whole turns next to a previous one: how a sequence of views
+  becomes a continuous angle.
 
 Conventions (README, "Conventions"), repeated where they bite:
 
@@ -59,6 +62,7 @@ __all__ = [
     "quaternion_from_zyx",
     "euler_view",
     "freeflyer_state",
+    "unwrap_near",
 ]
 
 SMALL_ANGLE = 0.1  # rad: rotation angle below which the exp/log coefficients are their Taylor series
@@ -354,6 +358,26 @@ def euler_view(model: pin.Model, q, v):
     q_euler = ca.vertcat(q[0:3], psi, theta, phi, q[7:])
     v_euler = ca.vertcat(ca.mtimes(R, v[0:3]), rates, v[6:])
     return q_euler, v_euler
+
+
+def unwrap_near(angle, near, floor=ca.floor):
+    """``angle + 2 pi k`` (rad) for the whole number of turns ``k`` that brings it within pi of ``near``.
+
+    Applied at every sample to an angle that wraps (the yaw and roll of :func:`euler_view`, in (-pi, pi]) with
+    ``near`` the previous result, it gives the continuous angle -- as ``numpy.unwrap`` does on a whole sequence
+    -- as long as the angle turns less than pi per sample. ``k = floor((near - angle) / (2 pi) + 1/2)``, so an
+    ``angle`` already within pi of ``near`` comes back unchanged, bit for bit (``k = 0``); halfway, at
+    ``|near - angle| = pi`` exactly, ``k`` rounds up.
+
+    Parameters
+    ----------
+    angle, near : casadi or array
+        Same shape (or broadcast), rad.
+    floor : callable
+        ``casadi.floor`` (default: CasADi expressions, its generated C) or ``numpy.floor`` (arrays): the one
+        formula on either side gives the same doubles.
+    """
+    return angle + (2.0 * np.pi) * floor((near - angle) / (2.0 * np.pi) + 0.5)
 
 
 def freeflyer_state(model: pin.Model, q_euler, v_euler):

@@ -14,8 +14,9 @@ updated at every step ``k`` from the state ``x_k`` it starts from (time ``t_k = 
 * the largest ``|pitch|``, ``|roll|``; the control-effort integrals (rotor thrust, joint torques squared, body
   torques squared, each ``sum ... dt_k``);
 * the plant state at the grasp's and the release's steps (where the mission's criteria place the end effector),
-  and the state the step started from with its saturation count (a run that leaves the plant's bounds ends on
-  its first bad state: the last good one is the one before);
+  and the closed-loop state the step started from (its saturation count, on the free-flyer root its last
+  measured yaw and roll, so that :attr:`RunSummary.last` is the result's last row) -- a run that leaves the
+  plant's bounds ends on its first bad state: the last good one is the one before;
 * a per-step trace of one number: at an attitude update, the bit mask of the inputs a limit cut just after it
   (:func:`~uar_pin.scenario.health.limited_inputs`, bit ``i`` for the ``i``-th of
   :func:`~uar_pin.scenario.health.cut_channels`), else -1 -- from which the saturation rule's sliding windows
@@ -109,8 +110,10 @@ class RunSummary:
 
     @property
     def last(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(q, v)`` of the last state (``result.q[-1]``, ``result.v[-1]``)."""
-        return self.euler(self.acc["last_state"])
+        """``(q, v)`` of the last state (``result.q[-1]``, ``result.v[-1]``: on the free-flyer root with the
+        continuous yaw and roll, :meth:`uar_pin.sim.closedloop.ClosedLoop.euler_states`)."""
+        q, v = self.loop.euler_states(self.acc["last_state"][None])
+        return q[0], v[0]
 
     def state_at(self, which: str) -> np.ndarray | None:
         """The plant state at the ``"grasp"`` or ``"release"`` step, or None when the run did not keep it."""
@@ -154,7 +157,7 @@ class SummaryLoop:
             ("k", 1), ("sq", nc), ("emax", nc), ("itae", nc), ("ref_max", nc), ("ref_min", nc), ("first", nc),
             ("e_at", nc), ("b_at", nc), ("tilt", 1), ("thrust_impulse", 1), ("joint_torque_sq", 1),
             ("body_torque_sq", 1), ("grasp", NX), ("release", NX), ("grasp_k", 1), ("release_k", 1),
-            ("last_state", NX), ("last_saturation", 1), ("record", 1)])
+            ("last_state", loop.nx), ("last_saturation", 1), ("record", 1)])
         # extra parameters: dt, the grasp's and the release's steps, the tracking factor, each channel's floor
         self.p_index, n_p = layout([("dt", 1), ("grasp_k", 1), ("release_k", 1), ("factor", 1), ("floors", nc)])
         root = "" if L.root == "euler" else "_freeflyer"
@@ -171,7 +174,7 @@ class SummaryLoop:
         a = {name: acc[s] for name, s in ix.items()}
         p = {name: px[s] for name, s in ip.items()}
         xp = x[:NX]
-        q = xp[L.state["q"]] if L.root == "euler" else loop.plant.euler(xp)[0]
+        q = loop.euler_q(x)                        # as the result's q (on the free-flyer: continuous angles)
         ref = w[loop.w_index["reference"]]
         tilt = L.euler.q["tilt"]
         ref_att = x[NX + cidx["ref_att"].start:NX + cidx["ref_att"].stop]
@@ -212,7 +215,7 @@ class SummaryLoop:
             "grasp": ca.if_else(ca.fabs(k - p["grasp_k"]) < 0.5, xp, a["grasp"]),
             "release": ca.if_else(ca.fabs(k - p["release_k"]) < 0.5, xp, a["release"]),
             "grasp_k": p["grasp_k"], "release_k": p["release_k"],
-            "last_state": xp, "last_saturation": x[loop.nx - 1],
+            "last_state": x[:loop.nx], "last_saturation": x[loop.nx - 1],
             "record": ca.if_else(update, mask, -1.0)}
         return ca.vertcat(*[out[name] for name in ix])
 
@@ -226,7 +229,7 @@ class SummaryLoop:
         a[ix["ref_min"]] = _HIGH
         a[ix["first"]] = -1.0
         a[ix["grasp_k"]] = a[ix["release_k"]] = -1.0
-        a[ix["last_state"]] = x0[:self.loop.plant.layout.nx]
+        a[ix["last_state"]] = x0[:nx]
         a[ix["last_saturation"]] = x0[nx - 1]
         a[ix["record"]] = -1.0
 

@@ -1,12 +1,14 @@
 """The closed loop -- cascade + allocation + plant -- as one compiled C rollout.
 
-State (``nx = NX + n_controller + 1``): the plant state, the controller state
-(:class:`uar_pin.control.cascade.Cascade`) and a counter of attitude updates
-at which some limit acted (for ``saturation_fraction``).
+State (``nx = NX + n_controller + n_sensors + n_unwrapped + 1``): the plant state, the controller state
+(:class:`uar_pin.control.cascade.Cascade`), the sensors' (with a :class:`uar_pin.sim.sensing.Sensing`; else
+none), on the free-flyer root the last measured yaw and roll (:attr:`ClosedLoop.unwrap_index`; none on the
+Euler root) and a counter of attitude updates at which some limit acted (for ``saturation_fraction``).
 
 Inputs per plant step (:data:`W_INDEX`, defaults in :data:`W_DEFAULTS`):
 
-* ``reference`` (one per channel, ``loop.channels``): x, y, z (m), yaw, pitch, roll, the joints (rad); with
+* ``reference`` (one per channel, ``loop.channels``): x, y, z (m), yaw, pitch, roll, the joints (rad) --
+  continuous angles on both roots (see the free-flyer root below); with
   ``horizontal = 1`` the pitch and roll entries are *added* to the position
   loop's references, with ``horizontal = 0`` they are the references;
 * ``reference_rate``, ``reference_accel`` (one per channel each): their time derivatives,
@@ -36,14 +38,42 @@ Euler view (:attr:`uar_pin.sim.plant.Plant.euler`): ``y`` holds the Euler-root
 coordinates ``[x, y, z, psi, theta, phi, joints]`` (``len(robot.channels)``
 entries), so the cascade is the same on both roots; ``tau_D`` is in the
 plant's nv coordinates (the body wrench at the hub on this root). Initial
-poses are Euler-root poses, and :attr:`ClosedLoopResult.q` is the Euler view
-(``q_native``: the quaternion state). The view's yaw and roll wrap at +-pi, so
-the references should stay within (-pi, pi].
+poses are Euler-root poses.
+
+**Continuous angles.** The view's yaw and roll wrap at +-pi (its pitch stays in
+[-pi/2, pi/2]); fed to the controllers as they are, a heading crossing 180 deg
+would be a 2 pi step of the measurement -- into PID's and the geometric kind's
+derivative filters and LADRC's observer, a violent turn. So the closed loop
+keeps the last measured yaw and roll in its state (:attr:`ClosedLoop.unwrap_index`)
+and measures ``y = prev + remainder(view - prev, 2 pi)``, written as
+:func:`uar_pin.dynamics.integrate.unwrap_near`: the continuous angle, exact while
+the vehicle turns less than pi per plant step (the view of the true state,
+before noise and the sensors' delay, as an attitude estimator integrating the
+gyros reports it). The count starts at the initial pose's angles as given
+(``q0`` with a yaw of 190 deg starts at 190 deg, not at -170 deg).
+
+The references are continuous angles too, as on the Euler root (where the
+angles are the state and never wrap): a yaw reference of 190 deg is 10 deg past
+180 deg -- the heading of -170 deg, reached from 170 deg by a turn of +20 deg --
+while -170 deg asked from 170 deg is a turn of -340 deg, and a ramp to
+``2 pi`` a full pirouette. The reference's rate and acceleration are then its
+derivatives with no jump, and the two roots fly the same trajectory from the same
+inputs (``tests/sim/test_unwrap.py``); to ask for "the heading h by the shorter turn"
+pass ``unwrap_near(h, current yaw)``.
+
+:attr:`ClosedLoopResult.q` (and ``v``, :attr:`ClosedLoopResult.measured`) are in
+those continuous angles: the Euler view with yaw and roll as the controller
+measured them (before ``measurement_noise``), so that metrics and figures compare
+like with like; the wrapped view is ``loop.plant.euler_states(result.x[:, :NX])``
+and ``q_native`` the quaternion state. (Through pitch +-90 deg the ZYX view turns
+yaw and roll by pi at once -- the singularity of the angles, not a wrap -- and
+no unwrapping removes that; the controllers are Euler-angle ones there too.)
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -51,6 +81,7 @@ import pinocchio as pin
 
 from ..control.cascade import Cascade, CascadeOptions
 from ..control.gains import CascadeGains
+from ..dynamics.integrate import unwrap_near
 from ..robot.model import Robot, payload_inertia, reroot_euler
 from .plant import CONDITION_INPUT_DEFAULTS, PAPER_LAYOUT, Plant, PlantOptions, layout
 from .sensing import Sensing
@@ -112,6 +143,17 @@ class ClosedLoopResult(RolloutResult):
     W: np.ndarray | None = None
     loop: "ClosedLoop | None" = None
 
+    @cached_property
+    def _euler(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.loop.euler_states(self.x)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Euler-root coordinates (n + 1, 6 + joints) as the controller measured them (before noise and
+        sensors): on the free-flyer root the Euler view with continuous yaw and roll (module docstring);
+        ``q_native``: the quaternion state."""
+        return super().q
+
     @property
     def xc(self) -> np.ndarray:
         """Controller states (n + 1, n_controller); row k + 1 holds what was computed at step k and applied
@@ -149,7 +191,8 @@ class ClosedLoopResult(RolloutResult):
     @property
     def measured(self) -> np.ndarray:
         """What the controller read (n + 1, channels): row k + 1 at step k, after the sensors' latency and
-        sample-and-hold (:mod:`uar_pin.sim.sensing`; row 0 the initial measurement). Only with a sensor model
+        sample-and-hold (:mod:`uar_pin.sim.sensing`; row 0 the initial measurement), in continuous angles as
+        :attr:`q`. Only with a sensor model
         (:attr:`ClosedLoop.sensing`); without one the controller reads ``q + measurement_noise``."""
         if self.loop.sensing is None:
             raise ValueError("this closed loop has no sensor model: the controller reads q + measurement_noise")
@@ -209,7 +252,11 @@ class ClosedLoop:
         ns = 0 if self.sensing is None else self.sensing.n_state
         self.sensor_index = {} if self.sensing is None else \
             {k: slice(NX + nc + s.start, NX + nc + s.stop) for k, s in self.sensing.layout[0].items()}
-        self.nx = NX + nc + ns + 1
+        # the coordinates of the Euler view that wrap at +-pi (yaw, roll), kept continuous (module docstring)
+        E = L.euler                                                                 # noqa: N806
+        self.unwrapped = () if L.root == "euler" else (E.q["psi"], E.q["phi"])
+        self.unwrap_index = slice(NX + nc + ns, NX + nc + ns + len(self.unwrapped))
+        self.nx = self.unwrap_index.stop + 1
         # one function per controller case (position + attitude update, attitude update, hold) calling the one
         # plant step (its ode a call at every stage: Plant.outlined_step); an MX switch on the step counter picks
         # the case, so the C code does the controller work only at the steps where a loop runs, and holds a single
@@ -217,8 +264,8 @@ class ClosedLoop:
         cases = []
         for k, case in enumerate(self.cascade.cases):
             x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
-            xp, xc, xs, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc:NX + nc + ns], x[NX + nc + ns]
-            q_measured = xp[L.state["q"]] if L.root == "euler" else self.plant.euler(xp)[0]   # Euler view
+            xp, xc, xs, sat_count = x[0:NX], x[NX:NX + nc], x[NX + nc:NX + nc + ns], x[self.nx - 1]
+            q_measured = self.euler_q(x)                          # Euler-root coordinates, continuous angles
             y = q_measured + w[W_INDEX["measurement_noise"]]
             if self.sensing is not None:                          # late and at the sensors' rates
                 xs_next, y = self.sensing.step(xs, y)
@@ -232,7 +279,8 @@ class ClosedLoop:
                           if name in L.input})
             u = ca.vertcat(*[parts[name] for name in sorted(L.input, key=lambda n: L.input[n].start)])
             sensors = [] if self.sensing is None else [xs_next]
-            x_next = ca.vertcat(self.plant.outlined_step(xp, u), xc_next, *sensors, sat_count + sat)
+            angles = [q_measured[i] for i in self.unwrapped]
+            x_next = ca.vertcat(self.plant.outlined_step(xp, u), xc_next, *sensors, *angles, sat_count + sat)
             cases.append(ca.Function(f"closed_loop_{kind}_case{k}", [x, w, p], [x_next]))
         self.cases = tuple(cases)
         switch = ca.Function.conditional(f"closed_loop_{kind}_switch", cases[:2], cases[2])
@@ -247,6 +295,27 @@ class ClosedLoop:
             name += "_conditions"
         self.engine = CompiledRollout(self.step, in_bounds, name, cases=self.cases, case_of=self.case_of)
 
+    def euler_q(self, x):
+        """The Euler-root coordinates ``[x, y, z, psi, theta, phi, joints]`` the controller measures in the
+        closed-loop state ``x`` (nx; CasADi), before noise: on the Euler root the plant's q; on the free-flyer
+        its Euler view with yaw and roll brought next to the last measured ones (module docstring)."""
+        L = self.plant.layout
+        xp = x[0:L.nx]
+        if L.root == "euler":
+            return xp[L.state["q"]]
+        q = self.plant.euler(xp)[0]
+        near = dict(zip(self.unwrapped, range(self.unwrap_index.start, self.unwrap_index.stop)))
+        return ca.vertcat(*[unwrap_near(q[i], x[near[i]]) if i in near else q[i] for i in range(q.shape[0])])
+
+    def euler_states(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """``(q (n, 6 + joints), v (n, 6 + joints))`` of closed-loop states ``X`` (n, nx): :meth:`euler_q` (the
+        same doubles) and the Euler rates (:meth:`uar_pin.sim.plant.Plant.euler_states`)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        q, v = self.plant.euler_states(X[:, :self.plant.layout.nx])
+        for i, col in zip(self.unwrapped, range(self.unwrap_index.start, self.unwrap_index.stop)):
+            q[:, i] = unwrap_near(q[:, i], X[:, col], np.floor)
+        return q, v
+
     def inputs(self, n_steps: int, **signals) -> np.ndarray:
         """Input array (n_steps, nw) from named signals (``self.w_index``); others take :data:`W_DEFAULTS` or 0."""
         return input_array(n_steps, self.w_index, {k: v for k, v in W_DEFAULTS.items() if k in self.w_index},
@@ -258,7 +327,8 @@ class ClosedLoop:
         thrust, controller initialised.
 
         ``q0`` is an Euler-root pose ``[x, y, z (m), psi, theta, phi, joints (rad)]`` on either root (the
-        free-flyer state is made from it, :meth:`uar_pin.sim.plant.Plant.state`).
+        free-flyer state is made from it, :meth:`uar_pin.sim.plant.Plant.state`); there the continuous yaw and
+        roll start at ``q0``'s (its view's, whole turns added: a yaw of 190 deg starts at 190 deg).
         """
         L = self.plant.layout
         xp = self.plant.hover_state(payload_mass=payload_mass, mass_scale=mass_scale)
@@ -270,9 +340,12 @@ class ClosedLoop:
             if q0 is not None:
                 xp = self.plant.state(q0, thrust=xp[L.state["thrust"]])
             y0 = self.plant.euler_states(xp)[0][0]
+            if q0 is not None:
+                for i in self.unwrapped:
+                    y0[i] = unwrap_near(y0[i], float(q0[i]), np.floor)
         xc = self.cascade.initial_state(y0, gains)
         xs = [] if self.sensing is None else [self.sensing.initial_state(y0)]
-        return np.concatenate([xp, xc, *xs, [0.0]])
+        return np.concatenate([xp, xc, *xs, y0[list(self.unwrapped)], [0.0]])
 
     def parameters(self, gains: CascadeGains) -> np.ndarray:
         """The parameter vector of a gain set (passed once per rollout)."""
