@@ -15,7 +15,8 @@ Tolerances (each test states its own; seeded with the ``rng`` fixture):
   ramp (measured <= 0.18 deg) and below 3 deg holding 180 deg under a yaw disturbance (measured <= 2.3 deg;
   the Euler root's: the same), no limit acting at any attitude update (measured: none);
 * the two roots flying the same crossing: 1e-9 m / rad on q, 1e-8 on its rates (as
-  ``tests/sim/test_freeflyer.py`` away from pi);
+  ``tests/sim/test_freeflyer.py`` away from pi); through a roll upset past 180 deg (spinning at 8 rad/s,
+  saturated): 1e-8 and 1e-7 (measured 8e-10, 5e-9; with the wrapped roll they parted by 7.7 rad);
 * the Monte-Carlo summary of a crossing run against its whole trajectory: the verdict and maxima equal, the
   sums within 1e-9 relative.
 """
@@ -178,6 +179,37 @@ def test_the_roots_fly_the_same_crossing(loops):
     # the Euler root's loop has no unwrap state: its layout (and so its rollouts) are the ones before
     euler = _loop(loops, "paper", "ladrc", "euler")
     assert euler.unwrapped == () and euler.nx == euler.plant.layout.nx + euler.cascade.n_state + 1
+
+
+def test_the_roots_fly_the_same_roll_upset_through_180_degrees(loops):
+    """An upset: rolled 170 deg and spinning on at 8 rad/s, 30 m up, level reference, LADRC on the paper's robot.
+    The roll passes 180 deg (the free-flyer's view jumps by 2 pi) before the controller turns it back; the
+    continuous roll the free-flyer's controller reads makes it fly the Euler root's recovery: 1e-8 on q, 1e-7 on
+    its rates (measured 8e-10 and 5e-9, saturated most of the time; the wrapped roll parted them by 7.7 rad)."""
+    res = {}
+    for root in ("euler", "freeflyer"):
+        loop = _loop(loops, "paper", "ladrc", root)
+        gains = default_gains(loop.plant.robot, "ladrc")
+        E, L = loop.plant.layout.euler, loop.plant.layout
+        q0, v0 = E.hover_pose(), np.zeros(E.nv)
+        q0[E.q["position"].start + 2], q0[E.q["phi"]], v0[E.q["phi"]] = 30.0, np.radians(170.0), 8.0
+        x0 = loop.initial_state(gains, q0=q0)
+        x0[:L.nx] = loop.plant.state(q0, v0, thrust=x0[L.state["thrust"]])
+        n = 3000
+        ref = np.tile(q0, (n, 1))
+        ref[:, E.q["phi"]] = 0.0
+        res[root] = loop.run(x0, loop.inputs(n, reference=ref), gains)
+        assert not res[root].diverged
+    a, b = res["euler"], res["freeflyer"]
+    loop = _loop(loops, "paper", "ladrc")
+    iroll = loop.plant.layout.euler.q["phi"]
+    view = loop.plant.euler_states(b.x[:, :loop.plant.layout.nx])[0][:, iroll]
+    assert np.abs(np.diff(view)).max() > np.pi and a.q[:, iroll].max() > np.pi          # through 180 deg
+    assert np.abs(a.q[-500:, 4:6]).max() < np.radians(45.0)                             # and back up
+    dq, dv = np.abs(a.q - b.q).max(), np.abs(a.v - b.v).max()
+    ERRORS["roll upset through 180 deg: Euler root vs free-flyer, q (m, rad)"] = dq
+    ERRORS["roll upset through 180 deg: Euler root vs free-flyer, dq/dt"] = dv
+    assert dq < 1e-8 and dv < 1e-7, (dq, dv)
 
 
 def test_an_initial_heading_beyond_180_degrees_is_kept(loops):

@@ -87,7 +87,8 @@ class RolloutResult:
 
         On the Euler root the state's q; on the free-flyer its Euler view (yaw and roll in (-pi, pi],
         pitch in [-pi/2, pi/2]), so that metrics and figures read either root alike (:attr:`q_native`:
-        the quaternion state).
+        the quaternion state). A closed loop's result shows continuous yaw and roll instead, as its controller
+        read them (:class:`uar_pin.sim.closedloop.ClosedLoopResult`).
         """
         return self.x[:, self.layout.state["q"]] if self.layout.root == "euler" else self._euler[0]
 
