@@ -212,7 +212,8 @@ class ClosedLoop:
     ----------
     robot : Robot
         Either root; the controller's nominal model (always taken on the Euler root) and (scaled by the
-        inputs) the plant. On the free-flyer the controller measures the Euler view of the state.
+        inputs) the plant. On the free-flyer the controller measures the Euler view of the state, with
+        continuous yaw and roll (module docstring).
     kind : str
         A registered controller kind (:data:`uar_pin.control.kinds.KIND_NAMES`).
     plant_options : PlantOptions, optional
@@ -311,6 +312,9 @@ class ClosedLoop:
         """``(q (n, 6 + joints), v (n, 6 + joints))`` of closed-loop states ``X`` (n, nx): :meth:`euler_q` (the
         same doubles) and the Euler rates (:meth:`uar_pin.sim.plant.Plant.euler_states`)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
+        if X.shape[0] == 0:                                   # a rollout whose initial state was already bad
+            n = self.plant.layout.nv
+            return np.zeros((0, n)), np.zeros((0, n))
         q, v = self.plant.euler_states(X[:, :self.plant.layout.nx])
         for i, col in zip(self.unwrapped, range(self.unwrap_index.start, self.unwrap_index.stop)):
             q[:, i] = unwrap_near(q[:, i], X[:, col], np.floor)
