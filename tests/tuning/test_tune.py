@@ -14,7 +14,7 @@ import pytest
 
 from uar_pin.tuning.colony import ArtificialBeeColony
 from uar_pin.control import LadrcGains, PidGains, default_gains, load_gains
-from uar_pin.tuning.config import DEFAULT_CONFIG, TuningError, load_config, parse_config, print_config
+from uar_pin.tuning.config import TuningError, config_text, load_config, parse_config, print_config
 from uar_pin.tuning.cost import tuning_problem
 from uar_pin.tuning.run import run_tuning
 
@@ -61,7 +61,7 @@ def _same_run(a, b):
 
 def test_default_config_is_valid_and_printed(capsys):
     text = print_config()
-    assert capsys.readouterr().out == DEFAULT_CONFIG == text
+    assert capsys.readouterr().out == config_text(None) == text
     cfg = parse_config(None)
     assert set(cfg.loops) == {"attitude", "position", "arm"}
     assert cfg.band == 0.02
@@ -322,12 +322,11 @@ def test_resuming_with_another_config_names_the_difference(tmp_path, small_confi
 
 def test_printed_config_names_the_robots_own_joints():
     """`uar tune --print-config --robot X`: the arm section steps X's joints (what parse_config gives X without a
-    file), and the paper's robot gets DEFAULT_CONFIG unchanged."""
+    file), and the paper's robot gets its own (the text main had: tests/tuning/test_arm_scenario.py)."""
     import uar_pin
     from conftest import REPO
-    from uar_pin.tuning.config import config_text
 
-    assert config_text(None) == DEFAULT_CONFIG == config_text(uar_pin.load_robot())
+    assert config_text(None) == config_text(uar_pin.load_robot())
     robot = uar_pin.load_robot(robot_file=str(REPO / "urdf" / "x8_arm3.toml"))
     text = config_text(robot)
     assert '"eps1"' not in text.split("[arm]")[1]

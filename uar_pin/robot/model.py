@@ -26,7 +26,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.errors import UarError
-from ..core.config import read_text
+from ..core.config import Checker, read_text
+from .armtuning import ArmTuning, check_arm_tuning, default_arm_tuning
 from .nominal import ArmJoints, NominalModel, nominal_model
 from .params import VehicleParams, check_inertia, default_params
 from .robotfile import RobotSpec, paper_robot_spec, read_robot_file
@@ -306,6 +307,9 @@ class Robot:
         The arm's joints: names, channel names, limits, efforts, the limit spring-damper.
     nominal : NominalModel
         The controller's model at hover: M, G, weight, b0 per channel, hover thrusts.
+    arm_tuning : ArmTuning
+        The arm loop's tuning scenario (``uar tune --loop arm``): the description's ``[arm.tuning]``, checked
+        against the arm's channels and limits, or :func:`uar_pin.robot.armtuning.default_arm_tuning`.
     origins : dict
         Where each fact came from (``"URDF"``, ``"robot file"``, ``"parameters"``, ``"robot file override"``).
 
@@ -323,6 +327,7 @@ class Robot:
     rotors: RotorSet = field(repr=False)
     joints: ArmJoints = field(repr=False)
     nominal: NominalModel = field(repr=False)
+    arm_tuning: ArmTuning = field(repr=False)
     origins: dict = field(repr=False, default_factory=dict)
 
     @property
@@ -606,12 +611,19 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
                              f"{values['upper'][k]!r} rad: expected lower < upper")
     joints = ArmJoints(names=joint_names, coordinates=channel_names, limit_stiffness=spec.limit_stiffness,
                        limit_damping=spec.limit_damping, **values)
+    if spec.arm_tuning is not None:      # the paper's in its parameter file, another robot's in its robot file
+        check_arm_tuning(Checker(ModelError, spec.source if robot_file is not None else params.source),
+                         spec.arm_tuning, joints)
+        arm_tuning, origins["arm.tuning"] = spec.arm_tuning, "robot file" if robot_file is not None else "parameters"
+    else:
+        arm_tuning, origins["arm.tuning"] = default_arm_tuning(joints), "default rule"
     # the controller's channels are the Euler root's coordinates: its nominal model is taken there
     euler = model if root == "euler" else build("euler")
     weight = (float(sum(i.mass for i in model.inertias)) - payload_mass) * spec.gravity
     nominal = nominal_model(euler, HUB_CHANNELS + channel_names, weight, rotors, where)
     return Robot(model=model, spec=spec, params=params, root=root, payload_mass=float(payload_mass),
-                 urdf_text=text, urdf_source=source, rotors=rotors, joints=joints, nominal=nominal, origins=origins)
+                 urdf_text=text, urdf_source=source, rotors=rotors, joints=joints, nominal=nominal,
+                 arm_tuning=arm_tuning, origins=origins)
 
 
 def rotor_geometry(robot: Robot) -> RotorGeometry:

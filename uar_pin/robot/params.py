@@ -24,6 +24,7 @@ from typing import Any, Callable
 
 from ..core.config import Checker, range_phrase, read_toml
 from ..core.errors import UarError
+from .armtuning import ArmTuning, parse_arm_tuning
 
 __all__ = [
     "ParameterError",
@@ -138,7 +139,7 @@ class LinkParams:
 
 @dataclass(frozen=True)
 class ArmParams:
-    """The 2-DOF manipulator: mounting and its two links."""
+    """The 2-DOF manipulator: mounting, its two links and the arm loop's tuning scenario (not in the paper)."""
 
     base_position: tuple[float, float, float] = _param("m", "DH frame 0 origin in body axes", shape=3)
     base_rpy_deg: tuple[float, float, float] = _param("deg", "DH frame 0 orientation (URDF roll, pitch, yaw)", shape=3)
@@ -147,6 +148,8 @@ class ArmParams:
     limit_damping: float = _param("N m s/rad", "joint-limit damper acting beyond a limit", **_non_negative)
     link1: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 1"})
     link2: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 2"})
+    tuning: ArmTuning = field(default=None, metadata={"unit": "s, rad", "doc": "the arm loop's default tuning "
+                                                      "scenario: duration and steps (uar_pin.robot.armtuning)"})
 
     @property
     def links(self) -> tuple[LinkParams, LinkParams]:
@@ -178,8 +181,9 @@ def _build(cls, table: dict, where: str, chk: Checker):
     for name, f in fields.items():
         raw = chk.present(table, name, where, f"{f.metadata['doc']} ({f.metadata['unit']})")
         key = chk.name(where, name)
-        sub = _SUBTABLES.get((cls, name))
-        values[name] = _build(sub, raw, key, chk) if sub else _coerce(raw, f, key, chk)
+        sub, parse = _SUBTABLES.get((cls, name)), _PARSERS.get((cls, name))
+        values[name] = (_build(sub, raw, key, chk) if sub else parse(chk, raw, key) if parse
+                        else _coerce(raw, f, key, chk))
     return cls(**values)
 
 
@@ -208,6 +212,8 @@ _SUBTABLES = {
     (ArmParams, "link1"): LinkParams,
     (ArmParams, "link2"): LinkParams,
 }
+# tables read by their own parser: (class, field) -> parse(checker, raw table, key) -> value
+_PARSERS = {(ArmParams, "tuning"): parse_arm_tuning}
 
 
 def _cross_checks(p: VehicleParams, path: str) -> None:

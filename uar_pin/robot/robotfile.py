@@ -23,6 +23,7 @@ from pathlib import Path
 
 from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
+from .armtuning import ArmTuning, arm_tuning_toml, parse_arm_tuning
 
 __all__ = ["RobotFileError", "RobotSpec", "RotorPose", "ROBOT_TEMPLATE", "read_robot_file", "parse_robot_file",
            "paper_robot_spec", "paper_robot_file_text", "PER_ROTOR", "ROTOR_RADIUS", "DRAG_AREA"]
@@ -68,6 +69,13 @@ joints = ["shoulder", "elbow"]   # the arm's joints from the hub outwards (defau
 names = ["shoulder", "elbow"]    # the channels' names (default: the joint names)
 limit_stiffness = 20.0       # N m/rad: the joint stops' spring, acting beyond a limit
 limit_damping = 0.5          # N m s/rad: and their damper
+
+# [arm.tuning]               # optional: the arm loop's tuning scenario (uar tune --loop arm); without it each
+# duration = 4.0             # s         joint in turn steps 0.2 rad towards its roomier side, 1.25 s apart
+# steps = [                  # joint: a name of [arm] names; its reference, rad, from `time`, s, on (from zero)
+#     { joint = "shoulder", time = 0.25, value = -0.5 },
+#     { joint = "elbow", time = 1.5, value = 0.5 },
+# ]
 
 # [arm.override.elbow]       # replaces what the URDF says of this joint
 # lower = -1.5               # rad
@@ -117,6 +125,9 @@ class RobotSpec:
     limit_stiffness, limit_damping : float
     overrides : dict
         ``{joint: {"lower"|"upper"|"effort"|"velocity": value}}``.
+    arm_tuning : ArmTuning or None
+        The arm loop's tuning scenario (``[arm.tuning]``; :mod:`uar_pin.robot.armtuning`), checked against the
+        arm when the robot is loaded; None: the default rule.
     origins : dict
         Where each number came from (``"robot file"``, ``"URDF"``, ``"parameters"``), for ``uar model --check``.
     rotor_radius : float
@@ -145,6 +156,7 @@ class RobotSpec:
     origin: str = "robot file"
     rotor_radius: float = ROTOR_RADIUS
     drag_area: float = DRAG_AREA
+    arm_tuning: ArmTuning | None = None
 
     def rotor_values(self, key: str, n: int) -> tuple:
         """``key`` of :data:`PER_ROTOR` for ``n`` rotors (a single value repeated)."""
@@ -229,7 +241,7 @@ def parse_robot_file(text: str, source: str, base: Path | None = None) -> RobotS
             chk.error_at(f"rotors.thrust_min = {a!r} for rotor {i + 1}: expected less than rotors.thrust_max = {b!r} N")
 
     arm = chk.keys(chk.table("arm", table.get("arm", {})), ("joints", "names", "limit_stiffness", "limit_damping",
-                                                            "override"), "arm")
+                                                            "override", "tuning"), "arm")
     joints = names_ = None
     if "joints" in arm:
         joints = arm["joints"]
@@ -261,11 +273,12 @@ def parse_robot_file(text: str, source: str, base: Path | None = None) -> RobotS
         if "lower" in ov and "upper" in ov and ov["lower"] >= ov["upper"]:
             chk.fail(f"{where}.lower", ov["lower"], f"less than {where}.upper = {ov['upper']!r} rad")
         overrides[joint] = ov
+    tuning = parse_arm_tuning(chk, arm["tuning"], "arm.tuning") if "tuning" in arm else None
     return RobotSpec(source=source, urdf=urdf, hub=names["hub"], end_effector=names["end_effector"],
                      payload_frame=payload, gravity=gravity, rotor_frames=frames, rotor_prefix=prefix,
                      rotor_poses=poses, spin=tuple(int(s) for s in spin), per_rotor=per_rotor, arm_joints=joints,
                      arm_names=names_, limit_stiffness=stiff, limit_damping=damp, overrides=overrides,
-                     rotor_radius=radius, drag_area=drag_area)
+                     rotor_radius=radius, drag_area=drag_area, arm_tuning=tuning)
 
 
 def read_robot_file(path: str | Path) -> RobotSpec:
@@ -287,7 +300,7 @@ def paper_robot_spec(params) -> RobotSpec:
                    "drag_to_thrust": (r.drag_to_thrust,), "motor_time_constant": (r.motor_time_constant,),
                    "thrust_coefficient": (r.thrust_coefficient,)},
         arm_joints=ARM_JOINT_NAMES, arm_names=("eps1", "eps2"), limit_stiffness=params.arm.limit_stiffness,
-        limit_damping=params.arm.limit_damping, origin="parameters")
+        limit_damping=params.arm.limit_damping, origin="parameters", arm_tuning=params.arm.tuning)
 
 
 def paper_robot_file_text(params) -> str:
@@ -320,4 +333,5 @@ joints = [{", ".join(f'"{j}"' for j in spec.arm_joints)}]
 names = [{", ".join(f'"{n}"' for n in spec.arm_names)}]
 limit_stiffness = {g(spec.limit_stiffness)}     # N m/rad
 limit_damping = {g(spec.limit_damping)}        # N m s/rad
-'''
+
+{arm_tuning_toml(spec.arm_tuning)}'''

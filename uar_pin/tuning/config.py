@@ -1,9 +1,11 @@
 """The tuning config: which steps each loop is tuned on, the Eq. 41 weights, the search box, the optimizers.
 
-:data:`DEFAULT_CONFIG` (printed by ``uar tune --print-config``) holds every
-key with its unit and meaning; a user's file needs only the keys it changes and
-is read over the defaults by :func:`load_config` / :func:`parse_config` into a
-frozen :class:`TuningConfig`. Unknown keys, wrong types and impossible values
+:func:`config_text` (printed by ``uar tune --print-config``) holds every
+key with its unit and meaning: :data:`DEFAULT_CONFIG` with the arm loop's
+channels, duration and steps from the robot description (``Robot.arm_tuning``:
+its robot file's ``[arm.tuning]``, :mod:`uar_pin.robot.armtuning`). A user's
+file needs only the keys it changes and is read over the defaults by
+:func:`load_config` / :func:`parse_config` into a frozen :class:`TuningConfig`. Unknown keys, wrong types and impossible values
 are refused with one line naming the file, the key, the value and what was
 expected (:mod:`uar_pin.core.config`). The cost itself and the search space are
 in :mod:`uar_pin.tuning.cost`.
@@ -12,7 +14,6 @@ in :mod:`uar_pin.tuning.cost`.
 from __future__ import annotations
 
 import json
-import re
 
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,11 +24,13 @@ from ..control.gains import CHANNELS, LOOPS
 from ..control.kinds import KIND_NAMES, controller_kind
 from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
+from ..robot.params import default_params
+from ..robot.robotfile import paper_robot_spec
 from ..scenario.spec import Step
 from ..sim.plant import PlantLayout
 
 __all__ = ["TuningError", "DEFAULT_CONFIG", "BOX_KEYS", "TuningConfig", "LoopConfig", "MissionCostConfig", "TuneStep",
-           "parse_config",
+           "parse_config", "config_text",
            "load_config", "print_config"]
 
 
@@ -35,6 +38,7 @@ class TuningError(UarError):
     """An invalid tuning config or tuning request; the message names file, key, value and what was expected."""
 
 
+# every key but the arm loop's channels, duration and steps, which are the robot's (config_text writes them in)
 DEFAULT_CONFIG = '''\
 # uar-pin tuning config: uar tune --loop attitude|position|arm --out DIR [--config FILE]
 # SI units: m, rad, s, N, N m. A file needs only the keys it changes; a [[LOOP.steps]] list, when
@@ -144,8 +148,6 @@ time = 8.5
 value = 1.5
 
 [arm]
-channels = ["eps1", "eps2"]
-duration = 4.0
 position_hold = "xyz"       # the vehicle holds its position while the arm moves
 c1 = 100.0
 c2 = 10.0
@@ -157,21 +159,6 @@ noise_seed = 0
 ladrc = { wc = [0.3, 3.0], wo_ratio = [2.0, 30.0], b0 = [0.5, 2.0] }
 pid = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
 geometric = { kp = [0.25, 4.0], ki = [0.25, 4.0], kd = [0.25, 4.0] }
-
-[[arm.steps]]
-channel = "eps1"
-time = 0.25
-value = -0.5
-
-[[arm.steps]]
-channel = "eps2"
-time = 1.5
-value = 0.5
-
-[[arm.steps]]
-channel = "eps1"
-time = 2.75
-value = -0.2
 '''
 
 # the factors a tuner moves, per controller kind (each kind's tuning_keys)
@@ -179,19 +166,15 @@ BOX_KEYS = {name: controller_kind(name).tuning_keys for name in KIND_NAMES}
 
 
 def config_text(robot=None) -> str:
-    """The default tuning config for ``robot`` (default: the paper's): :data:`DEFAULT_CONFIG`, whose arm loop
-    steps the paper's joints, with ``[arm]``'s channels, duration and steps those :func:`parse_config` gives a
-    robot with other joints (:func:`_arm_defaults`)."""
-    if robot is None or tuple(robot.loops["arm"]) == tuple(LOOPS["arm"]):
-        return DEFAULT_CONFIG
-    head, arm = DEFAULT_CONFIG.split("\n[arm]\n")
-    keys = arm.split("\n[[arm.steps]]")[0]
-    arm_default = _arm_defaults(robot)
-    keys = re.sub(r"^channels = .*$", "channels = " + json.dumps(arm_default["channels"]), keys, flags=re.M)
-    keys = re.sub(r"^duration = .*$", f"duration = {float(arm_default['duration'])!r}", keys, flags=re.M)
+    """The default tuning config for ``robot`` (default: the paper's): :data:`DEFAULT_CONFIG` with ``[arm]``'s
+    channels, duration and steps the robot's (:func:`_arm_scenario`) -- what :func:`parse_config` gives it
+    without a file."""
+    arm = _arm_scenario(robot)
+    head, keys = DEFAULT_CONFIG.split("\n[arm]\n")
     steps = "".join(f"\n[[arm.steps]]\nchannel = {json.dumps(st['channel'])}\ntime = {float(st['time'])!r}\n"
-                    f"value = {float(st['value'])!r}\n" for st in arm_default["steps"])
-    return f"{head}\n[arm]\n{keys.rstrip()}\n{steps}"
+                    f"value = {float(st['value'])!r}\n" for st in arm["steps"])
+    return (f"{head}\n[arm]\nchannels = {json.dumps(arm['channels'])}\nduration = {float(arm['duration'])!r}\n"
+            f"{keys.rstrip()}\n{steps}")
 
 
 def print_config(robot=None) -> str:
@@ -261,14 +244,14 @@ _LOOP_KEYS = ("channels", "duration", "position_hold", "c1", "c2", "c3", "c4", "
               "input_variance", "noise_seed", *KIND_NAMES, "steps")
 
 
-def _arm_defaults(robot) -> dict:
-    """The arm loop's default channels and steps for a robot whose joints are not the paper's: every joint in
-    turn steps 0.2 rad away from zero (towards the roomier side of its limits), one second apart."""
-    steps = []
-    for k, c in enumerate(robot.loops["arm"]):
-        room_up, room_down = robot.joints.upper[k], -robot.joints.lower[k]
-        steps.append({"channel": c, "time": 0.25 + 1.25 * k, "value": 0.2 if room_up >= room_down else -0.2})
-    return {"channels": list(robot.loops["arm"]), "steps": steps, "duration": 0.25 + 1.25 * len(steps) + 1.0}
+def _arm_scenario(robot) -> dict:
+    """The arm loop's default channels (the joints its steps move, in the arm's order), duration and steps, in the
+    config's layout: the robot description's (``robot.arm_tuning``; without a robot the paper's, from its
+    parameter file)."""
+    tuning = robot.arm_tuning if robot is not None else paper_robot_spec(default_params()).arm_tuning
+    arm = robot.loops["arm"] if robot is not None else LOOPS["arm"]
+    return {"channels": [c for c in arm if c in tuning.joints], "duration": tuning.duration,
+            "steps": [{"channel": s.joint, "time": s.time, "value": s.value} for s in tuning.steps]}
 
 
 def parse_config(text: str | None = None, source: str = "<tuning config>", robot=None) -> TuningConfig:
@@ -277,9 +260,12 @@ def parse_config(text: str | None = None, source: str = "<tuning config>", robot
     Parameters
     ----------
     text : str, optional
-        TOML in the layout of :data:`DEFAULT_CONFIG`; only the keys it changes are needed.
+        TOML in the layout of :func:`config_text`; only the keys it changes are needed.
     source : str
         The file's name, first in every message.
+    robot : Robot, optional
+        The robot tuned (default: the paper's): its loops' channels, and the arm loop's default channels,
+        duration and steps (``robot.arm_tuning``).
 
     Returns
     -------
@@ -292,7 +278,7 @@ def parse_config(text: str | None = None, source: str = "<tuning config>", robot
     """
     chk = Checker(TuningError, source)
     user = {} if text is None else parse_toml(text, source, TuningError)   # None: the defaults alone
-    text = DEFAULT_CONFIG if text is None else text
+    text = config_text(robot) if text is None else text
     loops_of = robot.loops if robot is not None else LOOPS
     channels_of = robot.channels if robot is not None else CHANNELS
     sections = ("cost", "mission", "abc", "cmaes", *LOOPS)
@@ -302,8 +288,8 @@ def parse_config(text: str | None = None, source: str = "<tuning config>", robot
         given = chk.table(sec, user.get(sec, {}))
         chk.keys(given, _LOOP_KEYS if sec in LOOPS else tuple(_DEFAULT_TABLE[sec]), sec)
         defaults = dict(_DEFAULT_TABLE[sec])
-        if sec == "arm" and tuple(loops_of["arm"]) != tuple(LOOPS["arm"]):
-            defaults.update(_arm_defaults(robot))          # another robot's joints: steps on each of them
+        if sec == "arm":
+            defaults.update(_arm_scenario(robot))          # the robot's joints and steps
         merged[sec] = {**defaults, **given}
 
     cost, abc, cma = merged["cost"], merged["abc"], merged["cmaes"]

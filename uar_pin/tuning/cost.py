@@ -356,7 +356,8 @@ def tuning_problem(loop_name: str, controller: str = "ladrc", config: TuningConf
                    robot=None) -> TuningProblem:
     """The tuning problem of ``loop_name`` ("attitude", "position", "arm") for ``controller`` (a registered kind).
 
-    ``config``: a :class:`TuningConfig`, a path to a tuning TOML, or ``None`` for :data:`DEFAULT_CONFIG`.
+    ``config``: a :class:`TuningConfig`, a path to a tuning TOML, or ``None`` for the robot's default
+    (:func:`uar_pin.tuning.config.config_text`).
     ``robot``: default :func:`uar_pin.load_robot`. The compiled closed loop is built once per process for
     each robot and controller, cached by what it depends on -- never by the robot object's identity
     (:func:`uar_pin.scenario.run.closed_loop`) -- and on disk.

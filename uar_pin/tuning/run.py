@@ -6,8 +6,8 @@ One job, :func:`run_tuning` (the optimizers in :mod:`uar_pin.tuning.optimizers`,
     result = run_tuning("attitude", controller="ladrc", budget=8000, seed=0, out="runs/att")
 
 * the cost, its scenario and the search box come from a tuning config
-  (:data:`uar_pin.tuning.config.DEFAULT_CONFIG`, printed by :func:`print_config`):
-  steps on the loop's channels, Eq. 41 summed over them, a finite penalty for
+  (:func:`uar_pin.tuning.config.config_text`, printed by :func:`print_config`):
+  steps on the loop's channels (the arm loop's from the robot description, ``Robot.arm_tuning``), Eq. 41 summed over them, a finite penalty for
   a diverged or unsettled rollout (:mod:`uar_pin.tuning.cost`);
 * or, with ``cost="mission"``, the job itself: the mission under a conditions
   profile, averaged over ``trials`` sampled Monte-Carlo trials that every gain
@@ -132,7 +132,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
         Continue from ``out/checkpoint.json`` (same loop, controller, optimizer, seed and config).
     optimizer : {"abc", "cmaes"}
     config : TuningConfig, path or None
-        Tuning config (``None``: :data:`DEFAULT_CONFIG`).
+        Tuning config (``None``: the robot's default, :func:`uar_pin.tuning.config.config_text`).
     progress : bool
         A ``tqdm`` bar on stderr with the best cost so far.
     max_cycles : int, optional
