@@ -197,6 +197,8 @@ def _print_check(robot, params, elapsed: float) -> None:
               f"{np.degrees(j.upper[k]):+11.1f}  {j.effort[k]:12.3f}  {j.velocity[k]:16.3f}  "
               f"[{', '.join(f'{key}: {v}' for key, v in src.items()) if len(srcs) > 1 else srcs[0]}]")
     print(f"joint stops   {j.limit_stiffness:g} N m/rad, {j.limit_damping:g} N m s/rad [{numbers}]")
+    steps = ", ".join(f"{s.joint} {s.value:+g} rad at {s.time:g} s" for s in robot.arm_tuning.steps)
+    print(f"arm tuning    {steps}; {robot.arm_tuning.duration:g} s (uar tune --loop arm) [{origin['arm.tuning']}]")
     print(f"end effector  {fmt(ee)} m in {spec.hub} axes at q = 0 [URDF]")
     print("nominal b0    " + ", ".join(f"{c} {b:.4g}" for c, b in nom.b0.items()) + " [nominal model at hover]")
     wc = default_bandwidths(robot)

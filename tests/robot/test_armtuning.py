@@ -166,3 +166,16 @@ def test_the_parameter_files_table_is_checked_too(tmp_path):
     with pytest.raises(UarError, match=re.escape(f"{bad}: arm.tuning is missing: expected the arm loop's default "
                                                  "tuning scenario")):
         load_params(bad)
+
+
+def test_the_check_command_prints_the_scenario_and_where_it_came_from(capsys):
+    from uar_pin.cli import main
+
+    for argv, line in (([], "eps1 -0.5 rad at 0.25 s, eps2 +0.5 rad at 1.5 s, eps1 -0.2 rad at 2.75 s; 4 s "
+                            "(uar tune --loop arm) [parameters]"),
+                       (["--robot", str(X8)], "shoulder +0.5 rad at 0.25 s, elbow -0.4 rad at 1.75 s, turret +0.6 rad "
+                                              "at 3.25 s; 5 s (uar tune --loop arm) [robot file]"),
+                       (["--robot", str(URDF_DIR / "quad_arm1.toml")], "shoulder +0.2 rad at 0.25 s; 2.5 s (uar tune "
+                                                                       "--loop arm) [default rule]")):
+        assert main(["model", "--check", *argv]) == 0
+        assert f"arm tuning    {line}\n" in capsys.readouterr().out
