@@ -6,7 +6,8 @@ the rotors -- as frames of the URDF (a list or a name prefix) or, for URDFs that
 keep their rotor layout elsewhere, as poses in the hub's frame -- and per rotor
 the spin, thrust limits, drag-to-thrust ratio, motor time constant and thrust
 coefficient (one value for all rotors, or a list). The arm's joints, limits and
-efforts come from the URDF unless the file overrides them. :func:`read_robot_file`
+efforts come from the URDF unless the file overrides them; ``[arm.tuning]`` (optional)
+gives the arm loop's tuning steps (:mod:`uar_pin.robot.armtuning`). :func:`read_robot_file`
 validates the file alone (keys, types, ranges, counts); the checks that need the
 URDF (frames exist, the arm is a chain, the payload frame is on the arm, the
 rotor layout can make the wrench) are made when the robot is loaded
