@@ -20,7 +20,9 @@ noisy: a ratio measured in one run holds, a single time does not):
    and, side by side in one interleaved measurement (:func:`batched_throughput`), the plant and the closed loop
    in float64 lanes, float32 lanes and the scalar loop (:mod:`uar_pin.sim.lanes`), the final state kept.
 5. **The plant step's operations** (:func:`operation_count`) and the fraction of the machine's peak they reach
-   (:func:`machine_peak`: cores x clock x lanes x 2).
+   (:func:`machine_peak`: measured, :mod:`uar_pin.jobs.peak`), and the **scalar bound**: the fastest one
+   closed-loop step could be with its operations (:func:`closed_loop_operations`) at the measured scalar peak --
+   the most any single rollout could beat MuJoCo by on this machine (``scalar_bound``).
 6. **Tuning**: 8,000 cost evaluations of the attitude loop in colony batches (:func:`tuning_throughput`).
 7. **Flight conditions** (:func:`conditions_step_cost`): the closed loop under the ``outdoor`` profile
    (sensor delay lines and sample-and-hold, rotor scales, ground effect, hub drag against a turbulent wind)
@@ -53,7 +55,7 @@ from ..dynamics.twin import dynamics_functions
 from ..core.files import write_atomic
 
 __all__ = ["run_benchmark", "allocated_step", "n_wrench_inputs", "conditions_step_cost", "operation_count",
-           "machine_peak", "batched_throughput", "tuning_throughput"]
+           "machine_peak", "closed_loop_operations", "flops_with_calls", "batched_throughput", "tuning_throughput"]
 
 
 def n_wrench_inputs(plant: Plant) -> int:
@@ -95,19 +97,39 @@ def operation_count(f: ca.Function) -> dict:
 
 
 def machine_peak(lanes: int) -> dict:
-    """The double-precision peak assumed: cores x clock (``cpu MHz`` of /proc/cpuinfo) x lanes x 2 (an FMA is two
-    operations) -- an upper bound the generated code cannot reach (it is built without FMA contraction, so that
-    lanes and scalar round alike: half of it is the peak for separate multiplies and adds)."""
-    ghz = 0.0
+    """The machine's double-precision peak, *measured* (:func:`uar_pin.jobs.peak.measure_peak`: the running clock and
+    the separate multiplies and adds per cycle, scalar and in ``lanes``-wide vectors -- the generated code has no
+    fused multiply-add, so that lanes and scalar round alike), with the nominal clock of /proc/cpuinfo beside it."""
+    from .peak import measure_peak
+
+    nominal = 0.0
     try:
         for line in open("/proc/cpuinfo"):
             if line.startswith("cpu MHz"):
-                ghz = max(ghz, float(line.split(":")[1]) / 1e3)
+                nominal = max(nominal, float(line.split(":")[1]) / 1e3)
     except OSError:
         pass
-    cores = os.cpu_count() or 1
-    return {"cores": cores, "ghz": ghz, "lanes": lanes, "flops_per_cycle_per_lane": 2,
-            "peak_gflops": cores * ghz * lanes * 2}
+    return {**measure_peak(lanes), "nominal_ghz": nominal}
+
+
+def flops_with_calls(f: ca.Function, callee_flops: int) -> int:
+    """Floating-point operations of ``f`` (:func:`operation_count`) with each call node it holds (a function kept
+    ``never_inline``, e.g. the plant's ode at every RK4 stage) counted at ``callee_flops``."""
+    f = f if f.is_a("SXFunction") else f.expand()
+    calls = sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) == ca.OP_CALL)
+    return operation_count(f)["flops"] + calls * callee_flops
+
+
+def closed_loop_operations(loop, X: np.ndarray) -> dict:
+    """Floating-point operations per step of ``loop`` (a :class:`uar_pin.sim.closedloop.ClosedLoop`), averaged over
+    the controller cases its rollout ``X`` (states, n + 1 rows) took: each case's own operations plus its calls of
+    the plant's ode (one per RK4 stage) at the ode's (:func:`flops_with_calls`)."""
+    ode = operation_count(loop.plant.ode)["flops"]
+    per_case = [flops_with_calls(case, ode) for case in loop.cases]
+    which = np.asarray(loop.case_of.map(X.shape[0] - 1)(X[:-1].T)).ravel().astype(int)
+    counts = np.bincount(np.clip(which, 0, len(per_case) - 1), minlength=len(per_case))
+    return {"flops_per_step": float(counts @ per_case / counts.sum()), "flops_per_case": per_case,
+            "ode_flops": ode, "case_fractions": (counts / counts.sum()).tolist()}
 
 
 def batched_throughput(engines: dict, x0s: dict, inputs: dict, params: dict, batch: int, repeats: int,
@@ -406,7 +428,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     x0_cl = loop.initial_state(gains_cl)
     P_cl = loop.parameters(gains_cl)
     engine.run(x0, W)  # warm up
-    loop.engine.run(x0_cl, W_cl, P_cl)
+    X_cl, _ = loop.engine.run(x0_cl, W_cl, P_cl)
     t = _interleaved({"uar": lambda: engine.run(x0, W), "closed_loop": lambda: loop.engine.run(x0_cl, W_cl, P_cl),
                       "python": python_loop, "mujoco": mujoco_steps, "mujoco_python": mujoco_python_loop}, repeats)
     step_us = {"uar_compiled_rk4_with_allocation": t["uar"] / steps * 1e6,
@@ -448,14 +470,36 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     out["batched_speedup_vs_mujoco_rk4"] = {f"{label}_float64": rows[label][f"float64_{batch}_rollouts"] / mj_rate
                                             for label in rows}
     ops = operation_count(allocated_step(plant))
+    # what the compiled rollouts execute: the outlined step, whose RK4 sums also run over the entries the inlined
+    # step folds away (structural zeros of the ode) -- a few per cent more
+    ops["executed_flops"] = flops_with_calls(allocated_step(plant, outlined=True), operation_count(plant.ode)["flops"])
     peak = machine_peak(rows["plant"]["lanes_float64"])
-    achieved = ops["flops"] * rows["plant"][f"float64_{batch}_rollouts"] / 1e9
+    achieved = ops["executed_flops"] * rows["plant"][f"float64_{batch}_rollouts"] / 1e9
     out["plant_step_operations"] = {**ops, "machine": peak, "achieved_gflops": achieved,
-                                    "fraction_of_peak": achieved / peak["peak_gflops"] if peak["peak_gflops"] else None}
-    progress(f"plant step: {ops['flops']} flops + {ops['math_calls']} math calls + {ops['selects']} selects; "
-             f"{achieved:.1f} GFLOP/s batched = {100 * out['plant_step_operations']['fraction_of_peak'] or 0:.1f} % of "
-             f"{peak['peak_gflops']:.0f} GFLOP/s ({peak['cores']} cores x {peak['ghz']:.2f} GHz x {peak['lanes']} "
-             "lanes x 2)")
+                                    "fraction_of_peak": achieved / peak["peak_gflops"]}
+    progress(f"machine (measured): {peak['ghz']:.2f} GHz running (nominal {peak['nominal_ghz']:.2f}), "
+             f"{peak['scalar_flops_per_cycle']:.2f} scalar and {peak['vector_flops_per_cycle']:.1f} vector "
+             f"({peak['lanes']} lanes) double multiplies/adds per cycle -> {peak['peak_gflops']:.0f} GFLOP/s on "
+             f"{peak['cores']} cores")
+    progress(f"plant step: {ops['flops']} flops ({ops['executed_flops']} as compiled, the ode a call per stage) + "
+             f"{ops['math_calls']} math calls + {ops['selects']} selects; "
+             f"{achieved:.1f} GFLOP/s batched = {100 * out['plant_step_operations']['fraction_of_peak']:.1f} % of "
+             f"the measured {peak['peak_gflops']:.0f} GFLOP/s")
+    cl_ops = closed_loop_operations(loop, X_cl)
+    scalar_gflops = peak["scalar_gflops_per_core"]
+    bound = {**cl_ops, "scalar_gflops_per_core": scalar_gflops,
+             "min_closed_loop_step_us": cl_ops["flops_per_step"] / scalar_gflops / 1e3,
+             "min_plant_step_us": ops["executed_flops"] / scalar_gflops / 1e3}
+    bound["max_closed_loop_speedup_vs_mujoco_rk4"] = step_us["mujoco_rk4_nstep"] / bound["min_closed_loop_step_us"]
+    bound["closed_loop_fraction_of_scalar_peak"] = bound["min_closed_loop_step_us"] / step_us["uar_closed_loop_ladrc"]
+    bound["plant_fraction_of_scalar_peak"] = bound["min_plant_step_us"] / step_us["uar_compiled_rk4_with_allocation"]
+    out["scalar_bound"] = bound
+    progress(f"scalar bound: the closed loop's {cl_ops['flops_per_step']:.0f} flops per step (math calls and selects "
+             f"not counted) take >= {bound['min_closed_loop_step_us']:.2f} us at the measured scalar peak "
+             f"({scalar_gflops:.1f} GFLOP/s per core) -> no single rollout beats MuJoCo's step by more than "
+             f"{bound['max_closed_loop_speedup_vs_mujoco_rk4']:.1f}x here; this one runs at "
+             f"{100 * bound['closed_loop_fraction_of_scalar_peak']:.0f} % of that peak (the plant alone "
+             f"{100 * bound['plant_fraction_of_scalar_peak']:.0f} %)")
     if tune_evaluations:
         out.update(tuning_throughput(tune_evaluations, robot=robot, progress=progress))
     out.update(conditions_step_cost(robot, steps, repeats, progress))
