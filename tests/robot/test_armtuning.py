@@ -91,7 +91,8 @@ BAD = {
     "value no change": ("value = 0.5 }", "value = 0.0 }",
                         "arm.tuning.steps[0].value = 0.0: expected a change of shoulder's reference (it is already 0 "
                         "rad before the step; every joint starts at zero)"),
-    "duration infinite": ("duration = 5.0 ", "duration = inf ", "arm.tuning.duration = inf: expected a duration > 0 (s)"),
+    "duration infinite": ("duration = 5.0 ", "duration = inf ",
+                          "arm.tuning.duration = inf: expected a duration > 0 (s)"),
     "duration missing": ("duration = 5.0 ", "# duration = 5.0 ",
                          "arm.tuning.duration is missing: expected all of ['duration', 'steps']"),
     "empty list": (None, "steps = []",

@@ -5,7 +5,8 @@ key with its unit and meaning: :data:`DEFAULT_CONFIG` with the arm loop's
 channels, duration and steps from the robot description (``Robot.arm_tuning``:
 its robot file's ``[arm.tuning]``, :mod:`uar_pin.robot.armtuning`). A user's
 file needs only the keys it changes and is read over the defaults by
-:func:`load_config` / :func:`parse_config` into a frozen :class:`TuningConfig`. Unknown keys, wrong types and impossible values
+:func:`load_config` / :func:`parse_config` into a frozen
+:class:`TuningConfig`. Unknown keys, wrong types and impossible values
 are refused with one line naming the file, the key, the value and what was
 expected (:mod:`uar_pin.core.config`). The cost itself and the search space are
 in :mod:`uar_pin.tuning.cost`.
