@@ -383,3 +383,22 @@ def test_campaign_report_and_the_replay_of_a_trial(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.strip() == ("uar: error: --replay-trial = 2: expected a trial index from 0 to 1 (--trials 2)")
     assert not (tmp_path / "bad").exists()
+
+
+def test_mission_on_the_freeflyer_root_flies_the_euler_roots_trajectory(tmp_path):
+    """`uar mission --root freeflyer`: the plant integrates the quaternion on SE(3) and every controller reads its
+    Euler view; over the whole 50 s mission, grasp and release included, the Euler view stays on the Euler root's
+    trajectory to 1e-9 (measured 3e-11-5e-11) for every kind, and the report and summary name the root."""
+    from uar_pin.control.kinds import KIND_NAMES
+
+    for root in ("euler", "freeflyer"):
+        assert main(["mission", "--compare", "--replay", "none", "--root", root, "--out", str(tmp_path / root)]) == 0
+    summary = json.loads((tmp_path / "freeflyer" / "summary.json").read_text())
+    for kind in KIND_NAMES:
+        euler = np.load(tmp_path / "euler" / kind / "trajectory.npz")
+        free = np.load(tmp_path / "freeflyer" / kind / "trajectory.npz")
+        assert free["q"].shape == euler["q"].shape
+        np.testing.assert_allclose(free["q"], euler["q"], rtol=0, atol=1e-9, err_msg=kind)
+        assert summary[kind]["success"] and summary[kind]["root"] == "freeflyer"
+    assert "free-flyer root" in (tmp_path / "freeflyer" / "report.md").read_text()
+    assert "free-flyer" not in (tmp_path / "euler" / "report.md").read_text()

@@ -149,6 +149,17 @@ def test_a_diverged_run_fails_with_the_channel_that_left_its_bounds(tmp_path, ro
     assert f["time"] == m["diverged_at"] and "\n" not in f["detail"]
 
 
+def test_a_diverged_freeflyer_run_names_the_channel_of_its_euler_view(tmp_path):
+    """On the free-flyer root the state holds a quaternion and body rates; the channel named is read from the
+    state's Euler view (the channels' coordinates), as on the Euler root: a 1e5 N m yaw torque spins it out of
+    the rate bound on yaw."""
+    res, m = _fly(tmp_path, uar_pin.load_robot(root="freeflyer"), '[sim]\nduration = 1.0\n[[disturbance.steps]]\n'
+                  'channel = "yaw"\ntime = 0.5\nvalue = 1.0e5\nduration = 0.1\n')
+    f = m["failure"]
+    assert m["diverged"] and (f["reason"], f["channel"]) == ("diverged", "yaw"), f
+    assert "yaw = " in f["detail"]
+
+
 # -- runs that fly --------------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kind", ["ladrc", "pid", "geometric"])
@@ -280,3 +291,20 @@ def test_uar_simulate_of_a_good_run_exits_0_with_failed_false(tmp_path, capsys):
     assert capsys.readouterr().err == ""
     metrics = json.loads((tmp_path / "o" / "metrics.json").read_text())
     assert metrics["failed"] is False and metrics["failure"] is None
+
+
+@pytest.mark.parametrize("robot_file", [None, "urdf/x8_arm3.toml"])
+def test_disturbance_columns_on_both_roots(robot_file):
+    """A disturbance's channel goes to its own coordinate on the Euler root; on the free-flyer root to the body wrench
+    entry of the same axis (x, y, z forces; roll, pitch, yaw torques about body x, y, z) and the joints' own."""
+    from uar_pin.scenario.inputs import disturbance_columns
+    from uar_pin.sim.closedloop import ClosedLoop
+
+    for root in ("euler", "freeflyer"):
+        robot = uar_pin.load_robot(robot_file=robot_file, root=root) if robot_file else uar_pin.load_robot(root=root)
+        loop = ClosedLoop(robot, "pid")
+        columns = disturbance_columns(loop)
+        assert sorted(columns.values()) == list(range(robot.model.nv)) and list(columns) == list(robot.channels)
+        hub = [columns[c] for c in ("x", "y", "z", "roll", "pitch", "yaw")]
+        assert hub == ([0, 1, 2, 5, 4, 3] if root == "euler" else [0, 1, 2, 3, 4, 5])
+        assert [columns[c] for c in robot.channels[6:]] == list(range(6, robot.model.nv))

@@ -37,13 +37,14 @@ _FIGURES = (("path3d.png", "3D path"), ("position.png", "positions (Fig. 13)"), 
             ("replay.gif", "3D replay (GIF)"))
 
 
-def _report(out: Path, runs: dict, wall: float) -> Path:
+def _report(out: Path, runs: dict, wall: float, duration: float, root: str) -> Path:
     """Write report.md and report.html (:mod:`uar_pin.scenario.report`): the metrics (Table 3's RMSE and maximum
     error), the criteria with their numbers, the figures and the 3D replay of each controller."""
     from ..scenario.report import Report, Verdict, fmt
 
     rep = Report("uar-pin pick-and-place mission", out)
-    rep.text(f"Simulated 50 s of the paper's Section 5 experiment; wall time {wall:.1f} s.")
+    plant = "" if root == "euler" else " (plant on the free-flyer root: the quaternion integrated on SE(3))"
+    rep.text(f"Simulated {duration:g} s of the paper's Section 5 experiment{plant}; wall time {wall:.1f} s.")
     kinds = list(runs)
     rows = []
     for c in ("x", "y", "z"):
@@ -208,12 +209,13 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
                     progress(f"  replay: {info.path} ({info.size / 1e6:.1f} MB, {info.frames} frames at "
                              f"{info.fps:g} fps, written in {info.seconds:.1f} s)")
                 written.result()                  # re-raises a failed write
-            runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"]}
+            runs[kind] = {**mission, "saturation_fraction": metrics["saturation_fraction"], "root": flown.root}
             verdict = "success" if mission["success"] else "FAILED: " + ", ".join(mission["failed"])
             progress(f"  {kind}: {verdict}; x/y/z RMSE " + ", ".join(
                 f"{mission['tracking'][c]['rmse']:.3f}" for c in ("x", "y", "z")) + " m")
     wall = time.perf_counter() - start          # the figures drawn
-    report = _report(out, runs, wall)
+    first = scenarios[kinds[0]]
+    report = _report(out, runs, wall, first.duration, robots[kinds[0]].root)
     write_atomic(out / "summary.json", json.dumps(runs, indent=2, default=float))
     progress(f"report: {report}")
     return runs

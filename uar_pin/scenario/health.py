@@ -414,12 +414,17 @@ def divergence(loop, s: np.ndarray, kept: int) -> tuple[str, str]:
     channels = loop.channels
     o = loop.plant.options
     L = loop.plant.layout
-    q, v = s[L.state["q"]], s[L.state["v"]]
-    pos, th = L.q["position"], L.q["theta"]
-    # the bounds of uar_pin.sim.plant.Plant.build's in_bounds guard (1e3 on the free angles and the joints)
+    if L.root == "euler":
+        q, v = s[L.state["q"]], s[L.state["v"]]
+    else:                         # the channels' coordinates: the Euler view (NaN where the state is not finite)
+        q, v = (a[0] for a in loop.plant.euler_states(s[None, :L.nx]))
+    pos, th = L.euler.q["position"], L.euler.q["theta"]
+    # the bounds of uar_pin.sim.plant.Plant.build's in_bounds guard (1e3 on the free angles and the joints; the
+    # free-flyer has no tilt bound: no singularity)
     q_bound = np.full(len(channels), 1e3)
     q_bound[pos] = o.max_position
-    q_bound[th] = math.radians(o.max_pitch_deg)
+    if L.root == "euler":
+        q_bound[th] = math.radians(o.max_pitch_deg)
     v_bound = np.full(len(channels), o.max_rate)
     v_bound[pos] = o.max_speed
     with np.errstate(invalid="ignore"):

@@ -18,8 +18,9 @@ import threading
 import numpy as np
 
 from .spec import Scenario
+from ..robot.model import HUB_CHANNELS
 
-__all__ = ["reference_signals", "build_inputs", "shared_inputs_key"]
+__all__ = ["reference_signals", "build_inputs", "shared_inputs_key", "disturbance_columns"]
 
 _GRID_REFERENCES: dict = {}     # the last few scenarios' references on their whole grid (Monte-Carlo trials share one)
 
@@ -177,7 +178,20 @@ def shared_inputs_key(scn: Scenario, loop) -> tuple:
     equal keys, equal shared inputs."""
     t = np.arange(scn.n_steps) * scn.dt
     return (_reference_key(scn, t), scn.disturbances, scn.position_hold, scn.conditions.ideal,
-            tuple((k, s.start, s.stop) for k, s in loop.w_index.items()))
+            tuple((k, s.start, s.stop) for k, s in loop.w_index.items()), tuple(disturbance_columns(loop).items()))
+
+
+def disturbance_columns(loop) -> dict[str, int]:
+    """The column of the closed loop's ``tau_D`` (the plant's nv coordinates) a scenario's disturbance on each channel
+    goes to. On the Euler root the channel's own coordinate: a force along the world x, y, z axes, a torque about the
+    yaw, pitch and roll joints' axes, a joint torque. On the free-flyer root, whose nv coordinates are the hub's body
+    twist ``[v_B, omega_B]`` then the joints: x, y, z a force along the body axes, yaw, pitch, roll a torque about the
+    body z, y and x axes -- the same as on the Euler root at a level, unyawed hub -- and the joints' own."""
+    channels = loop.channels
+    if loop.plant.layout.root == "euler":
+        return {c: i for i, c in enumerate(channels)}
+    body = dict(zip(HUB_CHANNELS, (0, 1, 2, 5, 4, 3)))                       # -> [v_B, omega_B]
+    return {c: body[c] if k < len(HUB_CHANNELS) else k for k, c in enumerate(channels)}
 
 
 def _input_template(scn: Scenario, loop, t: np.ndarray) -> np.ndarray:
@@ -192,8 +206,9 @@ def _input_template(scn: Scenario, loop, t: np.ndarray) -> np.ndarray:
         channels = loop.channels
         ref, ref_rate, ref_accel = _grid_references(scn, t)
         tau_D = np.zeros((len(t), len(channels)))
+        column = disturbance_columns(loop)
         for d in scn.disturbances:
-            tau_D[(t >= d.time) & (t < d.time + d.duration), channels.index(d.channel)] += d.value
+            tau_D[(t >= d.time) & (t < d.time + d.duration), column[d.channel]] += d.value
         W = loop.inputs(len(t), reference=ref, reference_rate=ref_rate, reference_accel=ref_accel, tau_D=tau_D,
                         horizontal=1.0 if scn.position_hold == "xyz" else 0.0)
         W.setflags(write=False)

@@ -41,9 +41,10 @@ BAND = 0.02  # settling band, fraction of the step size
 
 
 def tracked_reference(result) -> np.ndarray:
-    """(n + 1, channels) reference each channel tracked: pitch/roll include the position loop's commands."""
+    """(n + 1, channels) reference each channel tracked: pitch/roll include the position loop's commands (the
+    channels are the Euler-root coordinates on either root: ``layout.euler``)."""
     ref = result.reference.copy()
-    ref[:, result.loop.plant.layout.q["tilt"]] += result.attitude_reference
+    ref[:, result.loop.plant.layout.euler.q["tilt"]] += result.attitude_reference
     return ref
 
 

@@ -68,6 +68,7 @@ from .metrics import channel_metrics, tracked_reference
 from .conditions import conditions_constants
 from .spec import Scenario, ScenarioError, load_scenario, parse_scenario
 from ..dynamics.twin import frame_functions
+from ..sim.closedloop import controller_robot
 from ..sim.plant import Q_INDEX
 from ..robot.model import LOOPS as PAPER_LOOPS
 
@@ -288,14 +289,14 @@ _PLACEMENTS: dict = {}      # the payload frame's placement function of the last
 
 
 def end_effector_positions(robot, q: np.ndarray) -> np.ndarray:
-    """World positions (n, 3) of the payload frame for the configurations ``q`` (n, nq) on the Euler root, one
-    vectorized call (:func:`placement_map`)."""
+    """World positions (n, 3) of the payload frame for the configurations ``q`` (n, nq of the Euler root: on either
+    root, a result's ``q``, the Euler view), one vectorized call (:func:`placement_map`)."""
     _, p = placement_map(robot, q.shape[0])(ca.DM(q.T))
     return np.asarray(p).T
 
 
 def placement_map(robot, n: int) -> ca.Function:
-    """The payload frame's placement function of ``robot`` mapped over ``n`` configurations (``q`` (nq, n) ->
+    """The payload frame's placement function of ``robot`` mapped over ``n`` Euler-root configurations (``q`` (nq, n) ->
     ``R`` (3, 3 n), ``p`` (3, n)): built once per robot, its map kept for the last ``n`` (building the map for a
     50 s mission's 50,001 samples takes about 0.05 s, which the mission's figure process spends before the
     flight arrives)."""
@@ -303,7 +304,8 @@ def placement_map(robot, n: int) -> ca.Function:
     if key not in _PLACEMENTS:
         if len(_PLACEMENTS) >= 4:
             _PLACEMENTS.pop(next(iter(_PLACEMENTS)))
-        _PLACEMENTS[key] = (frame_functions(robot, robot.payload_frame)["placement"], {})
+        euler = robot if robot.root == "euler" else controller_robot(robot)     # the same robot on the Euler root
+        _PLACEMENTS[key] = (frame_functions(euler, euler.payload_frame)["placement"], {})
     placement, maps = _PLACEMENTS[key]
     if n not in maps:
         maps.clear()

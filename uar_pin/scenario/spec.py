@@ -12,7 +12,8 @@ default) the position loop commands pitch and roll, and pitch/roll reference
 steps are *offsets* added to its commands; with ``"z"`` only the altitude is
 held and pitch/roll references are the attitude references (Fig. 7).
 ``[[disturbance.steps]]`` add a generalized force (``tau_D`` of Eq. 10: N on
-x, y, z; N m on the angles and joints) for ``duration`` seconds.
+x, y, z; N m on the angles and joints) for ``duration`` seconds (on the free-flyer root a body wrench:
+:func:`uar_pin.scenario.inputs.disturbance_columns`).
 
 The robot: ``[robot] file = "..."`` names a robot file (:mod:`uar_pin.robot.robotfile`);
 the channels a scenario may name are that robot's (``x y z yaw pitch roll`` and one
