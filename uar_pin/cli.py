@@ -400,8 +400,10 @@ def _sweep(args) -> int:
     res = run_sweep(args.variable, args.levels, args.trials, args.out, kinds=args.kinds, base=args.base,
                     seed=args.seed, resume=args.resume, workers=args.workers, progress=not args.no_progress,
                     robot=args.robot, gains=_gains_files(args.gains))
+    unit = "" if res["unit"] == "1" else f" {res['unit']}"          # a ratio has no unit to print
+
     def level(v, top):
-        return "no level" if v is None else f"{args.variable} = {v:g} {res['unit']}" + (
+        return "no level" if v is None else f"{args.variable} = {v:g}{unit}" + (
             " (the largest level swept)" if top else "")
 
     for k, v in res["limits"].items():
