@@ -1,17 +1,17 @@
 """The arm loop's default tuning scenario comes from the robot description (``Robot.arm_tuning``).
 
-The paper's printed config is the one main printed before the steps moved into the robot description: it is
-compared with that commit's own ``uar_pin/tuning/config.py``, read from git and run (not with a copy of its
-text), for the paper's robot and for the example robots whose files have no ``[arm.tuning]``. x8_arm3's file
-has one: ``uar tune --print-config --robot`` prints those steps, and the arm loop tunes on them.
+The paper's printed config is the one main printed before the steps moved into the robot description: the text
+``uar tune --print-config`` printed at commit 7a9715a (``tests/tuning/data/tuning_config_*.toml``, written by that
+commit's own ``config_text`` -- regenerate with ``git show 7a9715a:uar_pin/tuning/config.py`` if it ever must
+change), for the paper's robot and for the example robots whose files have no ``[arm.tuning]``; the configs the
+parser builds from it and from nothing are the same. x8_arm3's file has a table: ``uar tune --print-config
+--robot`` prints those steps, and the arm loop tunes on them.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import subprocess
-import sys
+from pathlib import Path
 
 import pytest
 
@@ -22,27 +22,13 @@ from uar_pin.tuning.run import run_tuning
 
 from conftest import REPO
 
-# main's head before the arm scenario moved into the robot description (the text it printed is the reference)
-BEFORE = "7a9715a7f76bb55fadd45a50868f04f7268b77f4"
 URDF_DIR = REPO / "urdf"
 X8 = URDF_DIR / "x8_arm3.toml"
+BEFORE = Path(__file__).parent / "data"          # what main printed at 7a9715a, per robot
 
 
-@pytest.fixture(scope="module")
-def before():
-    """``uar_pin/tuning/config.py`` as it was at :data:`BEFORE`, imported beside today's (same package)."""
-    src = subprocess.run(["git", "-C", str(REPO), "show", f"{BEFORE}:uar_pin/tuning/config.py"],
-                         capture_output=True, text=True, check=True).stdout
-    name = "uar_pin.tuning._config_before"
-    spec = importlib.util.spec_from_loader(name, loader=None)
-    module = importlib.util.module_from_spec(spec)
-    module.__package__ = "uar_pin.tuning"
-    sys.modules[name] = module          # its dataclasses look their module up
-    try:
-        exec(compile(src, f"{BEFORE[:7]}:uar_pin/tuning/config.py", "exec"), module.__dict__)
-        yield module
-    finally:
-        del sys.modules[name]
+def _before(name: str) -> str:
+    return (BEFORE / f"tuning_config_{name}.toml").read_text()
 
 
 def _loops(cfg) -> dict:
@@ -55,23 +41,24 @@ def test_the_default_config_names_no_joint():
     assert not any(line.startswith(("channels", "duration")) for line in arm.splitlines())
 
 
-def test_the_papers_printed_config_is_the_one_main_printed(before, capsys):
-    old = before.config_text(None)
-    assert old == before.DEFAULT_CONFIG and "channel = \"eps2\"" in old
+def test_the_papers_printed_config_is_the_one_main_printed(capsys):
+    old = _before("paper")
+    assert 'channel = "eps2"' in old
     assert main(["tune", "--print-config"]) == 0
     assert capsys.readouterr().out == old
     for robot in (uar_pin.load_robot(), uar_pin.load_robot(robot_file=URDF_DIR / "uar.toml")):
         assert config_text(robot) == old
-        assert _loops(parse_config(None, robot=robot)) == _loops(before.parse_config(None, robot=robot))
-    assert _loops(parse_config(None)) == _loops(before.parse_config(None))
+        assert _loops(parse_config(None, robot=robot)) == _loops(parse_config(old, robot=robot))
+    assert _loops(parse_config(None)) == _loops(parse_config(old))
     assert parse_config(None).text == old         # what a run records: a checkpoint of main's resumes
 
 
 @pytest.mark.parametrize("name", ["quad_arm1", "hex_tilt_arm2", "cad_arm"])
-def test_an_example_robot_without_the_table_prints_what_main_printed(before, name):
+def test_an_example_robot_without_the_table_prints_what_main_printed(name):
     robot = uar_pin.load_robot(robot_file=URDF_DIR / f"{name}.toml")
-    assert config_text(robot) == before.config_text(robot)
-    assert _loops(parse_config(None, robot=robot)) == _loops(before.parse_config(None, robot=robot))
+    old = _before(name)
+    assert config_text(robot) == old
+    assert _loops(parse_config(None, robot=robot)) == _loops(parse_config(old, robot=robot))
 
 
 def test_an_example_robots_own_table_is_printed_and_parsed(capsys):
