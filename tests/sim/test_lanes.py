@@ -124,7 +124,8 @@ def test_free_flyer_closed_loop_across_180_degrees_lanes_bitwise_equal_scalar(rn
         ref[t >= 0.3, E.q["psi"]] = np.pi + rng.uniform(-0.3, 0.3)
         W.append(loop.inputs(n, reference=ref, measurement_noise=rng.normal(0, 1e-3, (n, E.nq))))
     X0 = np.stack([loop.initial_state(gains, q0=q0)] * b)
-    X0[:, loop.plant.layout.nx + loop.cascade.index["counter"].start] = np.arange(b) % loop.cascade.options.position_divider
+    counter = loop.plant.layout.nx + loop.cascade.index["counter"].start
+    X0[:, counter] = np.arange(b) % loop.cascade.options.position_divider         # every controller case at once
     P = np.stack([loop.parameters(gains)] * b) * rng.uniform(0.8, 1.2, (b, loop.cascade.n_param))
     X, bad = _assert_same(loop.engine, X0, np.stack(W), P, "paper free-flyer closed loop across 180 deg")
     assert (bad == -1).all()
