@@ -199,6 +199,10 @@ def _print_check(robot, params, elapsed: float) -> None:
     print(f"joint stops   {j.limit_stiffness:g} N m/rad, {j.limit_damping:g} N m s/rad [{numbers}]")
     steps = ", ".join(f"{s.joint} {s.value:+g} rad at {s.time:g} s" for s in robot.arm_tuning.steps)
     print(f"arm tuning    {steps}; {robot.arm_tuning.duration:g} s (uar tune --loop arm) [{origin['arm.tuning']}]")
+    pose = lambda p: ", ".join(f"{c} {np.degrees(x):+.4g}" for c, x in zip(j.coordinates, p))  # noqa: E731
+    poses = robot.arm_poses
+    print(f"arm poses     rest {pose(poses.rest)} deg; grasp {pose(poses.grasp)} deg (uar mission) "
+          f"[{origin['arm.mission']}{': ' + poses.note if poses.note else ''}]")
     print(f"end effector  {fmt(ee)} m in {spec.hub} axes at q = 0 [URDF]")
     print("nominal b0    " + ", ".join(f"{c} {b:.4g}" for c, b in nom.b0.items()) + " [nominal model at hover]")
     wc = default_bandwidths(robot)

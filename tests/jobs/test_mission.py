@@ -210,11 +210,13 @@ WALL: dict[str, float] = {}
 
 
 def test_default_arm_poses_are_within_the_limits():
-    from uar_pin.jobs.mission import MAX_ARM_MOVE, default_arm_poses
+    """The rule for an arm without [arm.mission] (uar_pin.robot.armposes), on every example arm."""
+    from uar_pin.robot.armposes import MAX_ARM_MOVE, default_arm_poses
 
     for name in EXAMPLES:
         robot = uar_pin.load_robot(robot_file=REPO / "urdf" / f"{name}.toml")
-        rest, grasp = default_arm_poses(robot)
+        poses = default_arm_poses(robot.joints)
+        rest, grasp = np.asarray(poses.rest), np.asarray(poses.grasp)
         lo, hi = robot.joints.lower, robot.joints.upper
         assert np.all((lo < rest) & (rest < hi) & (lo < grasp) & (grasp < hi)), name
         moved = np.abs(grasp - rest)

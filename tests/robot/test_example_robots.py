@@ -189,7 +189,7 @@ def test_robot_file_has_exactly_the_documented_keys(ex):
         for pose in f["rotors"]["pose"]:
             assert set(pose) == POSE_KEYS
             assert len(pose["position"]) == len(pose["axis"]) == 3
-    assert ARM_KEYS <= set(f["arm"]) <= ARM_KEYS | {"override", "tuning"}
+    assert ARM_KEYS <= set(f["arm"]) <= ARM_KEYS | {"override", "tuning", "mission"}
     for joint, table in f["arm"].get("override", {}).items():
         assert joint in f["arm"]["joints"] and set(table) <= OVERRIDE_KEYS, joint
     assert isinstance(f["robot"]["urdf"], str) and f["robot"]["gravity"] == 9.81

@@ -18,15 +18,21 @@ from pathlib import Path
 
 from ..core.files import write_atomic
 from ..core.forked import Worker, alongside
-from ..scenario.mission import (CRITERIA, MAX_ARM_MOVE, MISSION_CONFIG, TABLE4_GRASP_DEG, bottle_position,
-                                default_arm_poses, end_effector_positions, evaluate_mission, mission_config,
+from ..scenario import mission as _mission
+from ..scenario.mission import (CRITERIA, bottle_position, end_effector_positions, evaluate_mission, mission_config,
                                 mission_scenario, placement_map)
 from ..scenario.run import fly_scenario, run_metrics, write_outputs
 from ..scenario.spec import Scenario, with_conditions
 
-__all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses",
-           "bottle_position", "end_effector_positions", "evaluate_mission", "run_mission", "CRITERIA",
-           "MAX_ARM_MOVE"]
+__all__ = ["MISSION_CONFIG", "mission_config", "mission_scenario", "bottle_position", "end_effector_positions",
+           "evaluate_mission", "run_mission", "CRITERIA"]
+
+
+def __getattr__(name: str):
+    """``MISSION_CONFIG``: :data:`uar_pin.scenario.mission.MISSION_CONFIG`, rendered when first asked for."""
+    if name == "MISSION_CONFIG":
+        return _mission.MISSION_CONFIG
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 _FIGURES = (("path3d.png", "3D path"), ("position.png", "positions (Fig. 13)"), ("attitude.png", "attitude (Fig. 14)"),

@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ..core.errors import UarError
 from ..core.config import Checker, read_text
+from .armposes import ArmPoses, check_arm_poses, default_arm_poses
 from .armtuning import ArmTuning, check_arm_tuning, default_arm_tuning
 from .nominal import ArmJoints, NominalModel, nominal_model
 from .params import VehicleParams, check_inertia, default_params
@@ -310,6 +311,10 @@ class Robot:
     arm_tuning : ArmTuning
         The arm loop's tuning scenario (``uar tune --loop arm``): the description's ``[arm.tuning]``, checked
         against the arm's channels and limits, or :func:`uar_pin.robot.armtuning.default_arm_tuning`.
+    arm_poses : ArmPoses
+        The arm's rest and grasp poses in the pick-and-place mission (``uar mission``): the description's
+        ``[arm.mission]``, checked against the arm's joints and limits, or
+        :func:`uar_pin.robot.armposes.default_arm_poses`.
     origins : dict
         Where each fact came from (``"URDF"``, ``"robot file"``, ``"parameters"``, ``"robot file override"``).
 
@@ -328,6 +333,7 @@ class Robot:
     joints: ArmJoints = field(repr=False)
     nominal: NominalModel = field(repr=False)
     arm_tuning: ArmTuning = field(repr=False)
+    arm_poses: ArmPoses = field(repr=False)
     origins: dict = field(repr=False, default_factory=dict)
 
     @property
@@ -611,19 +617,26 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
                              f"{values['upper'][k]!r} rad: expected lower < upper")
     joints = ArmJoints(names=joint_names, coordinates=channel_names, limit_stiffness=spec.limit_stiffness,
                        limit_damping=spec.limit_damping, **values)
-    if spec.arm_tuning is not None:      # the paper's in its parameter file, another robot's in its robot file
-        check_arm_tuning(Checker(ModelError, spec.source if robot_file is not None else params.source),
-                         spec.arm_tuning, joints)
-        arm_tuning, origins["arm.tuning"] = spec.arm_tuning, "robot file" if robot_file is not None else "parameters"
+    # the arm's tuning steps and mission poses: the paper's in its parameter file, another robot's in its robot file
+    described = Checker(ModelError, spec.source if robot_file is not None else params.source)
+    described_in = "robot file" if robot_file is not None else "parameters"
+    if spec.arm_tuning is not None:
+        check_arm_tuning(described, spec.arm_tuning, joints)
+        arm_tuning, origins["arm.tuning"] = spec.arm_tuning, described_in
     else:
         arm_tuning, origins["arm.tuning"] = default_arm_tuning(joints), "default rule"
+    if spec.arm_poses is not None:
+        check_arm_poses(described, spec.arm_poses, joints)
+        arm_poses, origins["arm.mission"] = spec.arm_poses, described_in
+    else:
+        arm_poses, origins["arm.mission"] = default_arm_poses(joints), "default rule"
     # the controller's channels are the Euler root's coordinates: its nominal model is taken there
     euler = model if root == "euler" else build("euler")
     weight = (float(sum(i.mass for i in model.inertias)) - payload_mass) * spec.gravity
     nominal = nominal_model(euler, HUB_CHANNELS + channel_names, weight, rotors, where)
     return Robot(model=model, spec=spec, params=params, root=root, payload_mass=float(payload_mass),
                  urdf_text=text, urdf_source=source, rotors=rotors, joints=joints, nominal=nominal,
-                 arm_tuning=arm_tuning, origins=origins)
+                 arm_tuning=arm_tuning, arm_poses=arm_poses, origins=origins)
 
 
 def rotor_geometry(robot: Robot) -> RotorGeometry:

@@ -24,6 +24,7 @@ from typing import Any, Callable
 
 from ..core.config import Checker, range_phrase, read_toml
 from ..core.errors import UarError
+from .armposes import ArmPoses, parse_arm_poses
 from .armtuning import ArmTuning, parse_arm_tuning
 
 __all__ = [
@@ -139,7 +140,8 @@ class LinkParams:
 
 @dataclass(frozen=True)
 class ArmParams:
-    """The 2-DOF manipulator: mounting, its two links and the arm loop's tuning scenario (not in the paper)."""
+    """The 2-DOF manipulator: mounting, its two links, the arm loop's tuning scenario (not in the paper) and its
+    poses in the mission (Table 4)."""
 
     base_position: tuple[float, float, float] = _param("m", "DH frame 0 origin in body axes", shape=3)
     base_rpy_deg: tuple[float, float, float] = _param("deg", "DH frame 0 orientation (URDF roll, pitch, yaw)", shape=3)
@@ -150,6 +152,8 @@ class ArmParams:
     link2: LinkParams = field(default=None, metadata={"unit": "", "doc": "link 2"})
     tuning: ArmTuning = field(default=None, metadata={"unit": "s, rad", "doc": "the arm loop's default tuning "
                                                       "scenario: duration and steps (uar_pin.robot.armtuning)"})
+    mission: ArmPoses = field(default=None, metadata={"unit": "rad", "doc": "the arm's rest and grasp poses in "
+                                                      "the pick-and-place mission (uar_pin.robot.armposes)"})
 
     @property
     def links(self) -> tuple[LinkParams, LinkParams]:
@@ -213,7 +217,7 @@ _SUBTABLES = {
     (ArmParams, "link2"): LinkParams,
 }
 # tables read by their own parser: (class, field) -> parse(checker, raw table, key) -> value
-_PARSERS = {(ArmParams, "tuning"): parse_arm_tuning}
+_PARSERS = {(ArmParams, "tuning"): parse_arm_tuning, (ArmParams, "mission"): parse_arm_poses}
 
 
 def _cross_checks(p: VehicleParams, path: str) -> None:

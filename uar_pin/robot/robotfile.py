@@ -7,7 +7,8 @@ keep their rotor layout elsewhere, as poses in the hub's frame -- and per rotor
 the spin, thrust limits, drag-to-thrust ratio, motor time constant and thrust
 coefficient (one value for all rotors, or a list). The arm's joints, limits and
 efforts come from the URDF unless the file overrides them; ``[arm.tuning]`` (optional)
-gives the arm loop's tuning steps (:mod:`uar_pin.robot.armtuning`). :func:`read_robot_file`
+gives the arm loop's tuning steps (:mod:`uar_pin.robot.armtuning`), ``[arm.mission]`` (optional) the
+arm's rest and grasp poses in the pick-and-place mission (:mod:`uar_pin.robot.armposes`). :func:`read_robot_file`
 validates the file alone (keys, types, ranges, counts); the checks that need the
 URDF (frames exist, the arm is a chain, the payload frame is on the arm, the
 rotor layout can make the wrench) are made when the robot is loaded
@@ -24,6 +25,7 @@ from pathlib import Path
 
 from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
+from .armposes import ArmPoses, arm_poses_toml, parse_arm_poses
 from .armtuning import ArmTuning, arm_tuning_toml, parse_arm_tuning
 
 __all__ = ["RobotFileError", "RobotSpec", "RotorPose", "ROBOT_TEMPLATE", "read_robot_file", "parse_robot_file",
@@ -78,6 +80,11 @@ limit_damping = 0.5          # N m s/rad: and their damper
 #     { joint = "elbow", time = 1.5, value = 0.5 },
 # ]
 
+# [arm.mission]              # optional: the arm's poses in the pick-and-place mission (uar mission); without it
+# rest = [0.0, 0.3]          # rad, one per joint ([arm] names order): the pose it flies in (0, or 10 % of the
+# grasp = [0.8, 0.3]         # rad: the pose it grasps in     range inside a limit; grasp: half the larger room,
+# note = "my measurements"   # optional: where the poses come from         at most 45 deg, towards it)
+
 # [arm.override.elbow]       # replaces what the URDF says of this joint
 # lower = -1.5               # rad
 # upper = 1.5                # rad
@@ -129,6 +136,9 @@ class RobotSpec:
     arm_tuning : ArmTuning or None
         The arm loop's tuning scenario (``[arm.tuning]``; :mod:`uar_pin.robot.armtuning`), checked against the
         arm when the robot is loaded; None: the default rule.
+    arm_poses : ArmPoses or None
+        The arm's rest and grasp poses in the mission (``[arm.mission]``; :mod:`uar_pin.robot.armposes`), checked
+        against the arm when the robot is loaded; None: the default rule.
     origins : dict
         Where each number came from (``"robot file"``, ``"URDF"``, ``"parameters"``), for ``uar model --check``.
     rotor_radius : float
@@ -158,6 +168,7 @@ class RobotSpec:
     rotor_radius: float = ROTOR_RADIUS
     drag_area: float = DRAG_AREA
     arm_tuning: ArmTuning | None = None
+    arm_poses: ArmPoses | None = None
 
     def rotor_values(self, key: str, n: int) -> tuple:
         """``key`` of :data:`PER_ROTOR` for ``n`` rotors (a single value repeated)."""
@@ -242,7 +253,7 @@ def parse_robot_file(text: str, source: str, base: Path | None = None) -> RobotS
             chk.error_at(f"rotors.thrust_min = {a!r} for rotor {i + 1}: expected less than rotors.thrust_max = {b!r} N")
 
     arm = chk.keys(chk.table("arm", table.get("arm", {})), ("joints", "names", "limit_stiffness", "limit_damping",
-                                                            "override", "tuning"), "arm")
+                                                            "override", "tuning", "mission"), "arm")
     joints = names_ = None
     if "joints" in arm:
         joints = arm["joints"]
@@ -275,11 +286,13 @@ def parse_robot_file(text: str, source: str, base: Path | None = None) -> RobotS
             chk.fail(f"{where}.lower", ov["lower"], f"less than {where}.upper = {ov['upper']!r} rad")
         overrides[joint] = ov
     tuning = parse_arm_tuning(chk, arm["tuning"], "arm.tuning") if "tuning" in arm else None
+    arm_poses = parse_arm_poses(chk, arm["mission"], "arm.mission") if "mission" in arm else None
     return RobotSpec(source=source, urdf=urdf, hub=names["hub"], end_effector=names["end_effector"],
                      payload_frame=payload, gravity=gravity, rotor_frames=frames, rotor_prefix=prefix,
                      rotor_poses=poses, spin=tuple(int(s) for s in spin), per_rotor=per_rotor, arm_joints=joints,
                      arm_names=names_, limit_stiffness=stiff, limit_damping=damp, overrides=overrides,
-                     rotor_radius=radius, drag_area=drag_area, arm_tuning=tuning)
+                     rotor_radius=radius, drag_area=drag_area, arm_tuning=tuning,
+                     arm_poses=arm_poses)
 
 
 def read_robot_file(path: str | Path) -> RobotSpec:
@@ -301,7 +314,8 @@ def paper_robot_spec(params) -> RobotSpec:
                    "drag_to_thrust": (r.drag_to_thrust,), "motor_time_constant": (r.motor_time_constant,),
                    "thrust_coefficient": (r.thrust_coefficient,)},
         arm_joints=ARM_JOINT_NAMES, arm_names=("eps1", "eps2"), limit_stiffness=params.arm.limit_stiffness,
-        limit_damping=params.arm.limit_damping, origin="parameters", arm_tuning=params.arm.tuning)
+        limit_damping=params.arm.limit_damping, origin="parameters", arm_tuning=params.arm.tuning,
+        arm_poses=params.arm.mission)
 
 
 def paper_robot_file_text(params) -> str:
@@ -335,4 +349,5 @@ names = [{", ".join(f'"{n}"' for n in spec.arm_names)}]
 limit_stiffness = {g(spec.limit_stiffness)}     # N m/rad
 limit_damping = {g(spec.limit_damping)}        # N m s/rad
 
-{arm_tuning_toml(spec.arm_tuning)}'''
+{arm_tuning_toml(spec.arm_tuning)}
+{arm_poses_toml(spec.arm_poses)}'''

@@ -14,23 +14,25 @@ geometry is this project's choice, documented here and in the config:
 * the ground is at hub height 0.3 m (the landing gear is not modelled: no
   ground contact; "on the ground" is a reference height);
 * pick point: the hub hovers at (2, 0, 1) m, yaw 0; the bottle stands where
-  the end effector is there with the arm at Table 4's grasp pose
-  (eps1 = -60 deg, eps2 = 0): (2.1325, 0, 0.8235) m -- 13 cm ahead of and
-  18 cm below the hub;
+  the end effector is there with the arm at its grasp pose (the paper's,
+  Table 4: eps1 = -60 deg, eps2 = 0): (2.1325, 0, 0.8235) m for the paper's
+  robot -- 13 cm ahead of and 18 cm below the hub;
 * drop area: a disc of radius 0.3 m around (2, 2) m;
 * timeline (s): take-off 1-5, fly to pick 6-16, grasp at 20 (the bottle is
   held from 20 s; the hub hovers over it 16-25), fly to drop 25-33, release at
   35 (hover 33-37), return 37-44, land 44.5-49, end 50. Table 4's knots
   (5, 13, 21, 27, 50 s) put the arm out at 13-21 s and back by 27 s.
 
-For any other robot (``uar mission --robot FILE``, :func:`mission_config`) the floor plan,
-the timeline and the criteria are the same; what depends on the robot is derived from it:
+The mission is the scenario's (its times, the hub's path, the payload, the criteria); the arm's poses are the
+robot's: ``robot.arm_poses`` (:mod:`uar_pin.robot.armposes`), the ``[arm.mission]`` table of its description
+(the paper's parameter file and ``urdf/uar.toml`` carry Table 4's rest (0, -30 deg) and grasp (-60, 0 deg)
+poses) or, without one, the default rule (:func:`uar_pin.robot.armposes.default_arm_poses`: every joint at 0,
+or the nearest point 10 % of its range inside its limits, out to a grasp pose each joint reaches towards the
+limit it has more room to, by half that room, at most 45 deg). :func:`mission_config` writes the mission for a
+robot (``uar mission --robot FILE``) from them:
 
-* the arm's knots (same times as Table 4): from a rest pose (every joint at 0, or
-  the nearest point 10 % of its range inside its limits) out to a grasp pose and
-  back -- each joint moves towards the limit it has more room to, by half that
-  room, at most 45 deg (:func:`default_arm_poses`); a mission file gives its own
-  ``[[reference.joints]]`` knots, one angle per joint of the robot;
+* the arm starts at the rest pose (``[initial]``), and its knots (Table 4's times) go from rest out to the
+  grasp pose and back; a mission file gives its own ``[[reference.joints]]`` knots, one angle per joint;
 * ``[mission] grasp_joints_deg``: the arm's pose at the grasp (default: where the
   knots are at the grasp time);
 * ``[mission] bottle``: where the end effector is at the grasp time -- the hub at
@@ -56,6 +58,7 @@ Success criteria (all must hold; ``metrics.json`` says which failed):
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -66,22 +69,21 @@ from .health import assess
 from .inputs import reference_signals
 from .metrics import channel_metrics, tracked_reference
 from .conditions import conditions_constants
-from .spec import Scenario, ScenarioError, load_scenario, parse_scenario
+from .spec import Scenario, ScenarioError, load_scenario, parse_scenario, scenario_robot
 from ..dynamics.twin import frame_functions
 from ..sim.closedloop import controller_robot
 from ..sim.plant import Q_INDEX
-from ..robot.model import LOOPS as PAPER_LOOPS
 
-__all__ = ["MISSION_CONFIG", "TABLE4_GRASP_DEG", "mission_config", "mission_scenario", "default_arm_poses", "bottle_position",
-           "end_effector_positions", "placement_map", "evaluate_mission", "CRITERIA"]
+__all__ = ["MISSION_CONFIG", "mission_config", "mission_scenario", "bottle_position", "end_effector_positions",
+           "placement_map", "evaluate_mission", "CRITERIA"]
 
 CRITERIA = ("grasp", "release", "landed", "attitude", "in_control")
 
-MISSION_CONFIG = '''\
+_TEMPLATE = '''\
 # uar-pin pick-and-place mission (the paper's Section 5), a scenario file: uar simulate THIS.toml --out DIR.
 # SI units: m, rad, s, N, kg (keys ending in _deg are degrees). Geometry: see uar_pin/scenario/mission.py.
 
-[sim]
+{robot}[sim]
 duration = 50.0          # s
 dt = 0.001               # s, plant step
 seed = 0                 # noise seed
@@ -94,8 +96,7 @@ observer_lag = false     # true: the LESOs are told the thrust a model of the ro
 
 [initial]                # on the ground: hub 0.3 m up, arm as Table 4 starts
 z = 0.3
-eps2 = -0.5235987755982988
-
+{initial}
 [payload]                # the bottle
 mass = 0.3               # kg
 grasp_time = 20.0        # s, held from here ...
@@ -114,8 +115,7 @@ force = [0.0, 0.0, 0.0]  # N
 #                        # (every key with its unit: uar simulate --print-config)
 
 [mission]
-bottle = [2.1325, 0.0, 0.8235]   # m: the end effector at the pick point with the arm at eps1 = -60 deg, eps2 = 0
-grasp_tolerance = 0.05   # m
+{grasp}grasp_tolerance = 0.05   # m
 drop_center = [2.0, 2.0] # m
 drop_radius = 0.3        # m
 ground_height = 0.3      # m, hub height on the ground
@@ -149,107 +149,76 @@ time = 44.5
 duration = 4.5
 z = 0.3
 
-[[reference.joints]]     # Table 4
-time = 5.0
-eps1_deg = 0.0
-eps2_deg = -30.0
+{knots}'''
 
-[[reference.joints]]
-time = 13.0
-eps1_deg = -60.0
-eps2_deg = 0.0
-
-[[reference.joints]]
-time = 21.0
-eps1_deg = -60.0
-eps2_deg = 0.0
-
-[[reference.joints]]
-time = 27.0
-eps1_deg = 0.0
-eps2_deg = -30.0
-
-[[reference.joints]]
-time = 50.0
-eps1_deg = 0.0
-eps2_deg = -30.0
-'''
-
-
-# the paper's mission text around what depends on the robot (the initial arm pose, the bottle, Table 4's knots)
-_PAPER_INITIAL = "z = 0.3\neps2 = -0.5235987755982988\n"
-_PAPER_BOTTLE = ("bottle = [2.1325, 0.0, 0.8235]   # m: the end effector at the pick point with the arm at "
-                 "eps1 = -60 deg, eps2 = 0\n")
-_PAPER_KNOTS = MISSION_CONFIG[MISSION_CONFIG.index("[[reference.joints]]     # Table 4"):]
 _KNOT_TIMES = (5.0, 13.0, 21.0, 27.0, 50.0)     # Table 4's: rest, out to the grasp pose, hold, back, rest
 _KNOT_POSES = ("rest", "grasp", "grasp", "rest", "rest")
-MAX_ARM_MOVE = math.radians(45.0)               # rad, the largest move of a joint to the default grasp pose
+_KNOTS_NOTE = "rest -> grasp pose -> rest (Table 4's times)"    # the knots' comment when the poses' note is empty
 
 
-def default_arm_poses(robot) -> tuple[np.ndarray, np.ndarray]:
-    """``(rest, grasp)``, rad (joints,): the default arm poses of the mission for ``robot`` (module docstring).
-
-    Rest: every joint at 0, or the nearest point 10 % of its range inside its limits. Grasp: each joint moved
-    from rest towards the limit it has more room to (that margin kept), by half that room, at most
-    :data:`MAX_ARM_MOVE`. Both lie within the joints' limits.
-    """
-    j = robot.joints
-    margin = 0.1 * (j.upper - j.lower)
-    lo, hi = j.lower + margin, j.upper - margin
-    rest = np.clip(0.0, lo, hi)
-    up, down = hi - rest, rest - lo
-    grasp = rest + np.where(up > down, 1.0, -1.0) * np.minimum(0.5 * np.maximum(up, down), MAX_ARM_MOVE)
-    return rest, grasp
+def __getattr__(name: str):
+    """``MISSION_CONFIG``: the paper's mission, rendered from the paper's robot description when first asked for
+    (its bottle is the arm's forward kinematics, which needs the robot)."""
+    if name == "MISSION_CONFIG":
+        return _paper_mission()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-TABLE4_GRASP_DEG = (-60.0, 0.0)   # deg, the paper's arm at the grasp (Table 4 between 13 and 21 s)
+@functools.cache
+def _paper_mission() -> str:
+    return mission_config(scenario_robot())
 
 
-def _is_paper(robot) -> bool:
-    """The paper's robot from its parameters (the default): the mission is :data:`MISSION_CONFIG` as it is."""
-    return robot is None or robot.params is not None
+def _deg(x: float) -> str:
+    """A joint position (rad) as the mission file's degrees: to 1e-4 deg, without trailing zeros (``-30.0``)."""
+    return repr(round(math.degrees(x), 4) + 0.0)
 
 
-def _table4_fits(robot) -> bool:
-    """An arm with the paper's channels whose limits hold Table 4's poses: Table 4's knots apply to it."""
-    if robot.joints.coordinates != PAPER_LOOPS["arm"]:      # the paper's arm channels (uar_pin.robot.model)
-        return False
-    poses = np.radians([TABLE4_GRASP_DEG, (0.0, -30.0)])
-    return bool(np.all((poses >= robot.joints.lower) & (poses <= robot.joints.upper)))
+def _deg4(x: float) -> str:
+    """A joint position (rad) as degrees with four decimals (``-30.0000``): a pose the mission derived."""
+    return f"{math.degrees(x):.4f}"
+
+
+def _from_parameters(robot) -> bool:
+    """Whether ``robot`` (None: the paper's) was built from a parameter file, not a robot file: its mission file
+    names no ``[robot] file`` and places the bottle as the paper's experiment file always did."""
+    return robot is None or robot.spec.urdf is None
 
 
 def mission_config(robot=None) -> str:
-    """The built-in mission file for ``robot`` (default and the paper's robot: :data:`MISSION_CONFIG`).
+    """The built-in mission file for ``robot`` (default: the paper's robot; :data:`MISSION_CONFIG`).
 
-    For another robot: the paper's mission with the robot's rest pose at the start, its knots
-    (:func:`default_arm_poses` at Table 4's times), its grasp pose and the bottle where its arm reaches
-    (:func:`bottle_position`), and a ``[robot] file`` naming its robot file.
+    The paper's floor plan, timeline, payload and criteria with the robot's arm (``robot.arm_poses``, its
+    description's ``[arm.mission]`` or the default rule): its rest pose at the start, Table 4's knot times
+    out to its grasp pose and back, the bottle where its arm reaches there (:func:`bottle_position`). A robot
+    from a robot file gets a ``[robot] file`` naming it and an explicit ``[mission] grasp_joints_deg``; the
+    paper's robot from its parameter file gives the paper's experiment (:data:`MISSION_CONFIG`) as it is.
     """
-    if _is_paper(robot):
-        return MISSION_CONFIG
-    deg = lambda x: f"{math.degrees(x):.4f}"  # noqa: E731
-    if _table4_fits(robot):     # the paper's arm (e.g. from urdf/uar.toml): Table 4 as it is, the bottle derived
-        grasp = np.radians(TABLE4_GRASP_DEG)
-        text = MISSION_CONFIG
-    else:
-        rest, grasp = default_arm_poses(robot)
-        names = robot.joints.coordinates
-        initial = "z = 0.3\n" + "".join(f"{n} = {float(r)!r}\n" for n, r in zip(names, rest) if r != 0.0)
-        knots = []
-        for k, (t, pose) in enumerate(zip(_KNOT_TIMES, _KNOT_POSES)):
-            angles = rest if pose == "rest" else grasp
-            knots.append("[[reference.joints]]" + ("     # rest -> grasp pose -> rest (Table 4's times)" if k == 0
-                                                   else "")
-                         + f"\ntime = {t}\n" + "".join(f"{n}_deg = {deg(a)}\n" for n, a in zip(names, angles)))
-        text = MISSION_CONFIG.replace(_PAPER_INITIAL, initial).replace(_PAPER_KNOTS, "\n".join(knots))
-    grasp_line = f"grasp_joints_deg = [{', '.join(deg(a) for a in grasp)}]   # the arm at the grasp\n"
-    text = text.replace(_PAPER_BOTTLE, grasp_line)
-    source = Path(robot.spec.source).resolve()
-    text = text.replace("[sim]\n", f'[robot]\nfile = "{source}"\n\n[sim]\n', 1)
-    scn = parse_scenario(text, f"<built-in mission for {robot.spec.source}>", robot)
+    if robot is None:
+        return _paper_mission()
+    poses, names = robot.arm_poses, robot.joints.coordinates
+    deg = _deg4 if robot.origins["arm.mission"] == "default rule" else _deg     # derived poses: 4 decimals
+    knots = []
+    for k, (t, pose) in enumerate(zip(_KNOT_TIMES, _KNOT_POSES)):
+        angles = getattr(poses, pose)
+        knots.append("[[reference.joints]]" + (f"     # {poses.note or _KNOTS_NOTE}" if k == 0 else "")
+                     + f"\ntime = {t}\n" + "".join(f"{n}_deg = {deg(a)}\n" for n, a in zip(names, angles)))
+    initial = "".join(f"{n} = {float(r)!r}\n" for n, r in zip(names, poses.rest) if r != 0.0)
+    paper = _from_parameters(robot)
+    grasp = "" if paper else f"grasp_joints_deg = [{', '.join(_deg4(a) for a in poses.grasp)}]   # the arm at the grasp\n"
+    robot_block = "" if paper else f'[robot]\nfile = "{Path(robot.spec.source).resolve()}"\n\n'
+    fill = dict(robot=robot_block, initial=initial, knots="\n".join(knots))
+    scn = parse_scenario(_TEMPLATE.format(grasp=grasp, **fill), f"<built-in mission for {robot.spec.source}>", robot)
     bottle = bottle_position(scn, robot)
-    return text.replace(grasp_line, grasp_line + f"bottle = [{', '.join(f'{x:.4f}' for x in bottle)}]   # m: the "
-                        "end effector at the pick point with the arm at the grasp pose\n")
+    if paper:      # rounded as the paper's experiment file writes it, with the pose it was placed for
+        at = ", ".join(f"{n} = {float(_deg(a)):g} deg" if float(_deg(a)) else f"{n} = 0"
+                       for n, a in zip(names, poses.grasp))
+        line = (f"bottle = [{', '.join(repr(round(float(x), 4) + 0.0) for x in bottle)}]   # m: the end effector "
+                f"at the pick point with the arm at {at}\n")
+    else:
+        line = (f"bottle = [{', '.join(f'{x:.4f}' for x in bottle)}]   # m: the end effector at the pick point "
+                "with the arm at the grasp pose\n")
+    return _TEMPLATE.format(grasp=grasp + line, **fill)
 
 
 def bottle_position(scn: Scenario, robot) -> np.ndarray:
@@ -269,7 +238,7 @@ def mission_scenario(path: str | Path | None = None, kind: str | None = None, ro
     if path is not None:
         scn = load_scenario(path, robot)
     else:
-        scn = parse_scenario(mission_config(robot), "<built-in mission>", None if _is_paper(robot) else robot)
+        scn = parse_scenario(mission_config(robot), "<built-in mission>", None if _from_parameters(robot) else robot)
     if scn.mission is None:
         raise ScenarioError(f"{scn.source}: no [mission] section: expected the mission's success criteria "
                             "(see `uar mission --print-config`)")
