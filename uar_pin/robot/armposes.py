@@ -90,7 +90,7 @@ def parse_arm_poses(chk: Checker, table, where: str = "arm.mission") -> ArmPoses
         poses[key] = tuple(chk.number(f"{where}.{key}[{i}]", x, expected="a finite joint position (rad)")
                            for i, x in enumerate(raw))
     if len(poses["grasp"]) != len(poses["rest"]):
-        chk.fail(f"{where}.grasp", table["grasp"], f"{len(poses['rest'])} positions, as many as {where}.rest")
+        chk.fail(f"{where}.grasp", table["grasp"], f"as many positions as {where}.rest ({len(poses['rest'])})")
     note = chk.string(f"{where}.note", table.get("note", ""), expected="a string (where the poses come from)")
     return ArmPoses(rest=poses["rest"], grasp=poses["grasp"], note=note)
 

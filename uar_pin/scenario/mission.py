@@ -169,9 +169,9 @@ def _paper_mission() -> str:
     return mission_config(scenario_robot())
 
 
-def _deg(x: float) -> str:
-    """A joint position (rad) as the mission file's degrees: to 1e-4 deg, without trailing zeros (``-30.0``)."""
-    return repr(round(math.degrees(x), 4) + 0.0)
+def _short(x: float) -> str:
+    """``x`` to four decimals, without trailing zeros (``-30.0``, ``2.1325``; never ``-0.0``)."""
+    return repr(round(float(x), 4) + 0.0)
 
 
 def _deg4(x: float) -> str:
@@ -197,24 +197,27 @@ def mission_config(robot=None) -> str:
     if robot is None:
         return _paper_mission()
     poses, names = robot.arm_poses, robot.joints.coordinates
-    deg = _deg4 if robot.origins["arm.mission"] == "default rule" else _deg     # derived poses: 4 decimals
+    given = robot.origins["arm.mission"] != "default rule"
+    deg = (lambda a: _short(math.degrees(a))) if given else _deg4   # the description's poses as given, derived: 4 dp
     knots = []
     for k, (t, pose) in enumerate(zip(_KNOT_TIMES, _KNOT_POSES)):
-        angles = getattr(poses, pose)
+        angles = "".join(f"{n}_deg = {deg(a)}\n" for n, a in zip(names, getattr(poses, pose)))
         knots.append("[[reference.joints]]" + (f"     # {poses.note or _KNOTS_NOTE}" if k == 0 else "")
-                     + f"\ntime = {t}\n" + "".join(f"{n}_deg = {deg(a)}\n" for n, a in zip(names, angles)))
-    initial = "".join(f"{n} = {float(r)!r}\n" for n, r in zip(names, poses.rest) if r != 0.0)
-    paper = _from_parameters(robot)
-    grasp = "" if paper else f"grasp_joints_deg = [{', '.join(_deg4(a) for a in poses.grasp)}]   # the arm at the grasp\n"
-    robot_block = "" if paper else f'[robot]\nfile = "{Path(robot.spec.source).resolve()}"\n\n'
-    fill = dict(robot=robot_block, initial=initial, knots="\n".join(knots))
+                     + f"\ntime = {t}\n{angles}")
+    fill = dict(initial="".join(f"{n} = {float(r)!r}\n" for n, r in zip(names, poses.rest) if r != 0.0),
+                knots="\n".join(knots))
+    if _from_parameters(robot):
+        fill["robot"], grasp = "", ""
+    else:
+        fill["robot"] = f'[robot]\nfile = "{Path(robot.spec.source).resolve()}"\n\n'
+        grasp = f"grasp_joints_deg = [{', '.join(_deg4(a) for a in poses.grasp)}]   # the arm at the grasp\n"
     scn = parse_scenario(_TEMPLATE.format(grasp=grasp, **fill), f"<built-in mission for {robot.spec.source}>", robot)
     bottle = bottle_position(scn, robot)
-    if paper:      # rounded as the paper's experiment file writes it, with the pose it was placed for
-        at = ", ".join(f"{n} = {float(_deg(a)):g} deg" if float(_deg(a)) else f"{n} = 0"
+    if _from_parameters(robot):     # written as the paper's experiment file writes it: with the pose it is placed for
+        at = ", ".join(f"{n} = {round(math.degrees(a), 4):g} deg" if round(math.degrees(a), 4) else f"{n} = 0"
                        for n, a in zip(names, poses.grasp))
-        line = (f"bottle = [{', '.join(repr(round(float(x), 4) + 0.0) for x in bottle)}]   # m: the end effector "
-                f"at the pick point with the arm at {at}\n")
+        line = (f"bottle = [{', '.join(_short(x) for x in bottle)}]   # m: the end effector at the pick point with "
+                f"the arm at {at}\n")
     else:
         line = (f"bottle = [{', '.join(f'{x:.4f}' for x in bottle)}]   # m: the end effector at the pick point "
                 "with the arm at the grasp pose\n")
