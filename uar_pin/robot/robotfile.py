@@ -80,10 +80,12 @@ limit_damping = 0.5          # N m s/rad: and their damper
 #     { joint = "elbow", time = 1.5, value = 0.5 },
 # ]
 
-# [arm.mission]              # optional: the arm's poses in the pick-and-place mission (uar mission); without it
-# rest = [0.0, 0.3]          # rad, one per joint ([arm] names order): the pose it flies in (0, or 10 % of the
-# grasp = [0.8, 0.3]         # rad: the pose it grasps in     range inside a limit; grasp: half the larger room,
-# note = "my measurements"   # optional: where the poses come from         at most 45 deg, towards it)
+# [arm.mission]              # optional: the arm's poses in the pick-and-place mission (uar mission)
+# rest = [0.0, 0.3]          # rad, one per joint in [arm] names order: the pose it flies in
+# grasp = [0.8, 0.3]         # rad: the pose it grasps the payload in
+# note = "my measurements"   # optional: where the poses come from
+#                            # without the table: each joint rests at 0 (or 10 % of its range inside a limit)
+#                            # and grasps half the larger room towards that side's limit, at most 45 deg away
 
 # [arm.override.elbow]       # replaces what the URDF says of this joint
 # lower = -1.5               # rad

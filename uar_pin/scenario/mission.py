@@ -79,6 +79,8 @@ __all__ = ["MISSION_CONFIG", "mission_config", "mission_scenario", "bottle_posit
 
 CRITERIA = ("grasp", "release", "landed", "attitude", "in_control")
 
+# the mission file; what depends on the robot goes in the slots (mission_config): {robot} its [robot] file, {initial}
+# the arm's rest pose, {grasp} its grasp pose and the bottle, {knots} its knots at Table 4's times
 _TEMPLATE = '''\
 # uar-pin pick-and-place mission (the paper's Section 5), a scenario file: uar simulate THIS.toml --out DIR.
 # SI units: m, rad, s, N, kg (keys ending in _deg are degrees). Geometry: see uar_pin/scenario/mission.py.
