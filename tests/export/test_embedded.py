@@ -457,11 +457,13 @@ def count_instructions(elf: Path, machine: str, n: int, workdir: Path):
     return total, calls
 
 
-@pytest.mark.parametrize("target,kind", [("cortex-m7", "ladrc"), ("cortex-m4f", "ladrc"), ("cortex-m7", "geometric")])
+@pytest.mark.parametrize("target,kind", [("cortex-m7", "ladrc"), ("cortex-m4f", "ladrc"), ("cortex-m7", "geometric"),
+                                         ("cortex-m4f", "geometric")])
 def test_cortex_m_under_qemu_equals_the_host(emb, target, kind):
     """M7 (mps2-an500) double and M4F (mps2-an386) float: replay and faults under QEMU, compared with the host
-    build; flash/RAM from arm-none-eabi-size; instructions per tick from QEMU's execution trace. LADRC on both,
-    the geometric SE(3) kind on the M7 (double: its PID-style anti-windup is verified in double, as the PID's)."""
+    build; flash/RAM from arm-none-eabi-size; instructions per tick from QEMU's execution trace. LADRC and the
+    geometric SE(3) kind on both (the geometric float build: measured 4.5e-7 against the host, below its derived
+    bound)."""
     machine, precision = MACHINES[target]
     s = emb.scenario(kind)
     out = emb.harness(kind, precision, target)
