@@ -404,3 +404,29 @@ def test_mission_on_the_freeflyer_root_flies_the_euler_roots_trajectory(tmp_path
         assert summary[kind]["success"] and summary[kind]["root"] == "freeflyer"
     assert "free-flyer root" in (tmp_path / "freeflyer" / "report.md").read_text()
     assert "free-flyer" not in (tmp_path / "euler" / "report.md").read_text()
+
+
+def test_a_campaign_on_the_missions_freeflyer_root(tmp_path):
+    """A mission file's ``[robot] root = "freeflyer"`` reaches every trial of a Monte-Carlo campaign (the worker
+    loads the robot on that root): the trials' success and per-channel RMSE equal the Euler root's campaign on the
+    same draws to 1e-8 relative (measured 2e-10)."""
+    from uar_pin.jobs.mission import MISSION_CONFIG
+
+    rows = {}
+    for root in ("euler", "freeflyer"):
+        mission = tmp_path / f"mission_{root}.toml"
+        mission.write_text(f'[robot]\nroot = "{root}"\n\n' + MISSION_CONFIG)
+        config = tmp_path / f"mc_{root}.toml"
+        config.write_text(f'[montecarlo]\nmission = "{mission}"\n')
+        run_campaign(4, tmp_path / root, kinds=("pid",), config=config, progress=False)
+        rows[root] = [json.loads(line) for line in (tmp_path / root / "trials.jsonl").read_text().splitlines()]
+    assert len(rows["euler"]) == len(rows["freeflyer"]) == 4
+    for a, b in zip(sorted(rows["euler"], key=lambda r: r["trial"]), sorted(rows["freeflyer"], key=lambda r: r["trial"])):
+        assert a["success"] and b["success"] and a["draws"] == b["draws"]
+        for channel, rmse in a["tracking_rmse"].items():
+            assert b["tracking_rmse"][channel] == pytest.approx(rmse, rel=1e-8), channel
+
+
+def test_an_unknown_root_in_a_scenario_is_one_line():
+    with pytest.raises(uar_pin.UarError, match=r"robot\.root = 'quaternion'.*freeflyer"):
+        parse_scenario('[robot]\nroot = "quaternion"\n', "bad.toml")

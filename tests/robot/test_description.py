@@ -105,3 +105,23 @@ def test_nothing_downstream_recomputes_a_robot_fact():
             if (rel, pattern) not in allowed and re.search(pattern, text):
                 found.append(f"uar_pin/{rel}: {what}")
     assert not found, "robot facts recomputed downstream:\n" + "\n".join(found)
+
+
+@pytest.mark.parametrize("robot_file", [None, "urdf/quad_arm1.toml"])
+def test_on_root_loads_the_same_robot_on_the_other_root(robot_file):
+    """``on_root``: the same description (robot file or the paper's parameters) and payload on the other root: the
+    Euler-root mass matrix is P^T M_ff P of the free-flyer's, so the model is the same robot; itself when on it."""
+    from uar_pin.robot.model import on_root
+
+    load = (lambda **kw: uar_pin.load_robot(robot_file=robot_file, **kw)) if robot_file else uar_pin.load_robot
+    euler = load(payload_mass=0.2)
+    free = on_root(euler, "freeflyer")
+    assert on_root(euler, "euler") is euler and free.root == "freeflyer" and free.payload_mass == 0.2
+    assert free.channels == euler.channels and free.spec == euler.spec
+    back = on_root(free, "euler")
+    assert back.root == "euler"
+    q = pin.neutral(euler.model)
+    np.testing.assert_allclose(pin.crba(back.model, back.model.createData(), q),
+                               pin.crba(euler.model, euler.model.createData(), q), rtol=0, atol=1e-12)
+    with pytest.raises(uar_pin.UarError, match="root='se3'"):
+        on_root(euler, "se3")

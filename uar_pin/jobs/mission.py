@@ -22,7 +22,7 @@ from ..scenario import mission as _mission
 from ..scenario.mission import (CRITERIA, bottle_position, end_effector_positions, evaluate_mission, mission_config,
                                 mission_scenario, placement_map)
 from ..scenario.run import fly_scenario, run_metrics, write_outputs
-from ..scenario.spec import Scenario, with_conditions
+from ..scenario.spec import Scenario, flown_robot, with_conditions
 
 __all__ = ["MISSION_CONFIG", "mission_config", "mission_scenario", "bottle_position", "end_effector_positions",
            "evaluate_mission", "run_mission", "CRITERIA"]
@@ -186,7 +186,7 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     start = time.perf_counter()
     out = Path(out)
     scenarios = {kind: with_conditions(mission_scenario(config, kind, robot), conditions) for kind in kinds}
-    robots = {kind: robot or scn.robot() for kind, scn in scenarios.items()}
+    robots = {kind: flown_robot(scn, robot) for kind, scn in scenarios.items()}     # on the mission's [robot] root
     runs = {}
     # the figures are drawn by a process forked now: it imports matplotlib and draws a first figure (~0.7 s)
     # on the other core while this one builds the closed loop and flies, then is sent each flight's arrays

@@ -9,7 +9,7 @@ May import: ``uar_pin.core``, Pinocchio, NumPy.
 from ..core.lazy import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "Robot": ".model", "load_robot": ".model", "validate_urdf": ".model", "ModelError": ".model",
+    "Robot": ".model", "load_robot": ".model", "on_root": ".model", "validate_urdf": ".model", "ModelError": ".model",
     "EULER_COORDINATES": ".model", "rotor_geometry": ".model", "RotorGeometry": ".model",
     "VehicleParams": ".params", "load_params": ".params", "default_params": ".params", "ParameterError": ".params",
     "urdf_text": ".urdf", "ArmTuning": ".armtuning", "ArmStep": ".armtuning",

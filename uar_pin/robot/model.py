@@ -48,6 +48,7 @@ __all__ = [
     "load_robot",
     "payload_inertia",
     "reroot_euler",
+    "on_root",
     "RotorGeometry",
     "rotor_geometry",
 ]
@@ -637,6 +638,25 @@ def load_robot(urdf_path: str | Path | None = None, root: str = "euler", payload
     return Robot(model=model, spec=spec, params=params, root=root, payload_mass=float(payload_mass),
                  urdf_text=text, urdf_source=source, rotors=rotors, joints=joints, nominal=nominal,
                  arm_tuning=arm_tuning, arm_poses=arm_poses, origins=origins)
+
+
+def on_root(robot: Robot, root: str) -> Robot:
+    """The same robot on ``root`` (``"euler"`` or ``"freeflyer"``): ``robot`` itself when it is on it, else loaded
+    again from the same sources (its robot file, or the paper's parameters and URDF) with the same payload.
+
+    Raises
+    ------
+    ModelError
+        An unknown root.
+    """
+    if root not in ROOTS:
+        raise ModelError(f"root={root!r}: expected one of {ROOTS}")
+    if robot.root == root:
+        return robot
+    if robot.params is None:                               # from a robot file (its spec holds every fact)
+        return load_robot(robot_file=robot.spec, root=root, payload_mass=robot.payload_mass)
+    urdf = None if robot.urdf_source.startswith("<") else robot.urdf_source      # "<generated ...>": from params
+    return load_robot(urdf, root=root, payload_mass=robot.payload_mass, params=robot.params)
 
 
 def rotor_geometry(robot: Robot) -> RotorGeometry:

@@ -12,7 +12,7 @@ from .metrics import scenario_metrics, tracked_reference
 from ..control.cascade import CascadeOptions
 from ..sim.plant import PlantOptions
 from .inputs import build_inputs
-from .spec import Scenario, check_gains
+from .spec import Scenario, check_gains, flown_robot
 from ..core.files import savez_atomic, write_atomic
 from ..core.resources import check_memory
 from ..sim.closedloop import input_layout
@@ -60,7 +60,7 @@ def check_scenario_memory(scn: Scenario, robot) -> None:
 
 def fly_scenario(scn: Scenario, robot=None) -> ClosedLoopResult:
     """Simulate ``scn`` (its robot, or ``robot``); return the closed-loop result (no metrics: :func:`run_scenario`)."""
-    robot = robot or scn.robot()
+    robot = flown_robot(scn, robot)           # on the scenario's [robot] root
     check_scenario_memory(scn, robot)          # before the gains, the compile and the inputs
     gains = check_gains(scn, robot)
     loop = closed_loop(robot, scn.kind, scn.dt, scn.conditions, scn.observer_lag)

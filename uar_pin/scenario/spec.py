@@ -36,13 +36,13 @@ from ..core.config import Checker, parse_toml, read_text
 from ..core.errors import UarError
 from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, load_gains
 from ..control.kinds import kind_names
-from ..robot.model import load_robot
+from ..robot.model import load_robot, on_root
 from ..sim.plant import PlantLayout
 from .conditions import IDEAL, Conditions, ConditionsError, conditions_from_scenario_table, load_conditions
 from .health import DEFAULT_FAILURE_RULE, FAILURE_CONFIG, FailureRule, parse_failure_rule
 
 __all__ = ["ScenarioError", "Scenario", "Step", "Disturbance", "Waypoint", "JointKnot", "Gust", "DEFAULT_CONFIG",
-           "load_scenario", "parse_scenario", "check_gains", "robot_file_of", "MISSION_KEYS", "MISSION_DERIVED",
+           "load_scenario", "parse_scenario", "check_gains", "robot_file_of", "flown_robot", "MISSION_KEYS", "MISSION_DERIVED",
            "with_conditions"]
 
 
@@ -55,6 +55,8 @@ DEFAULT_CONFIG = '''\
 
 [robot]
 file = ""                # robot file (uar model --print-robot); "" = the paper's hexarotor; relative to this file
+root = ""                # the plant's root joint: "euler" (ZYX coordinates), "freeflyer" (quaternion on SE(3));
+                         # "" = the robot's own (the Euler root, unless a robot loaded on the free-flyer is passed in)
 
 [sim]
 duration = 10.0          # s, simulated time
@@ -204,12 +206,13 @@ class Scenario:
     gusts: tuple = field(default_factory=tuple)
     mission: dict | None = None
     robot_file: str = ""
+    root: str = ""               # [robot] root: "" (the robot's own), "euler" or "freeflyer"
     channels: tuple = CHANNELS
     observer_lag: bool = False   # [controller] observer_lag (uar_pin.control.cascade.CascadeOptions)
 
     def robot(self):
-        """The scenario's robot (the robot file's, or the paper's), loaded once per process."""
-        return scenario_robot(self.robot_file)
+        """The scenario's robot (the robot file's, or the paper's) on its root, loaded once per process."""
+        return scenario_robot(self.robot_file, self.root or "euler")
     failure_rule: FailureRule = DEFAULT_FAILURE_RULE   # [failure] (uar_pin.scenario.health)
     conditions: Conditions = IDEAL                      # [conditions] (uar_pin.scenario.conditions)
 
@@ -258,7 +261,7 @@ class Scenario:
 
 
 _SCHEMA = {
-    "robot": {"file": "str"},
+    "robot": {"file": "str", "root": ("", "euler", "freeflyer")},
     "sim": {"duration": "positive", "dt": "positive", "seed": "int"},
     "controller": {"kind": "controller kind", "gains": "str", "position_hold": ("xyz", "z"), "observer_lag": "bool"},
     "initial": {},                                  # the robot's channels: checked against them
@@ -336,15 +339,23 @@ def robot_file_of(robot, error: type[UarError] = UarError, who: str = "workers")
     return str(Path(robot.spec.source).resolve())
 
 
-def scenario_robot(robot_file: str = ""):
-    """The robot of a scenario's ``[robot] file`` ("" : the paper's), loaded once per process per file content."""
+def scenario_robot(robot_file: str = "", root: str = "euler"):
+    """The robot of a scenario's ``[robot] file`` ("" : the paper's) on ``root``, loaded once per process per file
+    content."""
     if not robot_file:
-        key = ("",)
+        key = ("", root)
     else:
-        key = (str(Path(robot_file).resolve()), read_text(robot_file, "robot file", ScenarioError))
+        key = (str(Path(robot_file).resolve()), read_text(robot_file, "robot file", ScenarioError), root)
     if key not in _ROBOTS:
-        _ROBOTS[key] = load_robot(robot_file=robot_file) if robot_file else load_robot()
+        _ROBOTS[key] = load_robot(robot_file=robot_file, root=root) if robot_file else load_robot(root=root)
     return _ROBOTS[key]
+
+
+def flown_robot(scn: "Scenario", robot=None):
+    """The robot ``scn`` flies: ``robot`` (default: the scenario's own, :meth:`Scenario.robot`) on the scenario's
+    ``[robot] root`` when it names one (:func:`uar_pin.robot.model.on_root`), else as it is."""
+    robot = robot or scn.robot()
+    return on_root(robot, scn.root) if scn.root else robot
 
 
 def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
@@ -432,7 +443,8 @@ def parse_scenario(text: str, source: str = "<config>", robot=None) -> Scenario:
         release_time=values["payload.release_time"], input_variance=values["noise.input_variance"],
         arm_input_variance=values["noise.arm_input_variance"], measurement_std=values["noise.measurement_std"],
         wind=values["wind.force"], steps=steps, disturbances=dists, waypoints=waypoints, joints=joints,
-        gusts=gusts, mission=mission, robot_file=robot_file, channels=tuple(channels), failure_rule=failure_rule,
+        gusts=gusts, mission=mission, robot_file=robot_file, root=values["robot.root"], channels=tuple(channels),
+        failure_rule=failure_rule,
         conditions=conditions)
 
 

@@ -36,7 +36,7 @@ from ..core.errors import UarError
 from .conditions import conditions_constants
 from .inputs import build_inputs, shared_inputs_key
 from .mission import evaluate_mission, mission_scenario
-from .spec import Gust, check_gains, with_conditions
+from .spec import Gust, check_gains, flown_robot, with_conditions
 
 __all__ = ["MC_CONFIG", "McError", "load_mc_config", "trial_scenario", "campaign_robot", "campaign_mission",
            "campaign_setup", "fly_trials", "trial_start", "trial_row"]
@@ -159,6 +159,7 @@ def campaign_setup(kind: str, cfg: dict):
     if key not in _SETUPS:
         robot = campaign_robot(cfg)
         base = campaign_mission(cfg, kind, robot if cfg.get("robot") else None)
+        robot = flown_robot(base, robot)                 # on the mission's [robot] root
         if len(_SETUPS) >= 4:
             _SETUPS.pop(next(iter(_SETUPS)))
         _SETUPS[key] = (robot, base, check_gains(base, robot))
