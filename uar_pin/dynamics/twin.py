@@ -118,9 +118,34 @@ class _Joint:
         return S
 
 
+# entries of a model's numbers below this (relative to their block's largest) are rounding residues, not facts
+RESIDUE = 1e-12
+
+
+def _clean(a, scale: float = 1.0) -> np.ndarray:
+    """``a`` with its entries below :data:`RESIDUE` x ``scale`` made exact zeros.
+
+    A URDF's ``rpy`` of a quarter or half turn gives rotation entries like ``cos(pi/2) = 6e-17``, and a CoM or an
+    inertia moved through such rotations keeps residues like 1e-20; the graph folds exact zeros away, but a residue
+    costs a multiplication and an addition wherever it appears. On the paper's robot they were 378 of its ode's
+    1,561 operations (the arm joints' placements). Zeroing them changes the model by less than 1e-12 of each
+    number (a rotation: 2e-16), far inside every equivalence the twin is tested to.
+    """
+    a = np.array(a, dtype=float)
+    a[np.abs(a) < RESIDUE * scale] = 0.0
+    return a
+
+
+def _clean_inertia(Y: pin.Inertia) -> pin.Inertia:
+    """``Y`` with its CoM residues (below 1e-12 m) and rotational-inertia residues (below 1e-12 of its largest entry)
+    made zeros (:func:`_clean`)."""
+    inertia = np.asarray(Y.inertia)
+    return pin.Inertia(Y.mass, _clean(Y.lever), _clean(inertia, float(np.abs(inertia).max(initial=0.0))))
+
+
 def _se3(M: pin.SE3) -> tuple[ca.SX, ca.SX]:
-    """A numeric placement as constant SX (R 3x3, p 3x1)."""
-    return ca.SX(M.rotation), ca.SX(M.translation.reshape(3, 1))
+    """A numeric placement as constant SX (R 3x3, p 3x1, m), its rounding residues zeros (:func:`_clean`)."""
+    return ca.SX(_clean(M.rotation)), ca.SX(_clean(M.translation).reshape(3, 1))
 
 
 def _classify(jmodel, index: int, name: str) -> _Joint:
@@ -171,16 +196,18 @@ class Model:
         self.names = list(model.names)
         self.joints = [None] + [_classify(model.joints[i], i, model.names[i]) for i in range(1, model.njoints)]
         self.jointPlacements = [_se3(model.jointPlacements[i]) for i in range(model.njoints)]
+        bodies = [_clean_inertia(Y) for Y in model.inertias]
         if isinstance(mass_scale, (int, float)) and isinstance(inertia_scale, (int, float)) \
                 and mass_scale == 1.0 and inertia_scale == 1.0:
-            self.inertias = [ca.SX(model.inertias[i].matrix()) for i in range(model.njoints)]
+            self.inertias = [ca.SX(Y.matrix()) for Y in bodies]
         else:
-            self.inertias = [ca.SX(model.inertias[0].matrix())] + [
+            self.inertias = [ca.SX(bodies[0].matrix())] + [
                 mass_scale * ca.SX(sp.inertia_matrix(Y.mass, Y.lever, np.zeros((3, 3))))
                 + inertia_scale * ca.SX(sp.inertia_matrix(0.0, Y.lever, Y.inertia))
-                for Y in list(model.inertias)[1:]]
+                for Y in bodies[1:]]
         for joint, lever, mass in point_masses:
-            self.inertias[joint] = self.inertias[joint] + mass * ca.SX(sp.inertia_matrix(1.0, lever, np.zeros((3, 3))))
+            self.inertias[joint] = self.inertias[joint] + mass * ca.SX(sp.inertia_matrix(1.0, _clean(lever),
+                                                                                          np.zeros((3, 3))))
         self.massless = [sp.is_constant_zero(Y) for Y in self.inertias]
         self.gravity = np.asarray(model.gravity.vector, dtype=float)
         self.frames = [(f.name, int(f.parentJoint)) + _se3(f.placement) for f in model.frames]
