@@ -48,10 +48,23 @@ def skew(a) -> ca.SX:
 
 
 def rotation_about(axis: np.ndarray, c, s) -> ca.SX:
-    """Rotation by the angle with cosine ``c`` and sine ``s`` about the unit ``axis`` (Rodrigues)."""
+    """Rotation by the angle with cosine ``c`` and sine ``s`` about the unit ``axis`` (Rodrigues).
+
+    About a coordinate axis (``axis`` = +-e_k, as most URDF joints are, aligned or not) the entries are ``c``,
+    ``+-s``, 0 and 1 themselves: Rodrigues' ``1 - (1 - c)`` would cost two operations per diagonal entry and
+    round ``c`` on the way."""
     axis = np.asarray(axis, dtype=float)
     k = skew(axis)
     kk = np.outer(axis, axis) - np.eye(3)  # = skew(axis)^2 for a unit axis
+    if np.count_nonzero(axis) == 1 and abs(axis[np.flatnonzero(axis)[0]]) == 1.0:
+        R = ca.SX.eye(3)
+        for i in range(3):
+            for j in range(3):
+                if i == j and kk[i, i] == -1.0:
+                    R[i, i] = c
+                elif k[i, j] != 0.0:
+                    R[i, j] = k[i, j] * s            # +-s
+        return R
     return ca.SX.eye(3) + s * k + (1 - c) * ca.SX(kk)
 
 
