@@ -13,7 +13,8 @@ alike). So this module measures, in one small C library compiled with the same f
 * **vector throughput**: the same in the lane-parallel code's vector type (:func:`uar_pin.sim.lanes.default_lanes`
   doubles per vector).
 
-Each is the median of a few runs of ~0.1 s. From them: the fastest a step of ``n`` floating-point operations could
+Each is the best of a few runs of ~0.1 s (a busy host only ever slows a probe down; an upper bound takes the
+fastest). From them: the fastest a step of ``n`` floating-point operations could
 run on one core (``n / (scalar ops per cycle x clock)``), which bounds any scalar rollout, and the batched peak.
 """
 
@@ -21,7 +22,6 @@ from __future__ import annotations
 
 import ctypes
 import os
-import statistics
 
 import numpy as np
 
@@ -88,7 +88,7 @@ def measure_peak(lanes: int | None = None, repeats: int = 5) -> dict:
     lanes : int, optional
         Doubles per vector (default :func:`uar_pin.sim.lanes.default_lanes`, the lane-parallel code's width).
     repeats : int
-        Runs of each probe; medians are reported.
+        Runs of each probe; the best is reported.
 
     Returns
     -------
@@ -117,8 +117,9 @@ def measure_peak(lanes: int | None = None, repeats: int = 5) -> dict:
         clock.append(n_clock / lib.uar_peak_clock(n_clock) / 1e9)
         scalar.append(16 * n_fp / lib.uar_peak_scalar(n_fp, m, c) / 1e9)
         vector.append(16 * n_fp * lanes / lib.uar_peak_vector(n_fp, m, c) / 1e9)
-    ghz = statistics.median(clock)
-    scalar_gflops, vector_gflops = statistics.median(scalar), statistics.median(vector)
+    # the best of the runs: another job on the core can only slow a probe down, and a bound must not be low
+    ghz = max(clock)
+    scalar_gflops, vector_gflops = max(scalar), max(vector)
     cores = os.cpu_count() or 1
     return {"ghz": ghz, "lanes": lanes, "cores": cores,
             "scalar_flops_per_cycle": scalar_gflops / ghz, "vector_flops_per_cycle": vector_gflops / ghz,
