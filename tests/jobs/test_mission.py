@@ -272,6 +272,8 @@ def test_mission_on_every_example_robot(tmp_path, capsys):
         outcome[name] = summary["success"]
         assert code == (0 if summary["success"] else 3)
         assert (tmp_path / name / "report.md").exists() and (tmp_path / name / "ladrc" / "joints.png").exists()
+        intro = (tmp_path / name / "report.md").read_text()       # the report names this robot, not the paper's
+        assert f"mission with {name}.toml" in intro and "Section 5" not in intro
         assert (tmp_path / name / "ladrc" / "replay.html").exists() and (tmp_path / name / "report.html").exists()
     err = capsys.readouterr().err
     assert err.count("not found: the replay draws its inertia box") == 4      # cad_arm's four missing meshes
@@ -403,6 +405,7 @@ def test_mission_on_the_freeflyer_root_flies_the_euler_roots_trajectory(tmp_path
         np.testing.assert_allclose(free["q"], euler["q"], rtol=0, atol=1e-9, err_msg=kind)
         assert summary[kind]["success"] and summary[kind]["root"] == "freeflyer"
     assert "free-flyer root" in (tmp_path / "freeflyer" / "report.md").read_text()
+    assert "the paper's Section 5 experiment" in (tmp_path / "euler" / "report.md").read_text()
     assert "free-flyer" not in (tmp_path / "euler" / "report.md").read_text()
 
 

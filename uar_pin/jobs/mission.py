@@ -43,14 +43,16 @@ _FIGURES = (("path3d.png", "3D path"), ("position.png", "positions (Fig. 13)"), 
             ("replay.gif", "3D replay (GIF)"))
 
 
-def _report(out: Path, runs: dict, wall: float, duration: float, root: str) -> Path:
+def _report(out: Path, runs: dict, wall: float, duration: float, robot) -> Path:
     """Write report.md and report.html (:mod:`uar_pin.scenario.report`): the metrics (Table 3's RMSE and maximum
     error), the criteria with their numbers, the figures and the 3D replay of each controller."""
     from ..scenario.report import Report, Verdict, fmt
 
     rep = Report("uar-pin pick-and-place mission", out)
-    plant = "" if root == "euler" else " (plant on the free-flyer root: the quaternion integrated on SE(3))"
-    rep.text(f"Simulated {duration:g} s of the paper's Section 5 experiment{plant}; wall time {wall:.1f} s.")
+    plant = "" if robot.root == "euler" else " (plant on the free-flyer root: the quaternion integrated on SE(3))"
+    what = ("the paper's Section 5 experiment" if robot.params is not None else
+            f"the pick-and-place mission with {Path(robot.spec.source).name}")
+    rep.text(f"Simulated {duration:g} s of {what}{plant}; wall time {wall:.1f} s.")
     kinds = list(runs)
     rows = []
     for c in ("x", "y", "z"):
@@ -221,7 +223,7 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
                 f"{mission['tracking'][c]['rmse']:.3f}" for c in ("x", "y", "z")) + " m")
     wall = time.perf_counter() - start          # the figures drawn
     first = scenarios[kinds[0]]
-    report = _report(out, runs, wall, first.duration, robots[kinds[0]].root)
+    report = _report(out, runs, wall, first.duration, robots[kinds[0]])
     write_atomic(out / "summary.json", json.dumps(runs, indent=2, default=float))
     progress(f"report: {report}")
     return runs
