@@ -309,18 +309,8 @@ def _mission(args) -> int:
     from .jobs.mission import run_mission
 
     kinds = KIND_NAMES if args.compare else (args.controller,)
-    robot = None
-    if args.robot or args.root != "euler":
-        robot_file = args.robot
-        if robot_file is None and args.config:      # --root alone: the mission file's robot on that root
-            from .scenario.spec import load_scenario
-
-            robot_file = load_scenario(args.config).robot_file or None
-        from .robot.model import load_robot
-
-        robot = load_robot(robot_file=robot_file, root=args.root) if robot_file else load_robot(root=args.root)
-    runs = run_mission(args.config, kinds=kinds, out=args.out, replay=_replay(args), robot=robot,
-                       conditions=args.conditions)
+    runs = run_mission(args.config, kinds=kinds, out=args.out, replay=_replay(args),
+                       robot=_load_robot(args) if args.robot else None, conditions=args.conditions, root=args.root)
     return 0 if all(r["success"] for r in runs.values()) else 3
 
 
@@ -610,9 +600,10 @@ def _parser() -> argparse.ArgumentParser:
     _robot_option(mi, "the robot to fly (the built-in mission is derived from its arm's reach)",
                   "the mission file's [robot] file")
     _conditions_option(mi, "the mission file's [conditions]")
-    mi.add_argument("--root", choices=("euler", "freeflyer"), default="euler",
-                    help="the plant's root joint: euler (the paper's ZYX coordinates, default) or freeflyer (the "
-                    "quaternion integrated on SE(3), no attitude singularity; the controllers read its Euler view)")
+    mi.add_argument("--root", choices=("euler", "freeflyer"), default=None,
+                    help="the plant's root joint: euler (the paper's ZYX coordinates) or freeflyer (the quaternion "
+                    "integrated on SE(3), no attitude singularity; the controllers read its Euler view); wins over "
+                    "the mission file's [robot] root (default: the file's, else euler)")
     mi.set_defaults(func=_mission)
     mc = sub.add_parser("montecarlo", help="the mission under random uncertainty: success rate and error spread")
     mc.add_argument("--trials", type=_POSITIVE_INT, default=20, help="trials per controller (default 20)")

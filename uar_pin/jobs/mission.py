@@ -9,6 +9,7 @@ report.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import itertools
 import json
@@ -147,7 +148,7 @@ def _mission_figures(record, mission: dict, robot, folder: Path, title: str, gif
 
 def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | Path = "mission_out",
                 gif: bool | None = None, progress=print, robot=None, replay: str = "html",
-                conditions: str | None = None) -> dict:
+                conditions: str | None = None, root: str | None = None) -> dict:
     """Fly the mission with each controller in ``kinds``; write metrics, trajectories, figures and report.md.
 
     Parameters
@@ -171,6 +172,8 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     conditions : str, optional
         A flight-conditions profile (a shipped name or a file, :mod:`uar_pin.scenario.conditions`) replacing
         the mission file's ``[conditions]``.
+    root : {"euler", "freeflyer"}, optional
+        The plant's root joint, replacing the mission file's ``[robot] root`` (``uar mission --root``).
 
     Returns
     -------
@@ -188,6 +191,8 @@ def run_mission(config: str | Path | None = None, kinds=("ladrc",), out: str | P
     start = time.perf_counter()
     out = Path(out)
     scenarios = {kind: with_conditions(mission_scenario(config, kind, robot), conditions) for kind in kinds}
+    if root is not None:
+        scenarios = {kind: dataclasses.replace(scn, root=root) for kind, scn in scenarios.items()}
     robots = {kind: flown_robot(scn, robot) for kind, scn in scenarios.items()}     # on the mission's [robot] root
     runs = {}
     # the figures are drawn by a process forked now: it imports matplotlib and draws a first figure (~0.7 s)
