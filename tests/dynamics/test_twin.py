@@ -209,3 +209,49 @@ def test_frame_functions_match_pinocchio(rng):
         assert_rel(J, pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED), what="J ee")
     with pytest.raises(ValueError, match="frame 'nope'"):
         twin.frame_functions(robot, "nope")
+
+
+@pytest.mark.parametrize("robot_file", [None, "quad_arm1.toml", "x8_arm3.toml", "hex_tilt_arm2.toml", "cad_arm.toml"])
+def test_euler_root_chain_is_solved_at_once(robot_file):
+    """On the Euler root every robot has the massless root chain (x, y, z, yaw, pitch, roll, the hub last) that
+    ``aba`` solves in one 6 x 6 step in the hub's frame, and that step is ``pinocchio.aba`` at seeded random
+    states, pitch up to +-1.45 rad (S^-1 holds 1 / cos(pitch)), with random generalized forces, relative RTOL."""
+    robot = (uar_pin.load_robot(root="euler") if robot_file is None else
+             uar_pin.load_robot(robot_file=REPO / "urdf" / robot_file, root="euler"))
+    model, data = robot.model, robot.model.createData()
+    name = robot_file or "paper"
+    cmodel = twin.Model(model)
+    assert twin._massless_root_chain(cmodel) == 6
+    q, v, tau = ca.SX.sym("q", model.nq), ca.SX.sym("v", model.nv), ca.SX.sym("tau", model.nv)
+    f = ca.Function("aba", [q, v, tau], [twin.aba(cmodel, cmodel.createData(), q, v, tau)])
+    rng = np.random.default_rng(11)
+    for _ in range(N_STATES):
+        qn = random_configuration(model, rng)
+        qn[4] = rng.uniform(-1.45, 1.45)                                # pitch
+        vn, tn = rng.normal(size=model.nv), rng.normal(scale=5.0, size=model.nv)
+        ref = pin.aba(model, data, qn, vn, tn)
+        record(name, "aba on the Euler root chain", assert_rel(np.asarray(f(qn, vn, tn)).ravel(), ref,
+                                                                what=f"{name} aba"))
+
+
+def test_root_chain_needs_the_six_massless_joints():
+    """Fixed-base arms and free-flyer roots keep the joint-by-joint ABA (no massless chain to solve at once)."""
+    ur5 = pin.buildModelFromUrdf(str(erd_urdf("ur_description/urdf/ur5_robot.urdf")))
+    assert twin._massless_root_chain(twin.Model(ur5)) == 0
+    assert twin._massless_root_chain(twin.Model(uar_pin.load_robot(root="freeflyer").model)) == 0
+
+
+def test_block_solve_of_a_symmetric_positive_definite_six_by_six(rng):
+    """``_solve_spd6`` (Schur complement, Cramer 3 x 3 inverses) against ``numpy.linalg.solve`` on seeded random
+    SPD matrices of condition up to ~1e4 (a free body's articulated inertia: masses ~1 kg, inertias ~1e-2 kg m^2),
+    relative 1e-11."""
+    D, b = ca.SX.sym("D", 6, 6), ca.SX.sym("b", 6)
+    sym = (D + D.T) / 2
+    f = ca.Function("solve", [D, b], [twin._solve_spd6(sym, b)])
+    for _ in range(200):
+        A = rng.normal(size=(6, 6))
+        scale = np.diag(np.concatenate([rng.uniform(0.5, 3.0, 3), rng.uniform(5e-3, 5e-2, 3)]))
+        Dn = scale @ (A @ A.T / 6 + np.eye(6)) @ scale
+        bn = rng.normal(size=6)
+        x = np.asarray(f(Dn, bn)).ravel()
+        assert_rel(x, np.linalg.solve(Dn, bn), rtol=1e-11, what="_solve_spd6")

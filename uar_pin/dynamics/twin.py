@@ -412,10 +412,11 @@ def _solve(D, b):
     L = [[None] * n for _ in range(n)]
     d = [None] * n
     for j in range(n):
-        dj = D[j, j] - sum(L[j][k] * L[j][k] * d[k] for k in range(j))
+        Ld = [L[j][k] * d[k] for k in range(j)]        # row j of L D, shared by the rest of column j
+        dj = D[j, j] - sum(L[j][k] * Ld[k] for k in range(j))
         d[j] = dj
         for i in range(j + 1, n):
-            L[i][j] = (D[i, j] - sum(L[i][k] * L[j][k] * d[k] for k in range(j))) / dj
+            L[i][j] = (D[i, j] - sum(L[i][k] * Ld[k] for k in range(j))) / dj
     cols = []
     for c in range(b.shape[1]):
         z = [None] * n
@@ -429,13 +430,105 @@ def _solve(D, b):
     return ca.horzcat(*cols)
 
 
+def _massless_root_chain(cmodel: Model) -> int:
+    """The first body with mass, ``k``, when the joints before it are a *massless root chain*, else 0.
+
+    That is: joints ``1 .. k-1`` carry no mass, each is the only child of the one before (joint 1 of the universe)
+    and has one dof, joint ``k`` hangs from ``k-1``, and the chain's dofs -- three prismatic, then three revolute,
+    joint ``k`` among them -- are six: the Euler root of :mod:`uar_pin.robot.model` (x, y, z, yaw, pitch, roll)
+    with the hub as joint ``k``. The chain then moves the hub like a free body, with a 6 x 6 motion subspace
+    ``S(q)`` in the hub's frame; :func:`aba` inverts it instead of eliminating the chain one massless joint at a
+    time.
+    """
+    joints, parents = cmodel.joints, cmodel.parents
+    children = [[] for _ in range(cmodel.njoints)]
+    for i in range(1, cmodel.njoints):
+        children[parents[i]].append(i)
+    dofs = 0
+    for k in range(1, cmodel.njoints):
+        if parents[k] != k - 1 or joints[k].nv != 1 or joints[k].kind not in ("prismatic", "revolute"):
+            return 0
+        if children[k - 1] != [k]:
+            return 0
+        dofs += 1
+        if not cmodel.massless[k]:
+            kinds = [joints[i].kind for i in range(1, k + 1)]
+            return k if dofs == 6 and kinds == ["prismatic"] * 3 + ["revolute"] * 3 else 0
+    return 0
+
+
+def _inverse3(A) -> ca.SX:
+    """``A^-1`` of a 3 x 3 SX: ``A^T`` when ``A`` is a rotation (checked numerically at seeded points), else the
+    adjugate over the determinant (one division)."""
+    syms = ca.symvar(A)
+    if not syms:
+        return ca.SX(np.linalg.inv(np.array(ca.evalf(A))))
+    f = ca.Function("A", syms, [A])
+    rng = np.random.default_rng(0)
+    points = [np.array(f(*rng.uniform(-3.0, 3.0, len(syms)))) for _ in range(3)]
+    if all(np.allclose(P.T @ P, np.eye(3), atol=1e-13) for P in points):
+        return A.T
+    cof = ca.SX.zeros(3, 3)
+    for i in range(3):
+        for j in range(3):
+            r = [x for x in range(3) if x != i]
+            c = [x for x in range(3) if x != j]
+            cof[i, j] = (-1) ** (i + j) * (A[r[0], c[0]] * A[r[1], c[1]] - A[r[0], c[1]] * A[r[1], c[0]])
+    det = A[0, 0] * cof[0, 0] + A[0, 1] * cof[0, 1] + A[0, 2] * cof[0, 2]
+    return cof.T * (1 / det)
+
+
+def _inverse_spd3(M) -> ca.SX:
+    """``M^-1`` of a symmetric positive-definite 3 x 3 SX: its cofactors over its determinant (Cramer)."""
+    c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[1, 2]
+    c01 = M[1, 2] * M[0, 2] - M[0, 1] * M[2, 2]
+    c02 = M[0, 1] * M[1, 2] - M[1, 1] * M[0, 2]
+    c11 = M[0, 0] * M[2, 2] - M[0, 2] * M[0, 2]
+    c12 = M[0, 1] * M[0, 2] - M[0, 0] * M[1, 2]
+    c22 = M[0, 0] * M[1, 1] - M[0, 1] * M[0, 1]
+    det = M[0, 0] * c00 + M[0, 1] * c01 + M[0, 2] * c02
+    i00, i01, i02, i11, i12, i22 = (x / det for x in (c00, c01, c02, c11, c12, c22))
+    return ca.vertcat(ca.horzcat(i00, i01, i02), ca.horzcat(i01, i11, i12), ca.horzcat(i02, i12, i22))
+
+
+def _solve_spd6(D, b) -> ca.SX:
+    """``D^-1 b`` for a symmetric positive-definite 6 x 6 ``D`` (a free body's articulated inertia): by its 3 x 3
+    blocks ``[[A, B], [B^T, C]]``, the Schur complement ``C - B^T A^-1 B`` and two 3 x 3 inverses (:func:
+    `_inverse_spd3`).
+
+    About as many operations as the LDL^T of :func:`_solve`, but its chain of dependent operations is a third as
+    long: the LDL^T's six pivots divide one after another, here two divisions do (the dynamics run each stage's
+    operations in sequence, so the chain, not the count, sets the time)."""
+    A, B, C = D[0:3, 0:3], D[0:3, 3:6], D[3:6, 3:6]
+    Ai = _inverse_spd3(A)
+    P = ca.mtimes(Ai, B)                                     # A^-1 B
+    Sc = ca.SX.zeros(3, 3)                                   # C - B^T A^-1 B, symmetric
+    for i in range(3):
+        for j in range(i, 3):
+            Sc[i, j] = C[i, j] - ca.dot(B[:, i], P[:, j])
+            Sc[j, i] = Sc[i, j]
+    Si = _inverse_spd3(Sc)
+    y = ca.mtimes(Ai, b[0:3, :])
+    x2 = ca.mtimes(Si, b[3:6, :] - ca.mtimes(B.T, y))
+    return ca.vertcat(y - ca.mtimes(P, x2), x2)
+
+
 def aba(cmodel: Model, data: Data, q, v, tau) -> ca.SX:
-    """Forward dynamics ``ddq = M^-1 (tau - C v - G)`` (articulated body algorithm, local frames)."""
+    """Forward dynamics ``ddq = M^-1 (tau - C v - G)`` (articulated body algorithm, local frames).
+
+    On a massless root chain (:func:`_massless_root_chain`: the Euler root) the chain's six dofs are solved at
+    once in the hub's frame, ``S ddq_root = Ia^-1 (S^-T tau_root - pA) - a0`` with ``a0`` the hub's acceleration
+    at ``ddq_root = 0`` (:func:`_root_chain_accelerations`), rather than eliminating the six joints one at a time;
+    a root joint of several dofs (the free-flyer) takes one solve of ``u - U^T a`` instead of ``D^-1 U^T`` in full.
+    The same dynamics in fewer and shorter-chained operations: the paper's robot's ABA 920 -> 793 operations on
+    the Euler root (its plant's ode 1,120 -> 993; x8_arm3's 1,349 -> 1,208; on the free-flyer root 1,233 -> 1,011).
+    """
     q = _as_sx(q, cmodel.nq, "q")
     v = _as_sx(v, cmodel.nv, "v")
     tau = _as_sx(tau, cmodel.nv, "tau")
     _placements(cmodel, data, q)
     n = cmodel.njoints
+    root = _massless_root_chain(cmodel)
     vel = [ca.SX.zeros(6, 1)] + [None] * (n - 1)
     c = [None] * n
     Ia = list(cmodel.inertias)
@@ -449,32 +542,70 @@ def aba(cmodel: Model, data: Data, q, v, tau) -> ca.SX:
         pA[i] = (ca.SX.zeros(6, 1) if cmodel.massless[i] else
                  sp.force_cross(vel[i], ca.mtimes(Ia[i], vel[i])))
     U, Dinv_u, Dinv_Ut = [None] * n, [None] * n, [None] * n
-    for i in range(n - 1, 0, -1):
+    for i in range(n - 1, root, -1):
         S = cmodel.joints[i].S
         U[i] = ca.mtimes(Ia[i], S)
         D = ca.mtimes(S.T, U[i])
         u = tau[cmodel.dofs(i)] - ca.mtimes(S.T, pA[i])
+        parent = cmodel.parents[i]
+        if parent == 0:                      # a root joint: one solve, in the forward pass below
+            Dinv_u[i] = (D, u)
+            continue
         Dinv_u[i] = _solve(D, u)
         Dinv_Ut[i] = _solve(D, U[i].T)
-        parent = cmodel.parents[i]
-        if parent > 0:
-            Ia_a = sp.symmetric_minus_product(Ia[i], U[i], Dinv_Ut[i])
-            pa = pA[i] + ca.mtimes(Ia_a, c[i]) + ca.mtimes(U[i], Dinv_u[i])
-            X = sp.force_transform(data.liMi[i])
-            Ia[parent] = Ia[parent] + sp.congruence(X, Ia_a)
-            pA[parent] = pA[parent] + sp.act_force(data.liMi[i], pa)
+        Ia_a = sp.symmetric_minus_product(Ia[i], U[i], Dinv_Ut[i])
+        pa = pA[i] + ca.mtimes(Ia_a, c[i]) + ca.mtimes(U[i], Dinv_u[i])
+        X = sp.force_transform(data.liMi[i])
+        Ia[parent] = Ia[parent] + sp.congruence(X, Ia_a)
+        pA[parent] = pA[parent] + sp.act_force(data.liMi[i], pa)
     acc = [ca.SX(-cmodel.gravity)] + [None] * (n - 1)
     ddq = [None] * cmodel.nv
-    for i in range(1, n):
+    if root:
+        ddq[0:6], acc[root] = _root_chain_accelerations(cmodel, data, c, Ia[root], pA[root], tau, root)
+    for i in range(root + 1, n):
         S = cmodel.joints[i].S
         parent = cmodel.parents[i]
         a_i = sp.act_inv_motion(data.liMi[i], acc[parent]) + c[i]
-        qdd = Dinv_u[i] - ca.mtimes(Dinv_Ut[i], a_i)
+        if parent == 0:                      # D^-1 (u - U^T a) once, not D^-1 U^T in full for a known a
+            D, u = Dinv_u[i]
+            b = u - ca.mtimes(U[i].T, a_i)
+            qdd = _solve_spd6(D, b) if D.shape[0] == 6 else _solve(D, b)
+        else:
+            qdd = Dinv_u[i] - ca.mtimes(Dinv_Ut[i], a_i)
         acc[i] = a_i + ca.mtimes(S, qdd)
         for k, row in zip(range(cmodel.dofs(i).start, cmodel.dofs(i).stop), range(qdd.shape[0])):
             ddq[k] = qdd[row]
     data.ddq = ca.vertcat(*ddq)
     return data.ddq
+
+
+def _root_chain_accelerations(cmodel: Model, data: Data, c: list, Ia, pA, tau, k: int):
+    """The six root accelerations of a massless root chain ending at the hub ``k``, and the hub's acceleration.
+
+    The chain carries no mass, so the wrench it passes to the hub's subtree is one ``f`` (hub frame) with
+    ``tau_root = S^T f``, ``S = [[A, B], [0, C]]`` the chain's motion subspace in the hub's frame (prismatic
+    columns ``A``, revolute ``[B; C]``); the hub obeys ``f = Ia a + pA`` with ``a = a0 + S ddq_root``.
+    """
+    assert [cmodel.joints[j].idx_v for j in range(1, k + 1)] == list(range(6))
+    cols, a0 = [None] * k, ca.SX(-cmodel.gravity)
+    M = (ca.SX.eye(3), ca.SX.zeros(3, 1))            # the hub's placement in frame j, j = k, k-1, ..., 1
+    for j in range(k, 0, -1):
+        cols[j - 1] = sp.act_inv_motion(M, cmodel.joints[j].S)
+        M = sp.compose(data.liMi[j], M)
+    for j in range(1, k + 1):                         # the hub's acceleration with the chain's ddq = 0
+        a0 = sp.act_inv_motion(data.liMi[j], a0) + c[j]
+    S = ca.horzcat(*cols)
+    A, B, C = S[0:3, 0:3], S[0:3, 3:6], S[3:6, 3:6]
+    assert sp.is_constant_zero(S[3:6, 0:3])           # prismatic columns never turn the hub
+    Ai, Ci = _inverse3(A), _inverse3(C)
+    t_lin, t_ang = tau[0:3], tau[3:6]
+    f_lin = ca.mtimes(Ai.T, t_lin)                    # f = S^-T tau_root
+    f_ang = ca.mtimes(Ci.T, t_ang - ca.mtimes(B.T, f_lin))
+    a = _solve_spd6(Ia, ca.vertcat(f_lin, f_ang) - pA)
+    rel = a - a0                                      # = S ddq_root
+    dd_ang = ca.mtimes(Ci, rel[3:6])
+    dd_lin = ca.mtimes(Ai, rel[0:3] - ca.mtimes(B, dd_ang))
+    return [dd_lin[0], dd_lin[1], dd_lin[2], dd_ang[0], dd_ang[1], dd_ang[2]], a
 
 
 def computeCoriolisMatrix(cmodel: Model, data: Data, q, v) -> ca.SX:
