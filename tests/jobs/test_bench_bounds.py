@@ -4,13 +4,16 @@ No timing is asserted (speed is measured by ``uar bench``, not tested); these ch
 divides by are the right ones.
 """
 
+import re
+from importlib import resources
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from uar_pin import load_robot
 from uar_pin.control.gains import default_gains
-from uar_pin.jobs.bench import closed_loop_operations, flops_with_calls, operation_count
+from uar_pin.jobs.bench import TRIG_KERNEL_FLOPS, closed_loop_operations, flops_with_calls, operation_count
 from uar_pin.jobs.peak import measure_peak
 from uar_pin.sim.closedloop import ClosedLoop
 from uar_pin.sim.plant import PlantOptions
@@ -57,3 +60,37 @@ def test_peak_probe_reports_consistent_units():
     assert p["scalar_gflops_per_core"] == pytest.approx(p["scalar_flops_per_cycle"] * p["ghz"], rel=1e-12)
     assert p["peak_gflops"] == pytest.approx(p["cores"] * p["vector_flops_per_cycle"] * p["ghz"], rel=1e-12)
     assert all(np.isfinite(v) and v > 0 for v in p.values())
+
+
+def test_trig_flops_count_one_kernel_per_angle():
+    """sin x, cos x and sin 2x: x's sine and cosine share one kernel, 2x has a sine alone -- however often each is
+    written (the SX graph may hold the same sine twice, the compiled code computes it once)."""
+    x = ca.SX.sym("x")
+    f = ca.Function("f", [x], [ca.sin(x) + ca.cos(x) * ca.sin(2 * x) + ca.sin(x) ** 2])
+    assert operation_count(f)["trig_flops"] == TRIG_KERNEL_FLOPS["both"] + TRIG_KERNEL_FLOPS["sin"]
+    g = ca.Function("g", [x], [ca.cos(x)])
+    assert operation_count(g)["trig_flops"] == TRIG_KERNEL_FLOPS["cos"]
+    assert flops_with_calls(g, 0, trig=True) == operation_count(g)["flops"] + TRIG_KERNEL_FLOPS["cos"]
+
+
+def test_trig_kernel_flops_are_the_templates_operations():
+    """The counts are those of trig.h.in's short path: the quadrant (UAR_QUADRANT, UAR_RINT), ``r * r``, then the
+    sine's and the cosine's lines of UAR_SINCOS_KERNEL -- each binary + - * of the C counted."""
+    text = (resources.files("uar_pin.sim") / "templates" / "trig.h.in").read_text()
+    text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+
+    def ops(code: str) -> int:
+        return len(re.findall(r"(?<=[\w)]) [-+*] (?=[\w(])", code))
+
+    def macro(name: str) -> str:
+        m = re.search(rf"#define {name}\b(.*?)(?<!\\)\n", text, flags=re.S)
+        return m.group(1)
+
+    quadrant = ops(macro("UAR_QUADRANT")) + ops(macro("UAR_RINT"))
+    kernel = [ln for ln in macro("UAR_SINCOS_KERNEL").split("\\\n")]
+    square = sum(ops(ln) for ln in kernel if "T z_ = " in ln)
+    sine = sum(ops(ln) for ln in kernel if "ps_ = " in ln or "(s_out) =" in ln)
+    cosine = sum(ops(ln) for ln in kernel if any(k in ln for k in ("pc_ = ", "hz_ = ", "w_ = ", "(c_out) =")))
+    assert (quadrant, square, sine, cosine) == (3, 1, 13, 18)
+    assert TRIG_KERNEL_FLOPS == {"sin": quadrant + square + sine, "cos": quadrant + square + cosine,
+                                 "both": quadrant + square + sine + cosine}
