@@ -255,3 +255,38 @@ def test_block_solve_of_a_symmetric_positive_definite_six_by_six(rng):
         bn = rng.normal(size=6)
         x = np.asarray(f(Dn, bn)).ravel()
         assert_rel(x, np.linalg.solve(Dn, bn), rtol=1e-11, what="_solve_spd6")
+
+
+@pytest.mark.parametrize("which", ["paper-euler", "paper-freeflyer", "x8-euler", "ur5"])
+def test_aba_with_external_wrenches_matches_pinocchio(which, rng):
+    """``aba(..., fext)`` is ``pinocchio.aba(model, data, q, v, tau, fext)`` (wrenches in the joints' frames) at
+    seeded random states: wrenches on every joint with a body, and on the Euler root the chain's own massless
+    joints too (which make ``aba`` take the joint-by-joint path), relative RTOL."""
+    model = {"paper-euler": lambda: uar_pin.load_robot(root="euler").model,
+             "paper-freeflyer": lambda: uar_pin.load_robot(root="freeflyer").model,
+             "x8-euler": lambda: uar_pin.load_robot(robot_file=REPO / "urdf" / "x8_arm3.toml", root="euler").model,
+             "ur5": lambda: pin.buildModelFromUrdf(str(erd_urdf("ur_description/urdf/ur5_robot.urdf")))}[which]()
+    data, cmodel = model.createData(), twin.Model(model)
+    loaded = [i for i in range(1, model.njoints) if model.inertias[i].mass > 0]
+    sets = [loaded] + ([[2, 4] + loaded] if which.endswith("euler") else [])
+    q, v, tau = ca.SX.sym("q", model.nq), ca.SX.sym("v", model.nv), ca.SX.sym("tau", model.nv)
+    for joints in sets:
+        W = {i: ca.SX.sym(f"f{i}", 6) for i in joints}
+        f = ca.Function("aba", [q, v, tau, *W.values()], [twin.aba(cmodel, cmodel.createData(), q, v, tau, fext=W)])
+        for _ in range(N_STATES // 4):
+            qn, vn, tn = random_configuration(model, rng), rng.normal(size=model.nv), rng.normal(size=model.nv)
+            wn = {i: rng.normal(scale=3.0, size=6) for i in joints}
+            fext = pin.StdVec_Force()
+            for i in range(model.njoints):
+                fext.append(pin.Force(wn[i]) if i in wn else pin.Force.Zero())
+            ref = pin.aba(model, data, qn, vn, tn, fext)
+            err = assert_rel(np.asarray(f(qn, vn, tn, *wn.values())).ravel(), ref, what=f"{which} aba with fext")
+            record(which, f"aba with fext on {len(joints)} joints", err)
+
+
+def test_aba_rejects_a_wrench_on_no_joint():
+    model = uar_pin.load_robot().model
+    cmodel = twin.Model(model)
+    with pytest.raises(ValueError, match="fext"):
+        twin.aba(cmodel, cmodel.createData(), np.zeros(model.nq), np.zeros(model.nv), np.zeros(model.nv),
+                 fext={model.njoints: np.zeros(6)})

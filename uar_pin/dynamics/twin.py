@@ -513,8 +513,12 @@ def _solve_spd6(D, b) -> ca.SX:
     return ca.vertcat(y - ca.mtimes(P, x2), x2)
 
 
-def aba(cmodel: Model, data: Data, q, v, tau) -> ca.SX:
+def aba(cmodel: Model, data: Data, q, v, tau, fext: dict | None = None) -> ca.SX:
     """Forward dynamics ``ddq = M^-1 (tau - C v - G)`` (articulated body algorithm, local frames).
+
+    ``fext``: external wrenches on the bodies, ``{joint index: 6-vector [f; n]}`` in that joint's frame, as
+    ``pinocchio.aba``'s ``fext`` (its missing entries zero). A wrench on a body enters the recursion once, where
+    mapping it through the Jacobian to ``tau`` and back costs a product each way.
 
     On a massless root chain (:func:`_massless_root_chain`: the Euler root) the chain's six dofs are solved at
     once in the hub's frame, ``S ddq_root = Ia^-1 (S^-T tau_root - pA) - a0`` with ``a0`` the hub's acceleration
@@ -528,7 +532,12 @@ def aba(cmodel: Model, data: Data, q, v, tau) -> ca.SX:
     tau = _as_sx(tau, cmodel.nv, "tau")
     _placements(cmodel, data, q)
     n = cmodel.njoints
+    fext = {int(i): ca.SX(f) for i, f in (fext or {}).items()}
+    if any(not 0 < i < n or f.shape != (6, 1) for i, f in fext.items()):
+        raise ValueError(f"fext: expected {{joint in 1..{n - 1}: 6-vector}}, got {sorted(fext)}")
     root = _massless_root_chain(cmodel)
+    if any(i < root for i in fext):          # a wrench on the chain's massless joints: the joint-by-joint path
+        root = 0
     vel = [ca.SX.zeros(6, 1)] + [None] * (n - 1)
     c = [None] * n
     Ia = list(cmodel.inertias)
@@ -541,6 +550,8 @@ def aba(cmodel: Model, data: Data, q, v, tau) -> ca.SX:
         c[i] = sp.motion_cross(vel[i], vJ)
         pA[i] = (ca.SX.zeros(6, 1) if cmodel.massless[i] else
                  sp.force_cross(vel[i], ca.mtimes(Ia[i], vel[i])))
+        if i in fext:
+            pA[i] = pA[i] - fext[i]
     U, Dinv_u, Dinv_Ut = [None] * n, [None] * n, [None] * n
     for i in range(n - 1, root, -1):
         S = cmodel.joints[i].S

@@ -501,11 +501,11 @@ class Plant:
         J_B = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL)
         J_W = twin.computeFrameJacobian(cmodel, data, q_dyn, body, twin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         made = condition_thrust(robot, options, L, q, u, thrust)         # thrust as the conditions make it
-        tau = ca.mtimes(J_B.T, ca.mtimes(W, made))                         # rotors, exact
-        tau += ca.mtimes(J_W[0:3, :].T, u[INPUT_INDEX["wind"]])            # wind on the hub CoM
+        wrench = ca.mtimes(W, made)                                        # rotors, exact (body frame)
+        force = u[INPUT_INDEX["wind"]]                                     # wind on the hub CoM (world axes)
         if options.hub_drag:                                               # drag against the air, hub CoM
-            tau += ca.mtimes(J_W[0:3, :].T, hub_drag(robot, options, L, q, v, u))
-        tau += u[INPUT_INDEX["tau_D"]]                                     # Eq. 10's tau_D (nv coordinates)
+            force = force + hub_drag(robot, options, L, q, v, u)
+        tau = u[INPUT_INDEX["tau_D"]]                                      # Eq. 10's tau_D (nv coordinates)
         nq_base, n_base = Q_INDEX["joints"].start, L.v["joints"].start     # the first joint in q and in v
         tau += ca.vertcat(*([0] * n_base), u[INPUT_INDEX["arm_torque"]])
         if options.joint_limits:
@@ -517,10 +517,18 @@ class Plant:
                 below = -j.limit_stiffness * (qk - j.lower[k]) - j.limit_damping * vk
                 limits.append(ca.if_else(qk > j.upper[k], above, ca.if_else(qk < j.lower[k], below, 0.0)))
             tau += ca.vertcat(*([0] * n_base), *limits)
-        ddq = twin.aba(cmodel, data, q_dyn, v, tau)
+        # the rotors' wrench and the hub's forces enter the ABA as a wrench on the hub (its joint's frame), once;
+        # generalized_force maps them through the body frame's Jacobians as Eq. 10 states them
+        twin.forwardKinematics(cmodel, data, q_dyn)
+        _, hub, R_f, p_f = cmodel.frames[body]
+        R_world = ca.mtimes(data.oMi[hub][0], R_f)                       # body frame to world
+        on_hub = wrench + ca.vertcat(ca.mtimes(R_world.T, force), ca.SX.zeros(3, 1))
+        ddq = twin.aba(cmodel, data, q_dyn, v, tau, fext={hub: spatial.act_force((R_f, p_f), on_hub)})
+        tau = tau + ca.mtimes(J_B.T, wrench) + ca.mtimes(J_W[0:3, :].T, force)
         df = ((f_cmd - f) / (ca.DM(tau_m) if np.ndim(tau_m) else tau_m)) if lag else ca.SX.zeros(r.count, 1)
         xdot = ca.vertcat(v, ddq, df)
-        ode = ca.Function("plant_ode", [x, u], [xdot], ["x", "u"], ["xdot"])
+        # cse: the kinematics the wrench on the hub and the ABA both build (the joint placements) computed once
+        ode = ca.Function("plant_ode", [x, u], [xdot], ["x", "u"], ["xdot"], {"cse": True})
         gforce = ca.Function("generalized_force", [x, u], [tau], ["x", "u"], ["tau"])
 
         h = options.dt
@@ -547,7 +555,7 @@ class Plant:
         # what the compiled rollouts run (uar_pin.sim.rollout, uar_pin.sim.lanes) -- one copy of the ode's code
         # called four times rather than four copies: the C compiles ~4x faster and the scalar step runs ~1.1x
         # faster (measured interleaved), the same operations on the same values (bitwise, tested)
-        ode_call = ca.Function("plant_ode_call", [x, u], [xdot], ["x", "u"], ["xdot"], {"never_inline": True})
+        ode_call = ca.Function("plant_ode_call", [x, u], [xdot], ["x", "u"], ["xdot"], {"never_inline": True, "cse": True})
         outlined_step = ca.Function("plant_outlined_step", [x, u], [integrated(ode_call)], ["x", "u"], ["x_next"])
 
         pos = Q_INDEX["position"]
