@@ -250,6 +250,36 @@ def test_tune_and_bench_get_the_robot(tmp_path, monkeypatch, capsys):
     assert seen["tune"].channels[6:] == ("shoulder",) and seen["bench"].channels[6:] == ("shoulder",)
 
 
+def test_root_reaches_tune_montecarlo_compare_and_sweep(tmp_path, monkeypatch):
+    """`--root freeflyer` is handed on by every command that flies the plant (the runs themselves are tested in
+    tests/tuning/test_freeflyer_tuning.py and tests/jobs/test_compare.py); without it tune gets no robot (the
+    paper's, Euler root) and the others None (the config's or the mission's root)."""
+    import uar_pin.jobs.compare as compare
+    import uar_pin.jobs.montecarlo as montecarlo
+    import uar_pin.jobs.sweep as sweep
+    import uar_pin.tuning.run as run
+
+    seen = {}
+
+    def fake(name):
+        def call(*a, **kw):
+            seen[name] = (kw["robot"] and kw["robot"].root) if name == "tune" else kw["root"]
+            raise KeyboardInterrupt             # recorded; nothing to run (main answers 130)
+        return call
+
+    monkeypatch.setattr(run, "run_tuning", fake("tune"))
+    monkeypatch.setattr(montecarlo, "run_campaign", fake("montecarlo"))
+    monkeypatch.setattr(compare, "run_comparison", fake("compare"))
+    monkeypatch.setattr(sweep, "run_sweep", fake("sweep"))
+    for root in (None, "freeflyer"):
+        extra = ["--root", root] if root else []
+        for argv in (["tune", "--loop", "attitude", "--out", str(tmp_path)], ["montecarlo", "--out", str(tmp_path)],
+                     ["compare", "--out", str(tmp_path)],
+                     ["sweep", "--variable", "latency", "--levels", "0", "--out", str(tmp_path)]):
+            assert main(argv + extra) == 130, argv
+            assert seen.pop(argv[0]) == root, argv
+
+
 def test_print_configs_for_a_robot(capsys):
     assert main(["mission", "--print-config", "--robot", QUAD]) == 0
     text = capsys.readouterr().out

@@ -339,7 +339,7 @@ def _montecarlo(args) -> int:
     summary = run_campaign(args.trials, args.out, kinds=kinds, config=args.config, resume=args.resume,
                            scheduler=args.scheduler, workers=args.workers, robot=args.robot,
                            scheduler_timeout=args.scheduler_timeout, replay_trial=args.replay_trial,
-                           conditions=args.conditions, gains=_gains_files(args.gains))
+                           conditions=args.conditions, gains=_gains_files(args.gains), root=args.root)
     for kind in kinds:
         s = summary[kind]
         print(f"{kind}: {s['successes']}/{s['trials']} successful = {100 * s['success_rate']:.1f} % "
@@ -379,7 +379,7 @@ def _compare(args) -> int:
     res = run_comparison(args.trials, args.out, profiles=args.profiles, kinds=args.kinds, seed=args.seed,
                          tune_budget=args.tune_budget, tune_trials=args.tune_trials, tune_loop=args.tune_loop,
                          resume=args.resume, workers=args.workers, progress=not args.no_progress, robot=args.robot,
-                         tune_config=args.tune_config)
+                         tune_config=args.tune_config, root=args.root)
     print(f"{res['tuning']}; {res['trials']} paired trials per kind per profile")
     for name, prof in res["profiles"].items():
         print(f"{name}: " + "; ".join(
@@ -395,7 +395,7 @@ def _sweep(args) -> int:
 
     res = run_sweep(args.variable, args.levels, args.trials, args.out, kinds=args.kinds, base=args.base,
                     seed=args.seed, resume=args.resume, workers=args.workers, progress=not args.no_progress,
-                    robot=args.robot, gains=_gains_files(args.gains))
+                    robot=args.robot, gains=_gains_files(args.gains), root=args.root)
     unit = "" if res["unit"] == "1" else f" {res['unit']}"          # a ratio has no unit to print
 
     def level(v, top):
@@ -419,7 +419,8 @@ def _tune(args) -> int:
 
     res = run_tuning(args.loop, controller=args.controller, budget=args.budget, seed=args.seed, out=args.out,
                      resume=args.resume, optimizer=args.optimizer, config=args.config,
-                     progress=not args.no_progress, robot=_load_robot(args) if args.robot else None,
+                     progress=not args.no_progress,
+                     robot=_load_robot(args, root=args.root or "euler") if args.robot or args.root else None,
                      scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout, cost=args.cost,
                      mission=args.mission, conditions=args.conditions, trials=args.trials,
                      trial_seed=args.trial_seed)
@@ -462,6 +463,14 @@ class _Parser(argparse.ArgumentParser):
                 f"--robot {ns.robot}: a robot file names its own URDF and numbers: expected no URDF argument "
                 "and no --params with it")
         return ns
+
+
+def _root_option(parser: argparse.ArgumentParser, what: str, beats: str | None = None) -> None:
+    wins = f"; wins over {beats}" if beats else ""
+    parser.add_argument("--root", choices=("euler", "freeflyer"), default=None,
+                        help=f"the plant's root joint {what}: euler (the paper's ZYX coordinates) or freeflyer (the "
+                             "quaternion on SE(3), no attitude singularity; the controllers and the scores read its "
+                             f"Euler view){wins} (default: euler)")
 
 
 def _robot_option(parser: argparse.ArgumentParser, what: str, beats: str | None = None) -> None:
@@ -586,6 +595,7 @@ def _parser() -> argparse.ArgumentParser:
     _scheduler_options(t, "the colony's batches (same results as a local run)")
     _robot_option(t, "the robot to tune")
     _conditions_option(t, "the config's [mission] conditions, for --cost mission")
+    _root_option(t, "the loop is tuned on")
     t.set_defaults(func=_tune)
     mi = sub.add_parser("mission", help="fly the pick-and-place mission: metrics, plots, 3D replay, report")
     mi.add_argument("--config", default=None, help="mission TOML (default: the built-in mission; see --print-config)")
@@ -619,6 +629,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="also fly trial N again from its seed and write its 3D replay (replay_trialN_KIND.html)")
     _robot_option(mc, "the robot to fly", "the mission file's [robot] file")
     _conditions_option(mc, "the config's conditions and the mission's [conditions]")
+    _root_option(mc, "every trial flies", "the config's root and the mission's [robot] root")
     mc.add_argument("--gains", action="append", default=None, metavar="KIND=FILE",
                     help="fly controller KIND with the gains in FILE (e.g. a uar tune gains.toml); repeatable")
     mc.set_defaults(func=_montecarlo)
@@ -638,6 +649,7 @@ def _parser() -> argparse.ArgumentParser:
                     "uar tune --print-config; default: the built-in config)")
     _paired_campaign_options(cp, "comparison", "the campaigns and the tuners",
                              "comparison.json, comparison.md, report.html")
+    _root_option(cp, "every trial and every tuner flies")
     cp.set_defaults(func=_compare)
     sw = sub.add_parser("sweep", help="where each controller breaks: success rate over a stress variable's levels")
     sw.add_argument("--variable", required=True, choices=("mass_error", "turbulence", "latency"),
@@ -651,6 +663,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--gains", action="append", default=None, metavar="KIND=FILE",
                     help="fly controller KIND with the gains in FILE at every level (e.g. a uar tune gains.toml); "
                     "repeatable")
+    _root_option(sw, "every trial flies")
     sw.set_defaults(func=_sweep)
     return parser
 

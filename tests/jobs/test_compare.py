@@ -283,3 +283,36 @@ def test_sweep_flies_the_gains_given(tmp_path):
     with pytest.raises(CompareError, match="gains = .* in the sweep being resumed"):
         run_sweep("mass_error", [0.0], 2, tmp_path / "tuned", base="ideal", kinds=("ladrc", "pid"), progress=False,
                   gains={"pid": str(path)}, resume=True)
+
+
+def test_campaign_comparison_and_sweep_fly_the_root_they_are_given(tmp_path):
+    """``root="freeflyer"`` (``--root``) reaches every trial of a campaign, a comparison and a sweep: the
+    free-flyer trials' per-channel RMSE equal the Euler root's on the same draws to 1e-8 relative (the roots'
+    trajectories agree to ~1e-10), the written Monte-Carlo configs and the settings name the root, and a
+    campaign refuses to resume on another root."""
+    rows = {}
+    for root in ("euler", "freeflyer"):
+        run_campaign(2, tmp_path / root, kinds=("pid",), progress=False, root=root)
+        rows[root] = sorted((json.loads(line) for line in (tmp_path / root / "trials.jsonl").read_text().splitlines()),
+                            key=lambda r: r["trial"])
+        assert json.loads((tmp_path / root / "campaign.json").read_text())["root"] == root
+    for a, b in zip(rows["euler"], rows["freeflyer"]):
+        assert a["success"] == b["success"] and a["draws"] == b["draws"]
+        for channel, rmse in a["tracking_rmse"].items():
+            assert b["tracking_rmse"][channel] == pytest.approx(rmse, rel=1e-8), channel
+    with pytest.raises(UarError, match="montecarlo.root = 'freeflyer' in the campaign being resumed, 'euler' now"):
+        run_campaign(3, tmp_path / "freeflyer", kinds=("pid",), progress=False, resume=True, root="euler")
+
+    run_comparison(2, tmp_path / "c", profiles=("ideal",), kinds=("pid", "geometric"), progress=False,
+                   root="freeflyer")
+    assert load_mc_config(tmp_path / "c" / "montecarlo.toml")["root"] == "freeflyer"
+    assert json.loads((tmp_path / "c" / "compare.json").read_text())["root"] == "freeflyer"
+    compared = [json.loads(line) for line in
+                (tmp_path / "c" / "ideal" / "campaign" / "trials.jsonl").read_text().splitlines()]
+    assert all(r["success"] for r in compared)
+
+    run_sweep("mass_error", [0.0], 2, tmp_path / "s", base="ideal", kinds=("pid",), progress=False, root="freeflyer")
+    assert load_mc_config(tmp_path / "s" / "mass_error_0" / "montecarlo.toml")["root"] == "freeflyer"
+    assert json.loads((tmp_path / "s" / "sweep_settings.json").read_text())["root"] == "freeflyer"
+    with pytest.raises(CompareError, match="--root = 'quaternion'"):
+        run_sweep("mass_error", [0.0], 2, tmp_path / "s2", kinds=("pid",), progress=False, root="quaternion")

@@ -119,10 +119,13 @@ def profile_statistics(rows: list[dict], kinds) -> dict:
     return out
 
 
-def _settings(trials, profiles, kinds, seed, tune_budget, tune_trials, tune_loop, robot, tune_config=None) -> dict:
+def _settings(trials, profiles, kinds, seed, tune_budget, tune_trials, tune_loop, robot, tune_config=None,
+              root: str | None = None) -> dict:
     mine = {"trials": trials, "profiles": list(profiles), "kinds": list(kinds), "seed": seed,
             "tune_budget": tune_budget, "tune_trials": tune_trials if tune_budget else None,
             "tune_loop": tune_loop if tune_budget else None, "robot": robot}
+    if root not in (None, "euler"):                 # recorded off the default only: older records still resume
+        mine["root"] = root
     if tune_budget and tune_config is not None:     # the config's text: a resumed comparison tunes the same way
         mine["tune_config"] = tune_config.text
     return mine
@@ -170,7 +173,7 @@ def _check_tuning_available() -> None:
 def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds=None, seed: int = 0,
                    tune_budget: int | None = None, tune_trials: int = 4, tune_loop: str = "position",
                    resume: bool = False, workers: int | None = None, progress: bool = True,
-                   robot: str | None = None, tune_config=None) -> dict:
+                   robot: str | None = None, tune_config=None, root: str | None = None) -> dict:
     """Run (or resume) the comparison (module docstring); return ``comparison.json``'s content.
 
     Parameters
@@ -203,6 +206,8 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
         The tuning config TOML every kind is tuned with (``uar tune --print-config``; its ``[abc]`` colony
         and ``[mission]`` weights; the trials, their seed and the profile are the comparison's). Default: the
         built-in config.
+    root : str, optional
+        The plant's root joint every trial and every tuner flies ("euler", the default, or "freeflyer").
     """
     from tqdm import tqdm
 
@@ -229,10 +234,12 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
         raise CompareError(f"--tune-config = {tune_config}: expected --tune-budget with it (without a budget "
                            "nothing is tuned)")
     robot_obj = None
-    if robot is not None:
-        from ..robot.model import load_robot
+    if robot is not None or root not in (None, "euler"):   # the robot the tuners fly, on the campaigns' root
+        from ..robot.model import ROOTS, load_robot
 
-        robot_obj = load_robot(robot_file=robot)
+        if root is not None and root not in ROOTS:
+            raise CompareError(f"--root = {root!r}: expected one of {list(ROOTS)}")
+        robot_obj = load_robot(robot_file=robot, root=root or "euler") if robot else load_robot(root=root)
     tuning_config = None
     if tune_budget is not None:
         from ..robot.model import load_robot
@@ -246,8 +253,8 @@ def run_comparison(trials: int, out, profiles=("ideal", "lab", "outdoor"), kinds
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     check_settings(out / "compare.json", _settings(trials, profiles, kinds, seed, tune_budget, tune_trials,
-                                                   tune_loop, robot, tuning_config), resume, "comparison")
-    mc_config = write_atomic(out / "montecarlo.toml", mc_config_text(seed=seed))
+                                                   tune_loop, robot, tuning_config, root), resume, "comparison")
+    mc_config = write_atomic(out / "montecarlo.toml", mc_config_text(seed=seed, root=root or ""))
     result = {"trials": trials, "kinds": list(kinds), "seed": seed, "tuned": tune_budget is not None,
               "tuning": (f"each kind's {tune_loop} loop tuned on the mission cost under the profile, "
                          f"{tune_budget} evaluations, {tune_trials} trials (trial seed {seed + TUNE_SEED_OFFSET}), "

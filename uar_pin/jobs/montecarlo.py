@@ -32,9 +32,11 @@ import numpy as np
 
 from ..control.kinds import KIND_NAMES
 from ..core.cluster import connect
+from ..core.config import Checker
 from ..core.files import check_resumed_settings, write_atomic
 from ..scenario.stats import wilson
 from ..scenario.mission import CRITERIA, evaluate_mission
+from ..robot.model import ROOTS
 from ..scenario.spec import check_gains, robot_file_of
 from ..scenario.trials import (MC_CONFIG, McError, campaign_mission, campaign_robot, campaign_setup, fly_trials,
                                load_mc_config,
@@ -92,7 +94,7 @@ def same_trial(a: dict, b: dict, rtol: float = SAME_TRIAL_RTOL) -> bool:
 
 _ROW_KEYS = {"controller": str, "trial": int, "success": bool, "rmse": dict, "max_error": dict}
 CAMPAIGN_KEYS = ("mission", "seed", "mass_scale", "inertia_scale", "payload_mass", "gusts", "gust_force",
-                 "gust_duration", "robot", "conditions", "gains")
+                 "gust_duration", "robot", "conditions", "gains", "root")
 
 
 def _read(path: Path) -> list[dict]:
@@ -147,7 +149,7 @@ def _check_campaign(out: Path, cfg: dict, resume: bool) -> None:
     mine = {k: cfg.get(k) for k in CAMPAIGN_KEYS}
     if path.exists() and resume:
         check_resumed_settings(path, mine, "campaign", McError, label=lambda k: f"montecarlo.{k}",
-                               missing=lambda k: "" if k == "conditions" else None)
+                               missing=lambda k: "" if k in ("conditions", "root") else None)
     write_atomic(path, json.dumps(mine, indent=2, default=float))
 
 
@@ -208,7 +210,8 @@ def check_gains_files(gains: dict | None, kinds) -> dict | None:
 def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | Path | None = None,
                  resume: bool = False, scheduler: str | None = None, workers: int | None = None,
                  progress: bool = True, robot=None, scheduler_timeout: float | None = None,
-                 replay_trial: int | None = None, conditions: str | None = None, gains: dict | None = None) -> dict:
+                 replay_trial: int | None = None, conditions: str | None = None, gains: dict | None = None,
+                 root: str | None = None) -> dict:
     """Run (or resume) a campaign of ``trials`` per controller; return the summary.
 
     Parameters
@@ -245,6 +248,9 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     gains : dict, optional
         ``{kind: gains file}``: the gains each of these controllers flies (a ``gains.toml`` of ``uar tune``);
         the others fly the mission's.
+    root : str, optional
+        The plant's root joint for every trial ("euler" or "freeflyer"); it wins over the config's ``root`` and
+        the mission's ``[robot] root``.
     """
     from tqdm import tqdm
 
@@ -258,6 +264,8 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
     if conditions is not None:
         cfg["conditions"] = str(Path(conditions).resolve()) if Path(conditions).suffix == ".toml" else conditions
     cfg["gains"] = check_gains_files(gains, kinds)
+    if root is not None:
+        cfg["root"] = Checker(McError, "--root").choice("root", root, ROOTS)
     robot = campaign_robot(cfg)                        # a bad robot or mission file fails here, before any trial
     for kind in kinds:                                 # ... and a bad conditions profile or gains file
         check_gains(campaign_mission(cfg, kind, robot if cfg["robot"] else None), robot)

@@ -74,20 +74,21 @@ def _level_name(variable: str, level: float) -> str:
     return f"{variable}_{level:g}"
 
 
-def _level_files(variable: str, level: float, base: str, seed: int) -> dict:
+def _level_files(variable: str, level: float, base: str, seed: int, root: str = "") -> dict:
     """``{file name: text}`` of one level: its Monte-Carlo config, and the profile it flies unless that is
     ``base`` itself (validated here, so that every level is checked before any trial)."""
     from ..scenario.conditions import profile_text
 
     if variable == "mass_error":
-        return {"montecarlo.toml": mc_config_text(seed=seed, mass_scale=[1 + level, 1 + level])}
+        return {"montecarlo.toml": mc_config_text(seed=seed, root=root, mass_scale=[1 + level, 1 + level])}
     key = {"turbulence": "environment.turbulence", "latency": "sensing.position.latency_s"}[variable]
-    return {"montecarlo.toml": mc_config_text(seed=seed), "profile.toml": profile_text(base, {key: level}, "--base")}
+    return {"montecarlo.toml": mc_config_text(seed=seed, root=root),
+            "profile.toml": profile_text(base, {key: level}, "--base")}
 
 
 def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "lab", seed: int = 0,
               resume: bool = False, workers: int | None = None, progress: bool = True,
-              robot: str | None = None, gains: dict | None = None) -> dict:
+              robot: str | None = None, gains: dict | None = None, root: str | None = None) -> dict:
     """Run (or resume) the sweep (module docstring); return ``sweep.json``'s content.
 
     Parameters
@@ -116,8 +117,12 @@ def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "
     gains : dict, optional
         ``{kind: gains TOML}``: those kinds fly these gains at every level (e.g. a ``uar tune`` result); the
         others their built-in gains.
+    root : str, optional
+        The plant's root joint every trial flies ("euler", the default, or "freeflyer").
     """
     from tqdm import tqdm
+
+    from ..robot.model import ROOTS
 
     from ..scenario.conditions import load_conditions
     from .montecarlo import check_gains_files, run_campaign
@@ -134,12 +139,16 @@ def run_sweep(variable: str, levels, trials: int, out, kinds=None, base: str = "
     gains = check_gains_files(gains, kinds)             # each gains file is read against the robot at level one
     load_conditions(base, source="--base")
     levels = sorted(levels)
-    files = {level: _level_files(variable, level, base, seed) for level in levels}   # all checked before any trial
+    if root is not None and root not in ROOTS:
+        raise CompareError(f"--root = {root!r}: expected one of {list(ROOTS)}")
+    files = {level: _level_files(variable, level, base, seed, root or "")   # all checked before any trial
+             for level in levels}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     check_settings(out / "sweep_settings.json", {"variable": variable, "levels": levels, "trials": trials,
                                                  "kinds": list(kinds), "base": base, "seed": seed, "robot": robot,
-                                                 **({"gains": _gains_texts(gains)} if gains else {})},
+                                                 **({"gains": _gains_texts(gains)} if gains else {}),
+                                                 **({"root": root} if root not in (None, "euler") else {})},
                    resume, "sweep")
     result = {"variable": variable, "meaning": VARIABLES[variable][0], "unit": VARIABLES[variable][1],
               "base": base, "trials": trials, "kinds": list(kinds), "seed": seed, "target": SUCCESS_TARGET,

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..core.config import Checker, parse_toml, read_toml
 from ..core.errors import UarError
+from ..robot.model import ROOTS, on_root
 from .conditions import conditions_constants
 from .inputs import build_inputs, shared_inputs_key
 from .mission import evaluate_mission, mission_scenario
@@ -54,6 +55,7 @@ gust_force = 3.0             # N, largest gust (horizontal, random direction)
 gust_duration = [0.5, 2.0]   # s, uniform
 batch = 16                   # trials per compiled batch (16: two threads of 8 SIMD lanes)
 conditions = ""              # flight conditions profile ("ideal", "lab", "outdoor" or a file; "" = the mission's)
+root = ""                    # plant root joint: "euler" or "freeflyer" ("" = the mission's [robot] root, else euler)
 '''
 
 class McError(UarError):
@@ -82,6 +84,8 @@ def load_mc_config(path: str | Path | None = None) -> dict:
         name = f"montecarlo.{key}"
         if key in ("mission", "conditions"):
             out[key] = chk.string(name, raw)
+        elif key == "root":
+            out[key] = chk.choice(name, raw, ("", *ROOTS))
         elif key in ("seed", "gusts", "batch"):
             out[key] = chk.integer(name, raw, lo=1 if key == "batch" else 0)
         elif key == "gust_force":
@@ -155,11 +159,13 @@ def campaign_setup(kind: str, cfg: dict):
         return (str(p), p.stat().st_mtime_ns) if p is not None and p.is_file() else path
 
     key = (kind, stamp(cfg["mission"]), stamp(cfg.get("robot")), stamp(cfg.get("conditions")),
-           stamp((cfg.get("gains") or {}).get(kind)))
+           stamp((cfg.get("gains") or {}).get(kind)), cfg.get("root", ""))
     if key not in _SETUPS:
         robot = campaign_robot(cfg)
         base = campaign_mission(cfg, kind, robot if cfg.get("robot") else None)
         robot = flown_robot(base, robot)                 # on the mission's [robot] root
+        if cfg.get("root"):                              # ... unless the campaign names one
+            robot = on_root(robot, cfg["root"])
         if len(_SETUPS) >= 4:
             _SETUPS.pop(next(iter(_SETUPS)))
         _SETUPS[key] = (robot, base, check_gains(base, robot))

@@ -77,7 +77,8 @@ class AccumulatedCost:
     def _increments(self, x, acc, ref_w, ex, ref_att_col: int):
         """The accumulators after state ``x`` (SX): module docstring."""
         p = self.problem
-        q = ca.vertcat(*[x[j] for j in p.cols])
+        measured = p.loop.euler_q(x)          # the state's own columns on the Euler root, the Euler view otherwise
+        q = ca.vertcat(*[measured[j] for j in p.cols])
         ref = ca.vertcat(*[ref_w[j] for j in p.cols])
         if p.loop_name == "attitude":       # pitch and roll track the position loop's command plus the reference
             ref = ca.vertcat(*[ref[k] + x[ref_att_col + (j - 4)] if j in (4, 5) else ref[k]
@@ -135,7 +136,7 @@ class AccumulatedCost:
         p = self.problem
         n = p.n
         x = final[:, :self.nx]
-        q = x[:, p.cols]
+        q = p.scored(x)
         ref = np.broadcast_to(p.reference[n, p.cols], q.shape).copy()
         if p.loop_name == "attitude":
             for k, j in enumerate(p.cols):

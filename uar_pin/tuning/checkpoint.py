@@ -73,6 +73,10 @@ def write_checkpoint(path: Path, state: dict) -> None:
     write_atomic(path, json.dumps({"format": CHECKPOINT_FORMAT, **state}))
 
 
+# entries checkpoints hold since a later version, with the value an older checkpoint (without them) meant
+_ADDED_LATER = {"root": "euler"}
+
+
 def read_checkpoint(path: Path | None, expect: dict, config_source: str) -> dict:
     """The checkpoint at ``path``, checked to come from the run described by ``expect``.
 
@@ -101,7 +105,7 @@ def read_checkpoint(path: Path | None, expect: dict, config_source: str) -> dict
     if not isinstance(state, dict):
         raise TuningError(f"{path}: not a checkpoint this command wrote: expected a JSON object")
     for key, want in {"format": CHECKPOINT_FORMAT, **expect}.items():
-        if state.get(key) != want:
+        if state.get(key, _ADDED_LATER.get(key)) != want:
             if key == "config":
                 theirs = str(state.get(key) or "").splitlines()
                 mine = str(want).splitlines()

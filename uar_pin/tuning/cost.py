@@ -185,7 +185,7 @@ class TuningProblem:
     def _inputs(self) -> np.ndarray:
         lc, n = self.lc, self.n
         t = np.arange(n) * self.dt
-        ref = np.tile(self.loop.plant.layout.hover_pose(), (n, 1))
+        ref = np.tile(self._hover_pose(), (n, 1))
         for s in lc.steps:
             ref[t >= s.time - 1e-12, self.channels.index(s.channel)] = s.value
         rng = np.random.default_rng(lc.noise_seed)
@@ -197,9 +197,15 @@ class TuningProblem:
         return self.loop.inputs(n, reference=ref, input_noise=noise_in, measurement_noise=noise_meas,
                                 horizontal=1.0 if lc.position_hold == "xyz" else 0.0)
 
+    def _hover_pose(self) -> np.ndarray:
+        """The hover start in the channels' coordinates (the Euler root's q, whichever root the plant has)."""
+        from ..sim.plant import PlantLayout
+
+        return PlantLayout.sized(0, len(self.channels) - 6).hover_pose()
+
     def _step_windows(self):
         out = []
-        ref = self.loop.plant.layout.hover_pose()
+        ref = self._hover_pose()
         ends = [s.time for s in self.lc.steps[1:]] + [self.lc.duration]
         for s, end in zip(self.lc.steps, ends):
             i0 = int(np.searchsorted(self.t, s.time - 1e-12))
@@ -272,7 +278,7 @@ class TuningProblem:
         if m == 0:
             return self._combine(first_bad, flew, [])
         X = states if m == len(first_bad) else states[flew]
-        q = X[:, :, self.cols]                                              # (m, n + 1, k)
+        q = self.scored(X)                                                  # (m, n + 1, k)
         ref = np.broadcast_to(self.reference[:, self.cols], q.shape).copy()
         if self.loop_name == "attitude":       # pitch and roll track the position loop's command plus the reference
             for k, j in enumerate(self.cols):
@@ -290,6 +296,16 @@ class TuningProblem:
                           "effort": np.sum((u[:, i0:i1] ** 2).reshape(m, -1), axis=1) * self.dt,
                           "settled": r["settled"], "settling_time": r["settling_time"], "overshoot": r["overshoot"]})
         return self._combine(first_bad, flew, terms)
+
+    def scored(self, X: np.ndarray) -> np.ndarray:
+        """The loop's scored channels (``cols``: m or rad, the Euler-root coordinates the controller measures) in
+        closed-loop states ``X`` (..., nx): on the Euler root those columns of the state; on the free-flyer root
+        the continuous Euler view (:meth:`uar_pin.sim.closedloop.ClosedLoop.euler_states`), not the quaternion."""
+        X = np.asarray(X)
+        if self.loop.plant.layout.root == "euler":
+            return X[..., self.cols]
+        q, _ = self.loop.euler_states(X.reshape(-1, X.shape[-1]))
+        return q[:, self.cols].reshape(*X.shape[:-1], len(self.cols))
 
     def accumulated(self):
         """The cost summed inside the compiled rollout (:class:`uar_pin.tuning.accumulate.AccumulatedCost`; compiled

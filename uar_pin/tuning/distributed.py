@@ -30,6 +30,7 @@ class ProblemSpec:
     config_text: str          # the tuning config's TOML
     config_source: str        # its file (errors name it; relative paths are relative to it)
     robot_file: str           # a robot file, "" for the paper's robot
+    root: str = "euler"       # the plant's root joint the robot flies on
 
     def problem(self):
         """The problem, built once per process (a worker keeps it, and its compiled loop, between tasks)."""
@@ -38,7 +39,7 @@ class ProblemSpec:
             from .config import parse_config
             from .cost import tuning_problem
 
-            robot = scenario_robot(self.robot_file)
+            robot = scenario_robot(self.robot_file, self.root)
             config = parse_config(self.config_text, self.config_source, robot)
             _PROBLEMS[self] = tuning_problem(self.loop, self.controller, config, robot)
         return _PROBLEMS[self]

@@ -187,7 +187,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
               f"cycles (2 x {cfg.food_sources} evaluations each, after the first colony): mostly a random search; "
               "a smaller colony searches longer (README \"Tuning on the mission\")", file=sys.stderr)
     identity = {"loop": loop_name, "controller": controller, "optimizer": optimizer, "seed": seed,
-                "config": cfg.text}
+                "config": cfg.text, "root": robot.root}
     if cost == "mission":
         cfg = _with_mission(cfg, mission, conditions, trials, trial_seed)
         problem = mission_problem(loop_name, controller, cfg, robot)
@@ -216,7 +216,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
 
     client = connect(scheduler, scheduler_timeout, TuningError) if scheduler else None   # before any output
     batch = problem.evaluate if client is None else ClusterEvaluator(
-        client, ProblemSpec(loop_name, controller, cfg.text, cfg.source, worker_robot), problem.chunk)
+        client, ProblemSpec(loop_name, controller, cfg.text, cfg.source, worker_robot, robot.root), problem.chunk)
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
     live = {"x": opt.best_x, "f": opt.best_f}
@@ -309,8 +309,8 @@ def _write_outputs(out: Path, result: TuningResult, default_terms: dict, cfg: Tu
         "budget": result.budget, "evaluations": n_eval, "cycles": result.cycles, "finished": result.finished,
         "interrupted": result.interrupted, "wall_time_s": result.wall_time,
         "evaluations_per_s": n_eval / result.wall_time if result.wall_time > 0 else None,
-        "config_source": cfg.source, "tuned_channels": list(space.channels), "parameters": space.names,
-        "bounds": space.bounds(),
+        "config_source": cfg.source, "root": problem.robot.root, "tuned_channels": list(space.channels),
+        "parameters": space.names, "bounds": space.bounds(),
         "default": {"cost": result.default_cost, "gains": {c: vars(problem.defaults.channels[c])
                                                           for c in space.channels}, "terms": default_terms},
         "best": {"cost": result.best_cost, "gains": result.values, "point": [float(x) for x in result.best_point],
