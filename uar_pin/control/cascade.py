@@ -259,10 +259,15 @@ class Cascade:
                              h_position=options.h_position, h_attitude=options.h_attitude)
         arm_model = Model(robot.model) if ARM else None
 
+        arm_inertia_fn = []                    # built on first use, then called: one CRBA graph for every case
+
         def arm_inertia(eps):
             """M_arm at joint angles ``eps`` (hub at rest at the origin), a CasADi expression."""
-            q = ca.vertcat(ca.SX.zeros(robot.model.nq - len(ARM), 1), eps)
-            return crba(arm_model, arm_model.createData(), q)[6:, 6:]
+            if not arm_inertia_fn:
+                e = ca.SX.sym("eps", len(ARM))
+                q = ca.vertcat(ca.SX.zeros(robot.model.nq - len(ARM), 1), e)
+                arm_inertia_fn.append(ca.Function("M_arm", [e], [crba(arm_model, arm_model.createData(), q)[6:, 6:]]))
+            return arm_inertia_fn[0](eps)
 
         # ---- parameters and initial state ----------------------------------------------
         G = ca.SX.sym("gains", NC, N_GAIN)
