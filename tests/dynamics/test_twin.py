@@ -290,3 +290,20 @@ def test_aba_rejects_a_wrench_on_no_joint():
     with pytest.raises(ValueError, match="fext"):
         twin.aba(cmodel, cmodel.createData(), np.zeros(model.nq), np.zeros(model.nv), np.zeros(model.nv),
                  fext={model.njoints: np.zeros(6)})
+
+
+def test_three_by_three_inverse_takes_the_transpose_of_a_rotation_only(rng):
+    """``_inverse3``: a symbolic rotation's inverse is its transpose (exactly: no arithmetic); a matrix that is not
+    one (the Euler-rate matrix) is inverted by cofactors, to 1e-13 of numpy's inverse at seeded angles."""
+    from uar_pin.dynamics import spatial as sp
+
+    a, b = ca.SX.sym("a"), ca.SX.sym("b")
+    R = ca.mtimes(sp.rotation_about(np.array([0.0, 0.0, 1.0]), ca.cos(a), ca.sin(a)),
+                  sp.rotation_about(np.array([0.0, 1.0, 0.0]), ca.cos(b), ca.sin(b)))
+    assert ca.is_equal(twin._inverse3(R), R.T, 2)
+    E = ca.vertcat(ca.horzcat(-ca.sin(b), 0, 1), ca.horzcat(ca.cos(b) * ca.sin(a), ca.cos(a), 0),
+                   ca.horzcat(ca.cos(b) * ca.cos(a), -ca.sin(a), 0))
+    f = ca.Function("inv", [a, b], [twin._inverse3(E), E])
+    for _ in range(50):
+        inv, En = (np.array(m) for m in f(rng.uniform(-np.pi, np.pi), rng.uniform(-1.4, 1.4)))
+        assert_rel(inv, np.linalg.inv(En), rtol=1e-13, what="_inverse3")

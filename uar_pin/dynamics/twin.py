@@ -458,11 +458,10 @@ def _massless_root_chain(cmodel: Model) -> int:
 
 
 def _inverse3(A) -> ca.SX:
-    """``A^-1`` of a 3 x 3 SX: ``A^T`` when ``A`` is a rotation (checked numerically at seeded points), else the
-    adjugate over the determinant (one division)."""
+    """``A^-1`` of a 3 x 3 SX: ``A^T`` when ``A`` is a rotation (checked numerically at seeded points), else its
+    adjugate over its determinant (Cramer: no pivoting, for the well-conditioned Euler-rate matrix away from
+    pitch +-90 deg)."""
     syms = ca.symvar(A)
-    if not syms:
-        return ca.SX(np.linalg.inv(np.array(ca.evalf(A))))
     f = ca.Function("A", syms, [A])
     rng = np.random.default_rng(0)
     points = [np.array(f(*rng.uniform(-3.0, 3.0, len(syms)))) for _ in range(3)]
