@@ -444,16 +444,12 @@ def _massless_root_chain(cmodel: Model) -> int:
     children = [[] for _ in range(cmodel.njoints)]
     for i in range(1, cmodel.njoints):
         children[parents[i]].append(i)
-    dofs = 0
     for k in range(1, cmodel.njoints):
-        if parents[k] != k - 1 or joints[k].nv != 1 or joints[k].kind not in ("prismatic", "revolute"):
+        if parents[k] != k - 1 or joints[k].nv != 1 or children[k - 1] != [k]:
             return 0
-        if children[k - 1] != [k]:
-            return 0
-        dofs += 1
         if not cmodel.massless[k]:
             kinds = [joints[i].kind for i in range(1, k + 1)]
-            return k if dofs == 6 and kinds == ["prismatic"] * 3 + ["revolute"] * 3 else 0
+            return k if kinds == ["prismatic"] * 3 + ["revolute"] * 3 else 0
     return 0
 
 
@@ -571,7 +567,7 @@ def aba(cmodel: Model, data: Data, q, v, tau, fext: dict | None = None) -> ca.SX
     acc = [ca.SX(-cmodel.gravity)] + [None] * (n - 1)
     ddq = [None] * cmodel.nv
     if root:
-        ddq[0:6], acc[root] = _root_chain_accelerations(cmodel, data, c, Ia[root], pA[root], tau, root)
+        ddq[0:root], acc[root] = _root_chain_accelerations(cmodel, data, c, Ia[root], pA[root], tau, root)
     for i in range(root + 1, n):
         S = cmodel.joints[i].S
         parent = cmodel.parents[i]
@@ -596,7 +592,7 @@ def _root_chain_accelerations(cmodel: Model, data: Data, c: list, Ia, pA, tau, k
     ``tau_root = S^T f``, ``S = [[A, B], [0, C]]`` the chain's motion subspace in the hub's frame (prismatic
     columns ``A``, revolute ``[B; C]``); the hub obeys ``f = Ia a + pA`` with ``a = a0 + S ddq_root``.
     """
-    assert [cmodel.joints[j].idx_v for j in range(1, k + 1)] == list(range(6))
+    assert [cmodel.joints[j].idx_v for j in range(1, k + 1)] == list(range(k))   # one dof each, in order
     cols, a0 = [None] * k, ca.SX(-cmodel.gravity)
     M = (ca.SX.eye(3), ca.SX.zeros(3, 1))            # the hub's placement in frame j, j = k, k-1, ..., 1
     for j in range(k, 0, -1):

@@ -37,7 +37,7 @@ from ..core.errors import UarError
 from ..control.gains import CHANNELS, CascadeGains, GainsError, default_gains, load_gains
 from ..control.kinds import kind_names
 from ..robot.model import load_robot, on_root
-from ..sim.plant import PlantLayout
+from ..sim.plant import channel_hover_pose
 from .conditions import IDEAL, Conditions, ConditionsError, conditions_from_scenario_table, load_conditions
 from .health import DEFAULT_FAILURE_RULE, FAILURE_CONFIG, FailureRule, parse_failure_rule
 
@@ -223,7 +223,7 @@ class Scenario:
     def q0(self) -> np.ndarray:
         """Initial pose (nq): the hover start (:func:`uar_pin.sim.plant.hover_pose`) unless ``[initial]`` says
         otherwise."""
-        q = PlantLayout.sized(0, len(self.channels) - 6).hover_pose()
+        q = channel_hover_pose(self.channels)
         for k, v in self.initial.items():
             q[self.channels.index(k)] = v
         return q

@@ -83,7 +83,7 @@ from ..core.ops import clip
 from ..dynamics import spatial
 from ..dynamics.integrate import euler_view, freeflyer_state, integrate
 from ..dynamics.kinematics import euler_rate_matrix, rotation_zyx
-from ..robot.model import EULER_COORDINATES, ROOTS, Robot, payload_inertia
+from ..robot.model import EULER_COORDINATES, HUB_CHANNELS, ROOTS, Robot, payload_inertia
 from ..robot.urdf import ARM_JOINT_NAMES, ROTOR_NAMES
 
 __all__ = [
@@ -101,6 +101,7 @@ __all__ = [
     "layout",
     "HOVER_HEIGHT",
     "hover_pose",
+    "channel_hover_pose",
     "paper_generalized_force",
     "manifold_step",
     "CONDITION_INPUT_DEFAULTS",
@@ -218,6 +219,12 @@ STATE_INDEX, NX, INPUT_INDEX, NU, Q_INDEX = (PAPER_LAYOUT.state, PAPER_LAYOUT.nx
 def hover_pose(layout: PlantLayout | None = None) -> np.ndarray:
     """q of the hover start (:meth:`PlantLayout.hover_pose`; the paper's robot by default)."""
     return (layout or PAPER_LAYOUT).hover_pose()
+
+
+def channel_hover_pose(channels) -> np.ndarray:
+    """The hover start in the coordinates of the controller's ``channels`` (x, y, z, yaw, pitch, roll, then the
+    joints): the Euler root's q, whichever root the plant flies."""
+    return PlantLayout.sized(0, len(channels) - len(HUB_CHANNELS)).hover_pose()
 
 
 INPUT_DEFAULTS = {"mass_scale": 1.0, "inertia_scale": 1.0}  # every other input defaults to 0

@@ -28,7 +28,7 @@ from ..core.errors import UarError
 from ..robot.params import default_params
 from ..robot.robotfile import paper_robot_spec
 from ..scenario.spec import Step
-from ..sim.plant import PlantLayout
+from ..sim.plant import channel_hover_pose
 
 __all__ = ["TuningError", "DEFAULT_CONFIG", "BOX_KEYS", "TuningConfig", "LoopConfig", "MissionCostConfig", "TuneStep",
            "parse_config", "config_text",
@@ -349,7 +349,7 @@ def parse_config(text: str | None = None, source: str = "<tuning config>", robot
         times = [s.time for s in steps]
         if sorted(times) != times or len(set(times)) != len(times):
             chk.fail(f"{k}.steps", times, "strictly increasing times (one step at a time, in order)")
-        ref = PlantLayout.sized(0, len(channels_of) - 6).hover_pose()   # the hover start until a step
+        ref = channel_hover_pose(channels_of)   # the hover start until a step
         for i, s in enumerate(steps):
             j = channels_of.index(s.channel)
             if abs(s.value - ref[j]) < 1e-9:

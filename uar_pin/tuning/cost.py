@@ -50,6 +50,7 @@ from ..control.gains import (
     CascadeGains,
     default_gains,
 )
+from ..sim.plant import channel_hover_pose
 from .config import TuningConfig, TuningError, load_config
 from ..control.kinds import controller_kind, kind_names
 
@@ -185,7 +186,7 @@ class TuningProblem:
     def _inputs(self) -> np.ndarray:
         lc, n = self.lc, self.n
         t = np.arange(n) * self.dt
-        ref = np.tile(self._hover_pose(), (n, 1))
+        ref = np.tile(channel_hover_pose(self.channels), (n, 1))
         for s in lc.steps:
             ref[t >= s.time - 1e-12, self.channels.index(s.channel)] = s.value
         rng = np.random.default_rng(lc.noise_seed)
@@ -197,15 +198,9 @@ class TuningProblem:
         return self.loop.inputs(n, reference=ref, input_noise=noise_in, measurement_noise=noise_meas,
                                 horizontal=1.0 if lc.position_hold == "xyz" else 0.0)
 
-    def _hover_pose(self) -> np.ndarray:
-        """The hover start in the channels' coordinates (the Euler root's q, whichever root the plant has)."""
-        from ..sim.plant import PlantLayout
-
-        return PlantLayout.sized(0, len(self.channels) - 6).hover_pose()
-
     def _step_windows(self):
         out = []
-        ref = self._hover_pose()
+        ref = channel_hover_pose(self.channels)
         ends = [s.time for s in self.lc.steps[1:]] + [self.lc.duration]
         for s, end in zip(self.lc.steps, ends):
             i0 = int(np.searchsorted(self.t, s.time - 1e-12))
