@@ -187,7 +187,7 @@ _DRIVER = r"""
 /* Rollout driver for {name}: the time loop over the generated step, written by uar_pin.sim.rollout. */
 #include <string.h>
 typedef long long int casadi_int;
-int {step}(const double** arg, double** res, casadi_int* iw, double* w, int mem);
+{declarations}
 int {bounds}(const double** arg, double** res, casadi_int* iw, double* w, int mem);
 
 /* Roll x0 through n steps of inputs W (n x nw, row per step) with parameters P.
@@ -199,14 +199,13 @@ long long {name}_rollout(const double* x0, const double* W, const double* P, lon
     const long long nx = {nx}, nw = {nw};
     const double* arg[{sz_arg}];   /* CasADi's functions use the space after their own arguments */
     double* res[{sz_res}];
-    double ok = 0.0;
+    double ok = 0.0, which = 0.0;
     double* cur = X;
     double* next = keep_all ? X + nx : spare;
+    (void) which;
     memcpy(X, x0, sizeof(double) * nx);
     for (long long k = 0; k < n; ++k) {{
-        arg[0] = cur; arg[1] = W + k * nw; arg[2] = P;
-        res[0] = next;
-        if ({step}(arg, res, iw, w, 0)) return -(k + 1);
+{dispatch}
         arg[0] = next; res[0] = &ok;
         {bounds}(arg, res, iw, w, 0);
         if (!(ok > 0.5)) {{
@@ -221,12 +220,48 @@ long long {name}_rollout(const double* x0, const double* W, const double* P, lon
 }}
 """
 
+_CALL = "if ({f}(arg, res, iw, w, 0)) return -(k + 1);"
 
-def driver_source(name: str, step: ca.Function, bounds: ca.Function) -> str:
-    """C source of the time loop ``{name}_rollout`` around the generated ``step(x, u[, p])`` and ``bounds(x)``."""
-    return _DRIVER.format(name=name, step=step.name(), bounds=bounds.name(), nx=step.size1_in(0),
-                          nw=step.size1_in(1), sz_arg=max(step.sz_arg(), bounds.sz_arg(), 3),
-                          sz_res=max(step.sz_res(), bounds.sz_res(), 1))
+
+def driver_source(name: str, step, bounds: ca.Function, case_of: ca.Function | None = None) -> str:
+    """C source of the time loop ``{name}_rollout`` around the generated step and ``bounds(x)``.
+
+    ``step``: one function ``step(x, u[, p]) -> x_next``, or a sequence of cases of that signature of which
+    ``case_of(x) -> k`` picks the one to run at each step (out of range: the last) -- the C picks the case, so a
+    step of several cases runs only its own case's code, with no CasADi switch (and its copies) around it.
+    """
+    cases = [step] if isinstance(step, ca.Function) else list(step)
+    if len(cases) > 1 and case_of is None:
+        raise ValueError(f"{name}: {len(cases)} cases need a case_of selector")
+    signature = "(const double** arg, double** res, casadi_int* iw, double* w, int mem);"
+    functions = cases + ([case_of] if len(cases) > 1 else [])
+    declarations = "\n".join(f"int {f.name()}{signature}" for f in functions)
+    run = ["        arg[0] = cur; arg[1] = W + k * nw; arg[2] = P;", "        res[0] = next;"]
+    if len(cases) == 1:
+        dispatch = run + ["        " + _CALL.format(f=cases[0].name())]
+    else:
+        last = len(cases) - 1
+        dispatch = ["        arg[0] = cur; res[0] = &which;", "        " + _CALL.format(f=case_of.name()), *run,
+                    f"        switch (which >= 0.0 && which < {last}.0 ? (int) which : {last}) {{"]
+        dispatch += [f"        case {k}: {_CALL.format(f=c.name())} break;" for k, c in enumerate(cases[:-1])]
+        dispatch += [f"        default: {_CALL.format(f=cases[-1].name())} break;", "        }"]
+    every = functions + [bounds]
+    return _DRIVER.format(name=name, declarations=declarations, bounds=bounds.name(), nx=cases[0].size1_in(0),
+                          nw=cases[0].size1_in(1), dispatch="\n".join(dispatch),
+                          sz_arg=max(max(f.sz_arg() for f in every), 3), sz_res=max(max(f.sz_res() for f in every), 1))
+
+
+def _as_sx(f: ca.Function, name: str) -> ca.Function:
+    """``f`` as an SX function named ``name`` (its never-inlined calls kept as calls), or as ``f`` renamed when it
+    has an operation SX cannot hold: the scalar library's statements then run in registers, not through the MX
+    work vector and its copies (the paper's closed loop: ~8 % of its step, measured)."""
+    try:
+        g = f if f.is_a("SXFunction") else f.expand()
+        args = g.sx_in()
+    except RuntimeError:
+        g = f
+        args = g.mx_in()
+    return ca.Function(name, args, g.call(args), f.name_in(), f.name_out())
 
 
 class CompiledRollout:
@@ -244,9 +279,9 @@ class CompiledRollout:
     cases : sequence of casadi.Function, optional
         The step as cases ``case(x, u, p) -> x_next``, one of which runs at each step, and
     case_of : casadi.Function, optional
-        ``case_of(x) -> k``, which (out of range: the last): for the lane-parallel batches
-        (:mod:`uar_pin.sim.lanes`), which run the cases of ``step`` rather than its switch. Default: ``step``
-        is the one case.
+        ``case_of(x) -> k``, which (out of range: the last): the scalar loop and the lane-parallel batches
+        (:mod:`uar_pin.sim.lanes`) run the cases of ``step`` rather than its switch, the C picking each step's
+        case. Default: ``step`` is the one case.
     lanes : bool
         Run batches of two or more rollouts lane-parallel (bitwise the scalar rollouts in float64); ``False``:
         always the scalar loop.
@@ -263,14 +298,16 @@ class CompiledRollout:
         self.np = step.size1_in(2) if step.n_in() > 2 else 0
         if step.n_in() == 2:   # give every step the same signature: (x, u, p)
             x, u, p = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.nu), ca.MX.sym("p", 0)
-            step = ca.Function(f"{name}_step", [x, u, p], [step(x, u)])
-        else:
-            args = step.mx_in()
-            step = ca.Function(f"{name}_step", args, [step(*args)])
-        args = in_bounds.mx_in()
-        bounds = ca.Function(f"{name}_bounds", args, [in_bounds(*args)])
-        lib, compiled = load_library([step, bounds], name, extra_source=driver_source(name, step, bounds))
-        self._work = [compiled[step.name()], compiled[bounds.name()]]
+            step = ca.Function(f"{name}_step", [x, u, p], [step(x, u)], ["x", "u", "p"], step.name_out())
+        # the C runs the cases (the step itself when it has none) and picks each step's case itself
+        several = cases is not None and len(cases) > 1
+        scalar = ([_as_sx(c, f"{name}_case{k}") for k, c in enumerate(cases)] if several else
+                  [_as_sx(step, f"{name}_step")])
+        picker = _as_sx(case_of, f"{name}_case_of") if several else None
+        bounds = _as_sx(in_bounds, f"{name}_bounds")
+        functions = scalar + ([picker] if picker is not None else []) + [bounds]
+        lib, compiled = load_library(functions, name, extra_source=driver_source(name, scalar, bounds, picker))
+        self._work = [compiled[f.name()] for f in functions]
         self.name = name
         self._lane_parts = (tuple(cases) if cases else (step,), case_of, bounds) if lanes else None
         self._lane_engines: dict = {}
@@ -285,7 +322,7 @@ class CompiledRollout:
         self.sz_w = max(f.sz_w for f in self._work)
         self._local = threading.local()
         self.workers = max(1, os.cpu_count() or 1)
-        self.library = compiled[step.name()].library
+        self.library = compiled[scalar[0].name()].library
 
     def _buffers(self):
         local = self._local
