@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 
+import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -12,7 +13,7 @@ import uar_pin
 from uar_pin.sim import compile as uc
 from uar_pin.sim.plant import PlantOptions
 from uar_pin.sim.reference_plant import ReferencePlant
-from uar_pin.sim.rollout import DivergenceError, Simulator, payload_schedule
+from uar_pin.sim.rollout import CompiledRollout, DivergenceError, Simulator, payload_schedule
 
 from conftest import assert_rel
 
@@ -111,6 +112,52 @@ def test_batch_equals_single_runs(simulator, rng):
         single = simulator.rollout(X0[i], U[i])
         np.testing.assert_array_equal(batch[i].x, single.x)
         assert batch[i].diverged == single.diverged == (i == 3)
+
+
+def _cased_step():
+    """A step of three cases picked by a counter x[1] (0, 1, 2, then 3 and more: out of range, the last), the
+    first two MX-only (a linear solve, which has no SX form), the last SX; and its NumPy reference."""
+    x, w, p = ca.MX.sym("x", 2), ca.MX.sym("w", 1), ca.MX.sym("p", 1)
+    A = ca.vertcat(ca.horzcat(2.0, 0.5), ca.horzcat(0.25, 4.0))
+    cases = [ca.Function("c0", [x, w, p], [ca.vertcat(ca.solve(A, ca.vertcat(x[0] + w, p), "qr")[0], x[1] + 1)]),
+             ca.Function("c1", [x, w, p], [ca.vertcat(x[0] * p + w, x[1] + 1)])]
+    xs, ws, ps = ca.SX.sym("x", 2), ca.SX.sym("w", 1), ca.SX.sym("p", 1)
+    cases.append(ca.Function("c2", [xs, ws, ps], [ca.vertcat(ca.sin(xs[0]) - ws, xs[1] + 1)]))
+    case_of = ca.Function("case_of", [x], [x[1]])
+    switch = ca.Function.conditional("switch", cases[:2], cases[2])
+    step = ca.Function("step", [x, w, p], [switch(x[1], x, w, p)])
+    bounds = ca.Function("ok", [x], [ca.if_else(ca.fabs(x[0]) < 1e3, 1.0, 0.0)])
+
+    def reference(x0, W, p0):
+        X = [np.array(x0, dtype=float)]
+        for wk in W[:, 0]:
+            a, k = X[-1]
+            if k == 0:
+                a = np.linalg.solve(np.array([[2.0, 0.5], [0.25, 4.0]]), [a + wk, p0])[0]
+            elif k == 1:
+                a = a * p0 + wk
+            else:
+                a = np.sin(a) - wk
+            X.append(np.array([a, k + 1]))
+        return np.array(X)
+    return step, cases, case_of, bounds, reference
+
+
+def test_scalar_driver_runs_the_case_the_selector_picks():
+    """The C driver calls ``case_of`` and the case it names (out of range: the last), each case compiled as SX or,
+    when it has no SX form, as MX: the states of the step's CasADi switch evaluated by CasADi, and of NumPy, to
+    rounding (1e-14 relative: the compiled sine is trig.h.in's, within 2 ulp of the C library's)."""
+    step, cases, case_of, bounds, reference = _cased_step()
+    engine = CompiledRollout(step, bounds, "uar_test_scalar_cases", cases=cases, case_of=case_of, lanes=False)
+    W = np.linspace(-0.3, 0.4, 6)[:, None]
+    for x0 in ([0.7, 0.0], [0.7, 1.0], [0.7, 2.0], [0.7, 5.0]):
+        X, bad = engine.run(np.array(x0), W, np.array([1.5]))
+        assert bad == -1
+        np.testing.assert_allclose(X, reference(x0, W, 1.5), rtol=1e-14, atol=1e-15)
+        via_casadi = [np.array(x0)]
+        for wk in W:
+            via_casadi.append(np.array(step(via_casadi[-1], wk, 1.5)).ravel())
+        np.testing.assert_allclose(X, np.array(via_casadi), rtol=1e-14, atol=1e-15)
 
 
 def test_second_build_does_not_recompile(simulator, monkeypatch):
