@@ -85,6 +85,8 @@ def test_nan_input_stops_the_rollout(simulator):
     assert res.divergence_time == pytest.approx(1.201, abs=1e-12)
     assert len(res.t) == 1201 and np.all(np.isfinite(res.x))        # what was computed is kept
     assert np.isnan(res.divergence_state).any()
+    X, bad = simulator.engine.run(simulator.plant.hover_state(1.0), U)        # the rows after the failed state: NaN
+    assert bad == 1201 and np.isfinite(X[:bad]).all() and np.isnan(X[bad + 1:]).all()
     with pytest.raises(DivergenceError, match=r"diverged at t = 1\.2010 s") as info:
         res.raise_if_diverged()
     assert info.value.result is res

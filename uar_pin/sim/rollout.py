@@ -185,6 +185,7 @@ def make_result(X: np.ndarray, first_bad: int, t0: float, dt: float, cls=Rollout
 
 _DRIVER = r"""
 /* Rollout driver for {name}: the time loop over the generated step, written by uar_pin.sim.rollout. */
+#include <math.h>
 #include <string.h>
 typedef long long int casadi_int;
 {declarations}
@@ -220,7 +221,8 @@ long long {name}_rollout(const double* x0, const double* W, const double* P, lon
 }}
 """
 
-_CALL = "if ({f}(arg, res, iw, w, 0)) return -(k + 1);"
+# a step whose CasADi function reports a failure leaves a NaN state, which the guard then rejects as any bad state
+_CALL = "if ({f}(arg, res, iw, w, 0)) for (long long i = 0; i < nx; ++i) next[i] = NAN;"
 
 
 def driver_source(name: str, step, bounds: ca.Function, case_of: ca.Function | None = None) -> str:
@@ -432,22 +434,26 @@ class CompiledRollout:
         engine = self.lane_engine(dtype) if use_lanes else None
         if engine is None and dtype != np.float64:
             raise ValueError(f"dtype={dtype}: float32 rollouts are lane-parallel; this rollout has lanes=False")
-        states = np.full((b, n + 1, self.nx) if keep_all else (b, self.nx), np.nan, dtype=dtype)
+        # not filled first: the C writes every row up to a rollout's last (or failed) state, and only the rows after a
+        # failed state are set to NaN below (a NaN fill of a whole 2,000-step rollout was 3 % of its time)
+        states = np.empty((b, n + 1, self.nx) if keep_all else (b, self.nx), dtype=dtype)
         bad = np.full(b, -1, dtype=np.int64)
         w_stride = 0 if U.shape[0] == 1 else n * self.nu
         if engine is not None:
             engine.run(X0, U, w_stride, P, P.shape[1] if self.np else 0, n, keep_all, states, bad, workers)
-            return states, bad
-
-        def one(i):
-            bad[i] = self._one(X0[i], U[0 if w_stride == 0 else i], P[i], states[i], keep_all)
-
-        if b == 1 or workers == 1:
-            for i in range(b):
-                one(i)
         else:
-            with ThreadPoolExecutor(workers) as pool:
-                list(pool.map(one, range(b)))
+            def one(i):
+                bad[i] = self._one(X0[i], U[0 if w_stride == 0 else i], P[i], states[i], keep_all)
+
+            if b == 1 or workers == 1:
+                for i in range(b):
+                    one(i)
+            else:
+                with ThreadPoolExecutor(workers) as pool:
+                    list(pool.map(one, range(b)))
+        if keep_all:
+            for i in np.flatnonzero(bad >= 0):
+                states[i, bad[i] + 1:] = np.nan
         return states, bad
 
 
