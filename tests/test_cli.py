@@ -250,6 +250,20 @@ def test_tune_and_bench_get_the_robot(tmp_path, monkeypatch, capsys):
     assert seen["tune"].channels[6:] == ("shoulder",) and seen["bench"].channels[6:] == ("shoulder",)
 
 
+def test_a_swallowed_ctrl_c_is_not_a_success(monkeypatch, capsys):
+    """A command that got to its end after a Ctrl-C whose KeyboardInterrupt a library swallowed answers 130 and
+    says so (uar_pin.core.interrupt); the request does not outlive the command."""
+    import uar_pin.jobs.bench as bench
+    from uar_pin.core import interrupt
+
+    monkeypatch.setattr(bench, "run_benchmark", lambda **kw: interrupt.request())
+    assert main(["bench", "--no-startup"]) == 130
+    assert "uar: interrupted, after the work had got to its end" in capsys.readouterr().err
+    assert not interrupt.requested()
+    monkeypatch.setattr(bench, "run_benchmark", lambda **kw: None)
+    assert main(["bench", "--no-startup"]) == 0
+
+
 def test_root_reaches_tune_montecarlo_compare_and_sweep(tmp_path, monkeypatch):
     """`--root freeflyer` is handed on by every command that flies the plant (the runs themselves are tested in
     tests/tuning/test_freeflyer_tuning.py and tests/jobs/test_compare.py); without it tune gets no robot (the

@@ -668,13 +668,13 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-_SIGINT = {"received": False}
-
-
 def _on_sigint(signum, frame):
-    """Python's own Ctrl-C (KeyboardInterrupt), remembered: a library that turns the KeyboardInterrupt into
-    another exception (CasADi's array conversion makes it a TypeError) must not make Ctrl-C a traceback."""
-    _SIGINT["received"] = True
+    """Python's own Ctrl-C (KeyboardInterrupt), remembered (:mod:`uar_pin.core.interrupt`): a library that turns
+    the KeyboardInterrupt into another exception (CasADi's array conversion makes it a TypeError) must not make
+    Ctrl-C a traceback, and one that swallows it (CasADi's overload resolution) must not make it a success."""
+    from .core import interrupt
+
+    interrupt.request()
     raise KeyboardInterrupt
 
 
@@ -695,19 +695,28 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if ours:
             signal.signal(signal.SIGINT, previous)
-            _SIGINT["received"] = False
+            from .core import interrupt
+
+            interrupt.clear()
 
 
 def _main(args) -> int:
     """Run the command of ``args``; every ending (error, Ctrl-C, closed pipe) as its exit status."""
+    from .core import interrupt
+
     try:
         try:
             _check_outputs(args)
-            return args.func(args)
+            status = args.func(args)
         except Exception:
-            if _SIGINT["received"]:     # Ctrl-C, whatever a library made of it
+            if interrupt.requested():   # Ctrl-C, whatever a library made of it
                 raise KeyboardInterrupt from None
             raise
+        if interrupt.requested():       # Ctrl-C that a library swallowed, the work done all the same: not a success
+            _close_progress_bars()
+            print("uar: interrupted, after the work had got to its end (its outputs are complete)", file=sys.stderr)
+            return 130
+        return status
     except UarError as exc:             # the user's to fix; anything else is a bug and keeps its traceback
         _close_progress_bars()
         print(f"uar: error: {exc}", file=sys.stderr)

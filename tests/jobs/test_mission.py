@@ -163,6 +163,33 @@ def test_campaign_resumes_where_it_stopped(tmp_path):
     assert (out / "distributions.png").stat().st_size > 10_000
 
 
+def test_a_swallowed_ctrl_c_stops_the_campaign_after_its_batch(tmp_path, monkeypatch):
+    """A Ctrl-C recorded but whose KeyboardInterrupt a library swallowed (uar_pin.core.interrupt) stops the campaign
+    once the batch in flight is written; --resume then flies only the rest."""
+    import uar_pin.jobs.montecarlo as mc
+    from uar_pin.core import interrupt
+
+    real = mc.run_trials
+
+    def swallowed(kind, idx, cfg):
+        rows = real(kind, idx, cfg)
+        interrupt.request()
+        return rows
+
+    (tmp_path / "mc.toml").write_text("[montecarlo]\nbatch = 1\n")
+    monkeypatch.setattr(mc, "run_trials", swallowed)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_campaign(3, tmp_path / "mc", kinds=("ladrc",), config=tmp_path / "mc.toml", progress=False)
+    finally:
+        interrupt.clear()
+    assert len((tmp_path / "mc" / "trials.jsonl").read_text().splitlines()) == 1
+    monkeypatch.setattr(mc, "run_trials", real)
+    resumed = run_campaign(3, tmp_path / "mc", kinds=("ladrc",), config=tmp_path / "mc.toml", resume=True,
+                           progress=False)
+    assert resumed["ladrc"]["trials"] == 3
+
+
 def test_campaign_on_a_dask_cluster(tmp_path):
     from distributed import LocalCluster
 

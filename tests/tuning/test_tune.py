@@ -282,6 +282,26 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_result(tmp_path, s
         run_tuning("attitude", out=tmp_path / "cut", resume=True, **{**kw, "seed": 2})
 
 
+def test_a_swallowed_ctrl_c_stops_the_run_after_its_cycle(tmp_path, small_config):
+    """A Ctrl-C whose KeyboardInterrupt a library swallowed (CasADi's overload resolution does: seen in `uar tune`
+    interrupted at start-up, which then ran its whole budget) is still a request (uar_pin.core.interrupt): the run
+    stops once the cycle is saved, as after a KeyboardInterrupt."""
+    from uar_pin.core import interrupt
+
+    def swallowed(info):
+        if info["cycle"] == 2:
+            interrupt.request()         # the handler ran; its exception never arrived
+
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_tuning("attitude", out=tmp_path, budget=72, seed=1, config=small_config, progress=False,
+                       plots=False, callback=swallowed)
+    finally:
+        interrupt.clear()
+    info = json.loads((tmp_path / "tuning.json").read_text())
+    assert info["interrupted"] and not info["finished"] and info["cycles"] == 2
+
+
 def test_a_corrupt_checkpoint_is_one_line(tmp_path, small_config):
     """Binary, truncated or wrongly shaped checkpoints are refused naming the file; nothing is rewritten."""
     from uar_pin.tuning.config import TuningError

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control.kinds import KIND_NAMES
+from ..core import interrupt
 from ..core.cluster import connect
 from ..core.config import Checker
 from ..core.files import check_resumed_settings, write_atomic
@@ -293,6 +294,7 @@ def run_campaign(trials: int, out: str | Path, kinds=KIND_NAMES, config: str | P
             for r in rows:
                 fh.write(json.dumps(r, default=float) + "\n")
         bar.update(len(rows))
+        interrupt.check()               # a Ctrl-C a library swallowed stops here, the batch saved
 
     if scheduler:
         from distributed import as_completed

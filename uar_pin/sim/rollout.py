@@ -260,7 +260,9 @@ def _as_sx(f: ca.Function, name: str) -> ca.Function:
     try:
         g = f if f.is_a("SXFunction") else f.expand()
         args = g.sx_in()
-    except RuntimeError:
+    except RuntimeError as exc:
+        if "eval_sx not defined" not in str(exc):   # only that; anything else (Ctrl-C as CasADi reports it) goes on
+            raise
         g = f
         args = g.mx_in()
     return ca.Function(name, args, g.call(args), f.name_in(), f.name_out())

@@ -60,6 +60,7 @@ import numpy as np
 
 from ..control.gains import LOOPS
 from ..control.kinds import kind_names
+from ..core import interrupt
 from ..core.cluster import connect
 from ..scenario.spec import robot_file_of
 from .checkpoint import checkpoint_path, read_checkpoint, write_atomic, write_checkpoint
@@ -263,6 +264,7 @@ def run_tuning(loop_name: str, controller: str = "ladrc", budget: int = 8000, se
             save_checkpoint()
             if callback is not None:
                 callback({"cycle": opt.cycle, "evaluations": opt.evaluations, "best_cost": opt.best_f})
+            interrupt.check()           # a Ctrl-C a library swallowed stops here, the cycle saved
     except BaseException:      # Ctrl-C (KeyboardInterrupt) or any failure: keep what was found, then go on
         interrupted = True
         raise
