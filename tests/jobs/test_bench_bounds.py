@@ -94,3 +94,23 @@ def test_trig_kernel_flops_are_the_templates_operations():
     assert (quadrant, square, sine, cosine) == (3, 1, 13, 18)
     assert TRIG_KERNEL_FLOPS == {"sin": quadrant + square + sine, "cos": quadrant + square + cosine,
                                  "both": quadrant + square + sine + cosine}
+
+
+def test_a_timed_rollout_that_stopped_early_is_refused():
+    """The bench divides a rollout's time by its steps, so a rollout that left its bounds would look faster than it
+    is: the bench refuses it (one line: what, where it stopped, what to change); its open-loop plant workload flies
+    20 s to the end (its roll torque a cosine: the sine it had made the roll drift out of bounds at 16 s)."""
+    from uar_pin.jobs.bench import BenchError, _ran_to_the_end, allocated_step, plant_workload
+    from uar_pin.sim.plant import Plant
+    from uar_pin.sim.rollout import CompiledRollout
+
+    _ran_to_the_end("plant", np.array([-1, -1]), 100, 1e-3)
+    with pytest.raises(BenchError, match=r"closed loop: a timed rollout left its bounds at step 7 of 100 "
+                                         r"\(t = 0\.007 s\).*--steps"):
+        _ran_to_the_end("closed loop", np.array([-1, 9, 7]), 100, 1e-3)
+    plant = Plant.build(load_robot(), PlantOptions(dt=1e-3))
+    engine = CompiledRollout(allocated_step(plant, outlined=True), plant.in_bounds, "uar_bench_plant")
+    W = plant_workload(plant, 20_000)
+    assert engine.run(plant.hover_state(), W)[1] == -1
+    W[:, 1] = 0.05 * np.sin(2 * np.pi * np.arange(len(W)) * 1e-3)
+    assert 15_000 < engine.run(plant.hover_state(), W)[1] < 20_000

@@ -52,9 +52,10 @@ from ..sim.plant import INPUT_DEFAULTS, Plant, PlantOptions
 from ..sim.reference_plant import ReferencePlant
 from ..sim.rollout import CompiledRollout
 from ..dynamics.twin import dynamics_functions
+from ..core.errors import UarError
 from ..core.files import write_atomic
 
-__all__ = ["run_benchmark", "allocated_step", "n_wrench_inputs", "conditions_step_cost", "operation_count",
+__all__ = ["run_benchmark", "BenchError", "plant_workload", "allocated_step", "n_wrench_inputs", "conditions_step_cost", "operation_count",
            "machine_peak", "closed_loop_operations", "flops_with_calls", "batched_throughput", "tuning_throughput"]
 
 
@@ -161,8 +162,37 @@ def closed_loop_operations(loop, X: np.ndarray) -> dict:
             "ode_flops": ode, "ode_trig_flops": ode_ops["trig_flops"], "case_fractions": (counts / counts.sum()).tolist()}
 
 
+def plant_workload(plant: Plant, steps: int) -> np.ndarray:
+    """The allocated plant's timed inputs (steps, wrench inputs): the robot's weight as thrust and a gentle roll
+    torque, 0.05 cos(2 pi t) N m, so that nothing is trivially constant. A cosine, whose roll rate has zero mean: a
+    sine's made the roll drift (0.19 rad after 2 s) and the open-loop plant leave its bounds at 16 s."""
+    L = plant.layout
+    shift = L.n_rotors - 4                        # the wrench's 4 columns replace the rotors' thrust commands
+    hover_w = np.zeros(n_wrench_inputs(plant))
+    hover_w[0] = plant.robot.weight
+    for name, value in INPUT_DEFAULTS.items():    # the vehicle scales (1), shifted by the n - 4 thrust columns
+        hover_w[L.input[name].start - shift] = value
+    W = np.tile(hover_w, (steps, 1))
+    W[:, 1] = 0.05 * np.cos(2 * np.pi * np.arange(steps) * plant.options.dt)
+    return W
+
+
+class BenchError(UarError):
+    """A timed workload that did not run as asked."""
+
+
+def _ran_to_the_end(what: str, bad, n: int, dt: float) -> None:
+    """Refuse a timed workload whose rollouts stopped early (a rollout that leaves its bounds stops there, and its
+    time per step would then be counted over steps it never flew)."""
+    bad = np.atleast_1d(np.asarray(bad))
+    if (bad >= 0).any():
+        k = int(bad[bad >= 0].min())
+        raise BenchError(f"{what}: a timed rollout left its bounds at step {k} of {n} (t = {k * dt:.3f} s): expected "
+                         "every step flown, or its speed would be overstated; time fewer steps (--steps)")
+
+
 def batched_throughput(engines: dict, x0s: dict, inputs: dict, params: dict, batch: int, repeats: int,
-                       progress=print) -> dict:
+                       progress=print, dt: float = 1e-3) -> dict:
     """Env-steps per second of each rollout engine for 1 and ``batch`` rollouts, float64 (lanes and the scalar
     loop) and float32, interleaved (medians).
 
@@ -186,8 +216,8 @@ def batched_throughput(engines: dict, x0s: dict, inputs: dict, params: dict, bat
         fns[(label, f"scalar_{batch}_rollouts")] = (lambda e=engine, P=P, X0=X0, U=U:
                                                     e.run_batch(X0, U, P, keep="final", lanes=False))
         size[(label, f"scalar_{batch}_rollouts")] = batch * n
-    for fn in fns.values():
-        fn()
+    for (label, key), fn in fns.items():
+        _ran_to_the_end(f"batched {label}, {key}", fn()[1], inputs[label].shape[0], dt)
     t = _interleaved(fns, repeats)
     out: dict = {label: {"lanes_float64": e.lane_engine(np.float64).lanes,
                          "lanes_float32": e.lane_engine(np.float32).lanes, "workers": e.workers}
@@ -279,7 +309,7 @@ def conditions_step_cost(robot, steps: int = 2000, repeats: int = 7, progress=pr
         extra = {k: series[k] for k in ("thrust_scale", "wind_velocity") if k in loop.w_index}
         W = loop.inputs(steps, reference=x0[:nc], measurement_noise=series["measurement_noise"], **extra)
         P = loop.parameters(gains)
-        loop.engine.run(x0, W, P)                              # warm up (and compile)
+        _ran_to_the_end(f"closed loop under {name}", loop.engine.run(x0, W, P)[1], steps, dt)    # and warm up
         runs[name] = (lambda lp=loop, a=x0, b=W, p=P: lp.engine.run(a, b, p))
     samples = {k: [] for k in runs}
     for _ in range(3 * repeats):             # a ratio of two ~us costs: more turns than the others need
@@ -401,14 +431,8 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
 
     # 2. plant RK4 step with allocation
     engine = CompiledRollout(allocated_step(plant, outlined=True), plant.in_bounds, "uar_bench_plant")
-    shift = L.n_rotors - 4                        # the wrench's 4 columns replace the rotors' thrust commands
-    hover_w = np.zeros(n_wrench_inputs(plant))
-    hover_w[0] = robot.weight
+    W = plant_workload(plant, steps)
     t_grid = np.arange(steps) * options.dt
-    for name, value in INPUT_DEFAULTS.items():    # the vehicle scales (1), shifted by the n - 4 thrust columns
-        hover_w[L.input[name].start - shift] = value
-    W = np.tile(hover_w, (steps, 1))
-    W[:, 1] = 0.05 * np.sin(2 * np.pi * t_grid)          # a gentle roll torque, so nothing is trivially constant
     x0 = plant.hover_state()
     ref = ReferencePlant(robot, options)
     alloc = allocator(robot)
@@ -456,8 +480,9 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     gains_cl = default_gains(robot, "ladrc")
     x0_cl = loop.initial_state(gains_cl)
     P_cl = loop.parameters(gains_cl)
-    engine.run(x0, W)  # warm up
-    X_cl, _ = loop.engine.run(x0_cl, W_cl, P_cl)
+    _ran_to_the_end("plant RK4 step", engine.run(x0, W)[1], steps, options.dt)          # and warm up
+    X_cl, bad_cl = loop.engine.run(x0_cl, W_cl, P_cl)
+    _ran_to_the_end("closed loop", bad_cl, steps, options.dt)
     t = _interleaved({"uar": lambda: engine.run(x0, W), "closed_loop": lambda: loop.engine.run(x0_cl, W_cl, P_cl),
                       "python": python_loop, "mujoco": mujoco_steps, "mujoco_python": mujoco_python_loop}, repeats)
     step_us = {"uar_compiled_rk4_with_allocation": t["uar"] / steps * 1e6,
@@ -482,6 +507,8 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     # 4. batched throughput: the old keys (the plant, float64: lanes for the batch, the scalar loop for one)
     Wb = np.tile(W[:batch_steps], (batch, 1, 1))
     X0 = np.tile(x0, (batch, 1))
+    _ran_to_the_end(f"batched plant, {batch} rollouts", engine.run_batch(X0, Wb, keep="final")[1], batch_steps,
+                    options.dt)
     one = _median_time(lambda: engine.run_batch(X0[:1], Wb[:1]), repeats)
     many = _median_time(lambda: engine.run_batch(X0, Wb), max(3, repeats // 2))
     out["batched_env_steps_per_s"] = {"1_rollout": batch_steps / one, f"{batch}_rollouts": batch * batch_steps / many,
@@ -491,7 +518,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     # ... and side by side: plant and closed loop, float64 lanes / scalar loop / float32, final state kept
     rows = batched_throughput({"plant": engine, "closed_loop": loop.engine}, {"plant": x0, "closed_loop": x0_cl},
                               {"plant": W[:batch_steps], "closed_loop": W_cl[:batch_steps]},
-                              {"plant": None, "closed_loop": P_cl}, batch, max(1, repeats // 2), progress)
+                              {"plant": None, "closed_loop": P_cl}, batch, max(1, repeats // 2), progress, options.dt)
     for label, row in rows.items():
         for key, value in row.items():
             out["batched_env_steps_per_s"][f"{label}_{key}"] = value

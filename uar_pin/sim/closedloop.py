@@ -259,9 +259,10 @@ class ClosedLoop:
         self.unwrap_index = slice(NX + nc + ns, NX + nc + ns + len(self.unwrapped))
         self.nx = self.unwrap_index.stop + 1
         # one function per controller case (position + attitude update, attitude update, hold) calling the one
-        # plant step (its ode a call at every stage: Plant.outlined_step); an MX switch on the step counter picks
-        # the case, so the C code does the controller work only at the steps where a loop runs, and holds a single
-        # copy of the plant's code
+        # plant step (its ode a call at every stage: Plant.outlined_step); the compiled rollouts pick each step's
+        # case from the step counter in C (uar_pin.sim.rollout's driver, the lanes' run_case), so the C code does the
+        # controller work only at the steps where a loop runs, and holds a single copy of the plant's code; the MX
+        # switch ``step`` is the same step as one CasADi function
         cases = []
         for k, case in enumerate(self.cascade.cases):
             x, w, p = ca.MX.sym("x", self.nx), ca.MX.sym("w", NW), ca.MX.sym("p", N_PARAM)
