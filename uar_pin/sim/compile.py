@@ -16,6 +16,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import re
 import platform
 import shutil
 import subprocess
@@ -35,8 +36,10 @@ __all__ = ["CompileError", "CFunction", "cache_dir", "find_compiler", "compile_f
 # No -ffast-math: it would let the compiler assume no NaN, and the divergence guard tests for NaN.
 # -ffp-contract=off: no fused multiply-adds the compiler forms in one library and not in another, so that the scalar
 # and the lane-parallel rollouts (uar_pin.sim.lanes) round alike (with GCC's default contraction they differ by
-# ~4e-15 after 300 steps: tried). It costs the single scalar rollout speed (FMA halves the RK4's roundings). -fno-semantic-interposition: CasADi's helpers
-# (casadi_sq, casadi_fabs) are exported functions, which -fPIC would otherwise call through the PLT, never inlined.
+# ~4e-15 after 300 steps: tried). The fused multiply-adds are written into the C instead, the same ones in both
+# (uar_pin.sim.fma: 1.075x the scalar closed loop, 1.085x its lanes; GCC's own contraction measured 1.16x).
+# -fno-semantic-interposition: CasADi's helpers (casadi_sq, casadi_fabs) are exported functions, which -fPIC would
+# otherwise call through the PLT, never inlined.
 # -fno-tree-slp-vectorize: GCC 12's straight-line vectoriser still fuses add/sub pairs of products into vfmsubadd
 # under -ffp-contract=off (seen in the closed loop's MX code: one ulp apart from the same code without it); the
 # lane-parallel code is vector code by construction and does not need it.
@@ -196,12 +199,13 @@ def compile_functions(functions: Sequence[ca.Function], name: str, *, flags: Seq
         No compiler, or compilation failed (the compiler's message is kept).
     """
     cc = find_compiler()
-    key = _cache_key(cc, flags, name, ca.__version__, extra_source, trig_header(),
+    key = _cache_key(cc, flags, name, ca.__version__, extra_source, trig_header(), _fusion_identity(),
                      *(f.serialize() for f in functions))
 
     def write(tmp: Path) -> list[Path]:
         sources = [generate_c(functions, name, tmp, with_header=True)]
         _use_own_trig(sources[0])
+        _fuse(sources[0])
         if extra_source:
             sources.append(tmp / f"{name}_driver.c")
             sources[-1].write_text(extra_source)
@@ -226,6 +230,43 @@ def _use_own_trig(source: Path) -> None:
     at = text.index(head) + len(head)
     source.write_text(text[:at] + trig_header() + "#define sin(x) uar_sin(x)\n#define cos(x) uar_cos(x)\n"
                       + text[at:])
+
+
+def _fusion_identity() -> str:
+    """What :func:`_fuse` does to the generated C, for the cache key (the functions' serialisation does not show
+    it): the code of the fusion itself."""
+    import inspect
+
+    from . import fma
+
+    return inspect.getsource(fma) + inspect.getsource(_fuse)
+
+
+_SX_DECLARATION = re.compile(r"^\s*casadi_real (?:a\d+, )*a\d+;$")
+_ADDRESS = re.compile(r"(?<!&)&(?!&)")             # an address taken (not the logical and, &&)
+
+
+def _fuse(source: Path) -> None:
+    """Fuse the products of ``source``'s SX functions into their additions (:mod:`uar_pin.sim.fma`), as the lane
+    translation does to the same statements: a function whose locals are all CasADi's SX work variables and whose
+    body takes no address (an MX function's may, and a callee may then write a local the statements do not show)."""
+    from .fma import SCALAR_FMA, fuse_multiply_adds
+
+    text = source.read_text()
+    head = "#include <math.h>\n"
+    at = text.index(head) + len(head)
+    text = text[:at] + SCALAR_FMA + text[at:]
+    out, pos = [], 0
+    for m in re.finditer(r"^static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, "
+                         r"casadi_real\* w, int mem\) \{\n", text, flags=re.M):
+        end = text.index("\n}\n", m.end())
+        body = text[m.end():end].split("\n")
+        declarations = [ln for ln in body if ln.lstrip().startswith("casadi_real ")]
+        if declarations and all(_SX_DECLARATION.match(ln) for ln in declarations) \
+                and not _ADDRESS.search(text[m.end():end]):
+            out += [text[pos:m.end()], "\n".join(fuse_multiply_adds(body))]
+            pos = end
+    source.write_text("".join(out) + text[pos:])
 
 
 def _cache_key(cc: str, flags: Sequence[str], name: str, *parts: str) -> str:

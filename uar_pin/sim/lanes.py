@@ -38,8 +38,9 @@ same values, and math calls are the same library calls -- except ``sin`` and
 ``templates/trig.h.in`` (selects and arithmetic only, so that they vectorise;
 within 2 ulp of the C library's). Every library is compiled with
 ``-ffp-contract=off -fno-tree-slp-vectorize`` (:data:`uar_pin.sim.compile.DEFAULT_FLAGS`:
-no fused multiply-add the compiler might form in one and not the other), so in
-float64 a lane's rollout is *bitwise* the scalar rollout (tested). In float32
+no fused multiply-add the compiler might form in one and not the other; the ones the C has are written into it
+by :mod:`uar_pin.sim.fma`, the same in both), so in float64 a lane's rollout is *bitwise* the scalar rollout
+(tested). In float32
 (``dtype=np.float32``) the whole step runs in single precision (a batch's
 state and inputs rounded to float on the way in, states returned as float32,
 subnormals flushed to zero), ``sin``/``cos`` in double.
@@ -72,6 +73,7 @@ import numpy as np
 
 from ..core.errors import UarError
 from .compile import DEFAULT_FLAGS, compile_source, trig_header
+from .fma import fuse_multiply_adds
 
 __all__ = ["LaneError", "LaneRollout", "lane_program", "default_lanes", "LANE_FLAGS", "DTYPES"]
 
@@ -132,6 +134,7 @@ _PATTERNS = [
     (re.compile(rf"^({_VAR})=\(({_OPERAND})\?({_OPERAND}):0\);$"), "select0"),
     (re.compile(rf"^({_VAR})=\(({_OPERAND})\?({_OPERAND}):({_OPERAND})\);$"), "select"),
     (re.compile(rf"^({_VAR})=({_VAR});$"), "copy"),
+    (re.compile(rf"^({_VAR})=(uar_fma|uar_fms|uar_fnma)\(({_OPERAND}),({_OPERAND}),({_OPERAND})\);$"), "fma"),
     (re.compile(rf"^({_VAR})=casadi_sq\(({_OPERAND})\);$"), "sq"),
     (re.compile(rf"^({_VAR})=casadi_fabs\(({_OPERAND})\);$"), "fabs"),
     (re.compile(rf"^({_VAR})=(\w+)\(({_OPERAND})\);$"), "call1"),
@@ -211,6 +214,7 @@ def _translate_body(f: ca.Function, lines: list[str], c_name: str, suffix: str, 
                 f"  vreal w[{max(sizes, default=0) + io}];",
                 f"  for (int i = 0; i < {f.n_in()}; ++i) arg[i] = arg_in[i];",
                 f"  for (int i = 0; i < {f.n_out()}; ++i) res[i] = res_in[i];"]
+    lines = fuse_multiply_adds(lines)        # the scalar library's fused products (uar_pin.sim.fma)
     starts, ends = _pair_sincos(lines)
     if starts:
         out.append("  vreal " + ", ".join(f"sc{k}" for k in range(len(starts))) + ";")
@@ -257,6 +261,8 @@ def _translate_body(f: ca.Function, lines: list[str], c_name: str, suffix: str, 
             stmt = f"{g[0]}=v_select({_vec(g[1], op)},{_vec(g[2], op)},{_vec(g[3], op)});"
         elif kind == "copy":
             stmt = f"{g[0]}={g[1]};"
+        elif kind == "fma":        # fused by uar_pin.sim.fma, as in the scalar library
+            stmt = f"{g[0]}=v_{g[1][4:]}({_vec(g[2], op)},{_vec(g[3], op)},{_vec(g[4], op)});"
         elif kind == "sq":
             a = _vec(g[1], op)
             stmt = f"{g[0]}=({a}*{a});"
@@ -326,6 +332,21 @@ def _vec(x: str, op) -> str:
     return x if re.fullmatch(_VAR, x) else f"v_splat({op(x)})"
 
 
+def _vector_fma(real: str, lanes: int) -> str:
+    """C of ``v_fma(a, b, c)`` (``a*b + c`` per lane, one rounding), ``v_fms`` (``a*b - c``), ``v_fnma``
+    (``c - a*b``): AVX-512's instruction on a whole 64-byte vector, else the C library's ``fma`` on each lane (which
+    GCC makes vector instructions too). Either way each lane is ``fma()`` exactly, the scalar library's."""
+    suffix = "ps" if real == "float" else "pd"
+    size = lanes * (4 if real == "float" else 8)
+    body = (f"return (vreal)_mm512_fmadd_{suffix}((__m512{'' if real == 'float' else 'd'})a, "
+            f"(__m512{'' if real == 'float' else 'd'})b, (__m512{'' if real == 'float' else 'd'})c);")
+    loop = f"vreal r; for (int l = 0; l < LANES; ++l) r[l] = fma{'f' if real == 'float' else ''}(a[l], b[l], c[l]); return r;"
+    fma = (f"static inline vreal v_fma(vreal a, vreal b, vreal c) {{\n#if defined(__AVX512F__)\n  {body}\n#else\n  {loop}\n"
+           f"#endif\n}}" if size == 64 else f"static inline vreal v_fma(vreal a, vreal b, vreal c) {{ {loop} }}")
+    return (fma + "\nstatic inline vreal v_fms(vreal a, vreal b, vreal c) { return v_fma(a, b, -c); }"
+            "\nstatic inline vreal v_fnma(vreal a, vreal b, vreal c) { return v_fma(-a, b, c); }")
+
+
 def lane_program(name: str, cases, case_of, bounds, lanes: int, dtype=np.float64) -> str:
     """C source of ``{name}_lanes`` (``templates/lanes.c.in``) over the SX functions given.
 
@@ -370,6 +391,7 @@ def lane_program(name: str, cases, case_of, bounds, lanes: int, dtype=np.float64
     fn = (lambda base: base + "f") if suffix else (lambda base: base)
     math_lines = [{1: "V_UNARY", 2: "V_BINARY"}[n] + f"(v_{m}, {fn(m)})" for m, n in sorted(math)]
     splat = "static inline vreal v_splat(real c) { vreal r; for (int l = 0; l < LANES; ++l) r[l] = c; return r; }"
+    math_lines.append(_vector_fma(real, lanes))
     template = resources.files(__package__).joinpath("templates/lanes.c.in").read_text()
     fields = {"NAME": name, "REAL": real, "MASKINT": maskint, "LANES": str(lanes),
               "SPLAT_ONE": "{" + ", ".join(["1"] * lanes) + "}", "MATH": "\n".join([splat, *math_lines]),

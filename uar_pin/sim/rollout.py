@@ -313,7 +313,9 @@ class CompiledRollout:
         lib, compiled = load_library(functions, name, extra_source=driver_source(name, scalar, bounds, picker))
         self._work = [compiled[f.name()] for f in functions]
         self.name = name
-        self._lane_parts = (tuple(cases) if cases else (step,), case_of, bounds) if lanes else None
+        # the lanes translate the very functions the scalar library compiled, so that both fuse the same products
+        # (uar_pin.sim.fma: a function traced again may come out in another order)
+        self._lane_parts = (tuple(scalar), picker, bounds) if lanes else None
         self._lane_engines: dict = {}
         self._lane_lock = threading.Lock()
         self.lane_error: str | None = None      # why the lanes fell back to the scalar loop, if they did
@@ -370,9 +372,7 @@ class CompiledRollout:
 
                 cases, case_of, bounds = self._lane_parts
                 try:
-                    sx = [c.expand() for c in cases]
-                    self._lane_engines[dtype] = LaneRollout(self.name, sx, case_of.expand() if case_of else None,
-                                                            bounds.expand(), dtype=dtype)
+                    self._lane_engines[dtype] = LaneRollout(self.name, list(cases), case_of, bounds, dtype=dtype)
                 except LaneError as e:      # a construct the translation does not know: the scalar loop runs
                     self.lane_error = str(e)
                     self._lane_engines[dtype] = None
