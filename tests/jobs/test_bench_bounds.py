@@ -114,3 +114,16 @@ def test_a_timed_rollout_that_stopped_early_is_refused():
     assert engine.run(plant.hover_state(), W)[1] == -1
     W[:, 1] = 0.05 * np.sin(2 * np.pi * np.arange(len(W)) * 1e-3)
     assert 15_000 < engine.run(plant.hover_state(), W)[1] < 20_000
+
+
+def test_fused_multiply_adds_are_counted_per_call():
+    """h(x) = x*x + 3 x fuses one multiply-add (x*x into the sum); g(x) = h(x) h(2 x) + x calls h twice and fuses
+    its own product into its sum: 1 + 2 x 1 per call of g."""
+    from uar_pin.jobs.bench import fused_per_call
+
+    x = ca.SX.sym("x")
+    h = ca.Function("h", [x], [x * x + 3 * x], {"never_inline": True})
+    xm = ca.MX.sym("x")
+    g = ca.Function("g", [xm], [h(xm) * h(2 * xm) + xm])
+    assert fused_per_call(h) == 1
+    assert fused_per_call(g) == 1 + 2 * 1

@@ -37,6 +37,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import statistics
 import time
 from pathlib import Path
@@ -56,7 +57,7 @@ from ..core.errors import UarError
 from ..core.files import write_atomic
 
 __all__ = ["run_benchmark", "BenchError", "plant_workload", "allocated_step", "n_wrench_inputs", "conditions_step_cost", "operation_count",
-           "machine_peak", "closed_loop_operations", "flops_with_calls", "batched_throughput", "tuning_throughput"]
+           "machine_peak", "closed_loop_operations", "flops_with_calls", "fused_per_call", "batched_throughput", "tuning_throughput"]
 
 
 def n_wrench_inputs(plant: Plant) -> int:
@@ -146,18 +147,39 @@ def flops_with_calls(f: ca.Function, callee_flops: int, trig: bool = False) -> i
     return ops["flops"] + (ops["trig_flops"] if trig else 0) + calls * callee_flops
 
 
+def fused_per_call(f: ca.Function) -> int:
+    """Multiply-adds the compiled code of ``f`` fuses into one instruction each (:mod:`uar_pin.sim.fma`, as the
+    scalar libraries and the lanes do), per call: its own, and each called function's once per call."""
+    from ..sim.fma import fuse_multiply_adds
+    from ..sim.lanes import function_bodies
+
+    bodies = function_bodies(f if f.is_a("SXFunction") else f.expand())
+    call = re.compile(r"^if \(casadi_f(\d+)\(arg\+")
+    done: dict[int, int] = {}
+
+    def total(k: int) -> int:
+        if k not in done:
+            own = sum(1 for ln in fuse_multiply_adds(bodies[k]) if re.search(r"=uar_f(?:ma|ms|nma)\(", ln))
+            done[k] = own + sum(total(int(m.group(1))) for ln in bodies[k] for m in [call.match(ln)] if m)
+        return done[k]
+    return total(0)
+
+
 def closed_loop_operations(loop, X: np.ndarray) -> dict:
     """Floating-point operations per step of ``loop`` (a :class:`uar_pin.sim.closedloop.ClosedLoop`), averaged over
     the controller cases its rollout ``X`` (states, n + 1 rows) took: each case's own operations plus its calls of
     the plant's ode (one per RK4 stage) at the ode's (:func:`flops_with_calls`); ``flops_with_trig_*`` with the
-    arithmetic of the sines and cosines too (:func:`trig_kernel_flops`)."""
+    arithmetic of the sines and cosines too (:func:`trig_kernel_flops`); ``fused_*``: the multiply-adds among them
+    that the compiled code does as one instruction each (:func:`fused_per_call`)."""
     ode_ops = operation_count(loop.plant.ode)
     ode = ode_ops["flops"]
     per_case = [flops_with_calls(case, ode) for case in loop.cases]
     with_trig = [flops_with_calls(case, ode + ode_ops["trig_flops"], trig=True) for case in loop.cases]
+    fused = [fused_per_call(case) for case in loop.cases]
     which = np.asarray(loop.case_of.map(X.shape[0] - 1)(X[:-1].T)).ravel().astype(int)
     counts = np.bincount(np.clip(which, 0, len(per_case) - 1), minlength=len(per_case))
     return {"flops_per_step": float(counts @ per_case / counts.sum()), "flops_per_case": per_case,
+            "fused_per_step": float(counts @ fused / counts.sum()), "fused_per_case": fused,
             "flops_with_trig_per_step": float(counts @ with_trig / counts.sum()), "flops_with_trig_per_case": with_trig,
             "ode_flops": ode, "ode_trig_flops": ode_ops["trig_flops"], "case_fractions": (counts / counts.sum()).tolist()}
 
@@ -529,29 +551,39 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     # what the compiled rollouts execute: the outlined step, whose RK4 sums also run over the entries the inlined
     # step folds away (structural zeros of the ode) -- a few per cent more
     ops["executed_flops"] = flops_with_calls(allocated_step(plant, outlined=True), operation_count(plant.ode)["flops"])
+    # each fused multiply-add is two flops in one instruction; the machine's peak is measured in separate multiplies
+    # and adds, so the fractions of it compare operations: flops less the fused pairs
+    ops["fused_multiply_adds"] = fused_per_call(allocated_step(plant, outlined=True))
     peak = machine_peak(rows["plant"]["lanes_float64"])
     achieved = ops["executed_flops"] * rows["plant"][f"float64_{batch}_rollouts"] / 1e9
+    achieved_ops = (ops["executed_flops"] - ops["fused_multiply_adds"]) * rows["plant"][f"float64_{batch}_rollouts"] / 1e9
     out["plant_step_operations"] = {**ops, "machine": peak, "achieved_gflops": achieved,
-                                    "fraction_of_peak": achieved / peak["peak_gflops"]}
+                                    "achieved_gops": achieved_ops, "fraction_of_peak": achieved_ops / peak["peak_gflops"]}
     progress(f"machine (measured): {peak['ghz']:.2f} GHz running (nominal {peak['nominal_ghz']:.2f}), "
              f"{peak['scalar_flops_per_cycle']:.2f} scalar and {peak['vector_flops_per_cycle']:.1f} vector "
              f"({peak['lanes']} lanes) double multiplies/adds per cycle -> {peak['peak_gflops']:.0f} GFLOP/s on "
              f"{peak['cores']} cores")
-    progress(f"plant step: {ops['flops']} flops ({ops['executed_flops']} as compiled, the ode a call per stage) + "
-             f"{ops['math_calls']} math calls + {ops['selects']} selects; "
-             f"{achieved:.1f} GFLOP/s batched = {100 * out['plant_step_operations']['fraction_of_peak']:.1f} % of "
-             f"the measured {peak['peak_gflops']:.0f} GFLOP/s")
+    progress(f"plant step: {ops['flops']} flops ({ops['executed_flops']} as compiled, the ode a call per stage, "
+             f"{ops['fused_multiply_adds']} multiply-adds of them fused) + {ops['math_calls']} math calls + "
+             f"{ops['selects']} selects; {achieved:.1f} GFLOP/s batched, {achieved_ops:.1f} G operations/s (a fused "
+             f"multiply-add one) = {100 * out['plant_step_operations']['fraction_of_peak']:.1f} % of the measured "
+             f"{peak['peak_gflops']:.0f} G/s")
     cl_ops = closed_loop_operations(loop, X_cl)
     scalar_gflops = peak["scalar_gflops_per_core"]
     bound = {**cl_ops, "scalar_gflops_per_core": scalar_gflops,
-             "min_closed_loop_step_us": cl_ops["flops_with_trig_per_step"] / scalar_gflops / 1e3,
-             "min_plant_step_us": (ops["executed_flops"] + ops["trig_flops"]) / scalar_gflops / 1e3}
+             "min_closed_loop_step_us": (cl_ops["flops_with_trig_per_step"] - cl_ops["fused_per_step"])
+             / scalar_gflops / 1e3,
+             "min_plant_step_us": (ops["executed_flops"] + ops["trig_flops"] - ops["fused_multiply_adds"])
+             / scalar_gflops / 1e3}
     bound["max_closed_loop_speedup_vs_mujoco_rk4"] = step_us["mujoco_rk4_nstep"] / bound["min_closed_loop_step_us"]
     bound["closed_loop_fraction_of_scalar_peak"] = bound["min_closed_loop_step_us"] / step_us["uar_closed_loop_ladrc"]
     bound["plant_fraction_of_scalar_peak"] = bound["min_plant_step_us"] / step_us["uar_compiled_rk4_with_allocation"]
     out["scalar_bound"] = bound
     progress(f"scalar bound: the closed loop's {cl_ops['flops_with_trig_per_step']:.0f} flops per step (sines and "
-             f"cosines at their arithmetic; selects and other math calls not counted) take >= {bound['min_closed_loop_step_us']:.2f} us at the measured scalar peak "
+             f"cosines at their arithmetic; selects and other math calls not counted), "
+             f"{cl_ops['flops_with_trig_per_step'] - cl_ops['fused_per_step']:.0f} operations with "
+             f"{cl_ops['fused_per_step']:.0f} multiply-adds fused, take >= {bound['min_closed_loop_step_us']:.2f} us at "
+             f"the measured scalar peak "
              f"({scalar_gflops:.1f} GFLOP/s per core) -> no single rollout beats MuJoCo's step by more than "
              f"{bound['max_closed_loop_speedup_vs_mujoco_rk4']:.1f}x here; this one runs at "
              f"{100 * bound['closed_loop_fraction_of_scalar_peak']:.0f} % of that peak (the plant alone "

@@ -75,7 +75,7 @@ from ..core.errors import UarError
 from .compile import DEFAULT_FLAGS, compile_source, trig_header
 from .fma import fuse_multiply_adds
 
-__all__ = ["LaneError", "LaneRollout", "lane_program", "default_lanes", "LANE_FLAGS", "DTYPES"]
+__all__ = ["LaneError", "LaneRollout", "lane_program", "function_bodies", "default_lanes", "LANE_FLAGS", "DTYPES"]
 
 # the scalar libraries' flags: both round alike (bitwise equal), see the module docstring
 LANE_FLAGS = DEFAULT_FLAGS
@@ -155,7 +155,7 @@ _CALL_PATTERNS = [
 ]
 
 
-def _function_bodies(f: ca.Function) -> dict[int, list[str]]:
+def function_bodies(f: ca.Function) -> dict[int, list[str]]:
     """The statements of ``f``'s generated C, stripped: ``{k: lines of casadi_fk}`` -- 0 is ``f`` itself, the others
     the functions its call nodes call."""
     gen = ca.CodeGenerator("lane_src.c", {"casadi_real": "double", "casadi_int": "long long int"})
@@ -177,7 +177,7 @@ def _translate(f: ca.Function, c_name: str, suffix: str, math: set, shared: dict
     text to name -- by every function of a lane program that calls the same one)."""
     if not f.is_a("SXFunction"):
         raise LaneError(f"{f.name()}: expected an SX function (expand it first)")
-    bodies = _function_bodies(f)
+    bodies = function_bodies(f)
     shared = {} if shared is None else shared
     out, names = [], {}
     # entries a callee reads or writes through one of its arg/res pointers: the room each pointer into w needs
