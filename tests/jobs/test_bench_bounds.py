@@ -13,7 +13,8 @@ import pytest
 
 from uar_pin import load_robot
 from uar_pin.control.gains import default_gains
-from uar_pin.jobs.bench import TRIG_KERNEL_FLOPS, closed_loop_operations, flops_with_calls, operation_count
+from uar_pin.jobs.bench import (TRIG_KERNEL_FLOPS, TRIG_KERNEL_FUSED, closed_loop_operations, flops_with_calls,
+                                 operation_count)
 from uar_pin.jobs.peak import measure_peak
 from uar_pin.sim.closedloop import ClosedLoop
 from uar_pin.sim.plant import PlantOptions
@@ -50,6 +51,10 @@ def test_closed_loop_case_mix_follows_the_dividers(paper_loop):
     per_case = out["flops_per_case"]
     assert per_case[0] > per_case[1] > per_case[2] > 4 * out["ode_flops"]    # more control work, then the plant
     assert out["flops_per_step"] == pytest.approx(np.dot(out["case_fractions"], per_case), rel=1e-12)
+    # the sines' and cosines' fused pairs: at least those of the ode's, at each of its four RK4 stages
+    ode_trig_fused = operation_count(loop.plant.ode)["trig_fused"]
+    assert ode_trig_fused > 0
+    assert out["fused_with_trig_per_step"] >= out["fused_per_step"] + 4 * ode_trig_fused
 
 
 def test_peak_probe_reports_consistent_units():
@@ -71,16 +76,19 @@ def test_trig_flops_count_one_kernel_per_angle():
     g = ca.Function("g", [x], [ca.cos(x)])
     assert operation_count(g)["trig_flops"] == TRIG_KERNEL_FLOPS["cos"]
     assert flops_with_calls(g, 0, trig=True) == operation_count(g)["flops"] + TRIG_KERNEL_FLOPS["cos"]
+    assert operation_count(f)["trig_fused"] == TRIG_KERNEL_FUSED["both"] + TRIG_KERNEL_FUSED["sin"]
+    assert operation_count(g)["trig_fused"] == TRIG_KERNEL_FUSED["cos"]
 
 
 def test_trig_kernel_flops_are_the_templates_operations():
     """The counts are those of trig.h.in's short path: the quadrant (UAR_QUADRANT, UAR_RINT), ``r * r``, then the
-    sine's and the cosine's lines of UAR_SINCOS_KERNEL -- each binary + - * of the C counted."""
+    sine's and the cosine's lines of UAR_SINCOS_KERNEL -- each binary + - * of the C counted, each FMA(a, b, c) two
+    flops of which one fused pair (TRIG_KERNEL_FUSED)."""
     text = (resources.files("uar_pin.sim") / "templates" / "trig.h.in").read_text()
     text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
 
     def ops(code: str) -> int:
-        return len(re.findall(r"(?<=[\w)]) [-+*] (?=[\w(])", code))
+        return len(re.findall(r"(?<=[\w)]) [-+*] (?=[\w(])", code)) + 2 * code.count("FMA(")
 
     def macro(name: str) -> str:
         m = re.search(rf"#define {name}\b(.*?)(?<!\\)\n", text, flags=re.S)
@@ -89,11 +97,17 @@ def test_trig_kernel_flops_are_the_templates_operations():
     quadrant = ops(macro("UAR_QUADRANT")) + ops(macro("UAR_RINT"))
     kernel = [ln for ln in macro("UAR_SINCOS_KERNEL").split("\\\n")]
     square = sum(ops(ln) for ln in kernel if "T z_ = " in ln)
-    sine = sum(ops(ln) for ln in kernel if "ps_ = " in ln or "(s_out) =" in ln)
-    cosine = sum(ops(ln) for ln in kernel if any(k in ln for k in ("pc_ = ", "hz_ = ", "w_ = ", "(c_out) =")))
+    is_sine = lambda ln: "ps_ = " in ln or "(s_out) =" in ln                                      # noqa: E731
+    is_cosine = lambda ln: any(k in ln for k in ("pc_ = ", "hz_ = ", "w_ = ", "(c_out) ="))     # noqa: E731
+    sine = sum(ops(ln) for ln in kernel if is_sine(ln))
+    cosine = sum(ops(ln) for ln in kernel if is_cosine(ln))
     assert (quadrant, square, sine, cosine) == (3, 1, 13, 18)
     assert TRIG_KERNEL_FLOPS == {"sin": quadrant + square + sine, "cos": quadrant + square + cosine,
                                  "both": quadrant + square + sine + cosine}
+    fused_sine = sum(ln.count("FMA(") for ln in kernel if is_sine(ln))
+    fused_cosine = sum(ln.count("FMA(") for ln in kernel if is_cosine(ln))
+    assert sum(ln.count("FMA(") for ln in kernel) == fused_sine + fused_cosine     # every FMA on a counted line
+    assert TRIG_KERNEL_FUSED == {"sin": fused_sine, "cos": fused_cosine, "both": fused_sine + fused_cosine}
 
 
 def test_a_timed_rollout_that_stopped_early_is_refused():

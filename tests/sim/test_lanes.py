@@ -328,8 +328,8 @@ def test_short_path_of_sin_cos_is_the_full_body_bit_for_bit(rng):
 void both(const double* x, double* short_s, double* short_c, double* body_s, double* body_c, int* k0, int n) {
     for (int i = 0; i < n; ++i) {
         k0[i] = UAR_QUADRANT(x[i]) == 0.0;
-        UAR_SINCOS_KERNEL(double, UAR_SEL_SCALAR, x[i], short_s[i], short_c[i]);
-        UAR_SINCOS_BODY(double, UAR_SEL_SCALAR, x[i], body_s[i], body_c[i]);
+        UAR_SINCOS_KERNEL(double, UAR_SEL_SCALAR, UAR_FMA_SCALAR, x[i], short_s[i], short_c[i]);
+        UAR_SINCOS_BODY(double, UAR_SEL_SCALAR, UAR_FMA_SCALAR, x[i], body_s[i], body_c[i]);
     }
 }
 """

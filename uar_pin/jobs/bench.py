@@ -84,7 +84,8 @@ def operation_count(f: ca.Function) -> dict:
     floating-point operation); ``math_calls``: transcendental calls (``sin``, ``cos``, ... each a library call of
     tens of operations, counted apart); ``selects``: comparisons, logic and ``if_else`` (bit operations);
     ``moves``: inputs, outputs, constants, copies; ``trig_flops``: the arithmetic of its sines and cosines, which
-    the compiled code computes itself (:func:`trig_kernel_flops`), apart from ``flops``.
+    the compiled code computes itself (:func:`trig_kernel_flops`), apart from ``flops``; ``trig_fused``: the
+    multiply-add pairs among those that it fuses (:data:`TRIG_KERNEL_FUSED`).
     """
     arith = {ca.OP_ADD, ca.OP_SUB, ca.OP_MUL, ca.OP_DIV, ca.OP_NEG, ca.OP_SQ, ca.OP_SQRT, ca.OP_TWICE, ca.OP_INV}
     select = {ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_NOT, ca.OP_AND, ca.OP_OR, ca.OP_IF_ELSE_ZERO,
@@ -97,6 +98,7 @@ def operation_count(f: ca.Function) -> dict:
         key = "flops" if op in arith else "selects" if op in select else "moves" if op in moves else "math_calls"
         out[key] += 1
     out["trig_flops"] = trig_kernel_flops(f)
+    out["trig_fused"] = trig_kernel_flops(f, TRIG_KERNEL_FUSED)
     return out
 
 
@@ -104,11 +106,16 @@ def operation_count(f: ca.Function) -> dict:
 # of 0 (attitude and joint angles in flight): the quadrant test (x 2/pi and the rounding, 3), r^2 (1), then the
 # sine's polynomial (13) and the cosine's (18); sin and cos of one angle share all but the polynomials
 TRIG_KERNEL_FLOPS = {"sin": 3 + 1 + 13, "cos": 3 + 1 + 18, "both": 3 + 1 + 13 + 18}
+# of those, the multiply-add pairs the kernel fuses into one instruction each (its FMA: Horner's steps, the last
+# products): 6 in the sine's polynomial, 6 in the cosine's
+TRIG_KERNEL_FUSED = {"sin": 6, "cos": 6, "both": 6 + 6}
 
 
-def trig_kernel_flops(f: ca.Function) -> int:
+def trig_kernel_flops(f: ca.Function, per_kernel: dict | None = None) -> int:
     """Flops of ``f``'s sines and cosines as the generated code computes them (:data:`TRIG_KERNEL_FLOPS`, arithmetic
-    rather than a library call): one kernel per distinct angle, shared by its sine and its cosine."""
+    rather than a library call): one kernel per distinct angle, shared by its sine and its cosine; with
+    ``per_kernel`` (e.g. :data:`TRIG_KERNEL_FUSED`) that count per kernel instead."""
+    per_kernel = TRIG_KERNEL_FLOPS if per_kernel is None else per_kernel
     f = f if f.is_a("SXFunction") else f.expand()
     held, angles = {}, {}                       # work slot -> the instruction whose value it holds; angle -> kinds
     for k in range(f.n_instructions()):
@@ -118,7 +125,7 @@ def trig_kernel_flops(f: ca.Function) -> int:
         if op != ca.OP_OUTPUT:
             for slot in f.instruction_output(k):
                 held[slot] = k
-    return sum(TRIG_KERNEL_FLOPS["both" if len(kinds) == 2 else next(iter(kinds))] for kinds in angles.values())
+    return sum(per_kernel["both" if len(kinds) == 2 else next(iter(kinds))] for kinds in angles.values())
 
 
 def machine_peak(lanes: int) -> dict:
@@ -141,10 +148,14 @@ def flops_with_calls(f: ca.Function, callee_flops: int, trig: bool = False) -> i
     """Floating-point operations of ``f`` (:func:`operation_count`) with each call node it holds (a function kept
     ``never_inline``, e.g. the plant's ode at every RK4 stage) counted at ``callee_flops``; ``trig``: with the
     arithmetic of ``f``'s own sines and cosines (``trig_flops``; the callee's are then the caller's to include)."""
-    f = f if f.is_a("SXFunction") else f.expand()
-    calls = sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) == ca.OP_CALL)
     ops = operation_count(f)
-    return ops["flops"] + (ops["trig_flops"] if trig else 0) + calls * callee_flops
+    return ops["flops"] + (ops["trig_flops"] if trig else 0) + call_count(f) * callee_flops
+
+
+def call_count(f: ca.Function) -> int:
+    """Call nodes in ``f`` (functions kept ``never_inline``, e.g. the plant's ode at every RK4 stage)."""
+    f = f if f.is_a("SXFunction") else f.expand()
+    return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) == ca.OP_CALL)
 
 
 def fused_per_call(f: ca.Function) -> int:
@@ -170,16 +181,20 @@ def closed_loop_operations(loop, X: np.ndarray) -> dict:
     the controller cases its rollout ``X`` (states, n + 1 rows) took: each case's own operations plus its calls of
     the plant's ode (one per RK4 stage) at the ode's (:func:`flops_with_calls`); ``flops_with_trig_*`` with the
     arithmetic of the sines and cosines too (:func:`trig_kernel_flops`); ``fused_*``: the multiply-adds among them
-    that the compiled code does as one instruction each (:func:`fused_per_call`)."""
+    that the compiled code does as one instruction each (:func:`fused_per_call`), ``fused_with_trig_per_step`` with
+    those of the sines' and cosines' polynomials (:data:`TRIG_KERNEL_FUSED`)."""
     ode_ops = operation_count(loop.plant.ode)
     ode = ode_ops["flops"]
     per_case = [flops_with_calls(case, ode) for case in loop.cases]
     with_trig = [flops_with_calls(case, ode + ode_ops["trig_flops"], trig=True) for case in loop.cases]
     fused = [fused_per_call(case) for case in loop.cases]
+    fused_trig = [n + operation_count(case)["trig_fused"] + call_count(case) * ode_ops["trig_fused"]
+                  for case, n in zip(loop.cases, fused)]
     which = np.asarray(loop.case_of.map(X.shape[0] - 1)(X[:-1].T)).ravel().astype(int)
     counts = np.bincount(np.clip(which, 0, len(per_case) - 1), minlength=len(per_case))
     return {"flops_per_step": float(counts @ per_case / counts.sum()), "flops_per_case": per_case,
             "fused_per_step": float(counts @ fused / counts.sum()), "fused_per_case": fused,
+            "fused_with_trig_per_step": float(counts @ fused_trig / counts.sum()),
             "flops_with_trig_per_step": float(counts @ with_trig / counts.sum()), "flops_with_trig_per_case": with_trig,
             "ode_flops": ode, "ode_trig_flops": ode_ops["trig_flops"], "case_fractions": (counts / counts.sum()).tolist()}
 
@@ -571,18 +586,18 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     cl_ops = closed_loop_operations(loop, X_cl)
     scalar_gflops = peak["scalar_gflops_per_core"]
     bound = {**cl_ops, "scalar_gflops_per_core": scalar_gflops,
-             "min_closed_loop_step_us": (cl_ops["flops_with_trig_per_step"] - cl_ops["fused_per_step"])
+             "min_closed_loop_step_us": (cl_ops["flops_with_trig_per_step"] - cl_ops["fused_with_trig_per_step"])
              / scalar_gflops / 1e3,
-             "min_plant_step_us": (ops["executed_flops"] + ops["trig_flops"] - ops["fused_multiply_adds"])
-             / scalar_gflops / 1e3}
+             "min_plant_step_us": (ops["executed_flops"] + ops["trig_flops"] - ops["fused_multiply_adds"]
+                                   - ops["trig_fused"]) / scalar_gflops / 1e3}
     bound["max_closed_loop_speedup_vs_mujoco_rk4"] = step_us["mujoco_rk4_nstep"] / bound["min_closed_loop_step_us"]
     bound["closed_loop_fraction_of_scalar_peak"] = bound["min_closed_loop_step_us"] / step_us["uar_closed_loop_ladrc"]
     bound["plant_fraction_of_scalar_peak"] = bound["min_plant_step_us"] / step_us["uar_compiled_rk4_with_allocation"]
     out["scalar_bound"] = bound
     progress(f"scalar bound: the closed loop's {cl_ops['flops_with_trig_per_step']:.0f} flops per step (sines and "
              f"cosines at their arithmetic; selects and other math calls not counted), "
-             f"{cl_ops['flops_with_trig_per_step'] - cl_ops['fused_per_step']:.0f} operations with "
-             f"{cl_ops['fused_per_step']:.0f} multiply-adds fused, take >= {bound['min_closed_loop_step_us']:.2f} us at "
+             f"{cl_ops['flops_with_trig_per_step'] - cl_ops['fused_with_trig_per_step']:.0f} operations with "
+             f"{cl_ops['fused_with_trig_per_step']:.0f} multiply-adds fused, take >= {bound['min_closed_loop_step_us']:.2f} us at "
              f"the measured scalar peak "
              f"({scalar_gflops:.1f} GFLOP/s per core) -> no single rollout beats MuJoCo's step by more than "
              f"{bound['max_closed_loop_speedup_vs_mujoco_rk4']:.1f}x here; this one runs at "

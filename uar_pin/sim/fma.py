@@ -18,8 +18,9 @@ fused (the call is in between), so a step with its ode kept as a call (``never_i
 inlined may agree to rounding only (the tests find them bitwise equal still: the plant's ode hands its caller
 sums, not products). Measured, CPU time best of 41, interleaved: the paper's closed loop 0.597 -> 0.555 us in
 one rollout (1.075x), its 1-thread lanes 5.39 -> 5.85 M env-steps/s (1.085x). GCC's own contraction of the same
-code measured 1.16x and 1.18x: it also fuses the sine and cosine polynomials (templates/trig.h.in, 1.045x of
-it), which this leaves as they are.
+code measured 1.16x and 1.18x: it also fuses the sine and cosine polynomials, which templates/trig.h.in now does
+itself (its kernel's FMA: ``fma`` in the scalar step, the vector instruction in the lanes; 1.02-1.06x the closed
+loop, best of 41 in a shuffled order).
 """
 
 from __future__ import annotations
