@@ -57,6 +57,25 @@ def test_closed_loop_case_mix_follows_the_dividers(paper_loop):
     assert out["fused_with_trig_per_step"] >= out["fused_per_step"] + 4 * ode_trig_fused
 
 
+def test_interleaved_repeats_take_turns_in_a_fresh_order():
+    """Every fn runs once a round; the order is drawn afresh each round (seeded: the same orders again), so that no
+    fn always runs right after the same other."""
+    from uar_pin.jobs.bench import _interleaved
+
+    def orders(seed):
+        calls = []
+        keys = ["a", "b", ("c", 1), ("d", 2)]             # any dict keys (the bench's batched rows are tuples)
+        out = _interleaved({k: (lambda k=k: calls.append(k)) for k in keys}, 12, seed=seed)
+        assert set(out) == set(keys) and all(v >= 0 for v in out.values())
+        rounds = [tuple(calls[i:i + 4]) for i in range(0, len(calls), 4)]
+        assert all(sorted(map(str, r)) == sorted(map(str, keys)) for r in rounds)
+        return rounds
+
+    rounds = orders(0)
+    assert len(set(rounds)) > 1 and len({r[0] for r in rounds}) > 1
+    assert orders(0) == rounds
+
+
 def test_peak_probe_reports_consistent_units():
     """The probe's numbers fit together: GFLOP/s per core = flops per cycle x clock, the peak = cores x the vector
     rate, and the scalar and vector rates are those of the same operations (a vector op does ``lanes`` of them)."""

@@ -314,13 +314,18 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def _interleaved(fns: dict, repeats: int) -> dict[str, float]:
-    """Median seconds per call of each fn, the fns taking turns so that machine noise hits all alike."""
+def _interleaved(fns: dict, repeats: int, seed: int = 0) -> dict[str, float]:
+    """Median seconds per call of each fn, the fns taking turns so that machine noise hits all alike, in an order
+    drawn afresh every round (seeded): in a fixed order one fn always runs right after the same other, and a
+    rollout run just after MuJoCo's measured up to 1.14x slower than the same rollout in a shuffled order."""
     samples = {k: [] for k in fns}
+    order = list(fns)
+    rng = np.random.default_rng(seed)
     for _ in range(repeats):
-        for k, fn in fns.items():
+        for i in rng.permutation(len(order)):
+            k = order[i]
             t0 = time.perf_counter()
-            fn()
+            fns[k]()
             samples[k].append(time.perf_counter() - t0)
     return {k: statistics.median(v) for k, v in samples.items()}
 
