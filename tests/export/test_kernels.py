@@ -85,4 +85,12 @@ def test_bench_smoke(tmp_path, capsys):
             assert out["batched_env_steps_per_s"][f"{label}_{kind}"] > 0
     assert out["mujoco_model_check_relative"] < 1e-9
     assert out["forward_dynamics"]["relative_difference"] < 1e-9
+    # the fastest turns beside the medians: never slower than the median turn, and the ratios theirs
+    fast, median = out["plant_step_us_fastest"], out["plant_step_us"]
+    for key in ("uar_compiled_rk4_with_allocation", "uar_closed_loop_ladrc", "mujoco_rk4_nstep"):
+        assert 0 < fast[key] <= median[key]
+    assert out["closed_loop_speedup_vs_mujoco_rk4_fastest"] == pytest.approx(
+        fast["mujoco_rk4_nstep"] / fast["uar_closed_loop_ladrc"], rel=1e-12)
+    assert out["speedup_vs_mujoco_rk4_fastest"] == pytest.approx(
+        fast["mujoco_rk4_nstep"] / fast["uar_compiled_rk4_with_allocation"], rel=1e-12)
     assert "faster than MuJoCo RK4" in capsys.readouterr().out

@@ -314,8 +314,8 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def _interleaved(fns: dict, repeats: int, seed: int = 0) -> dict[str, float]:
-    """Median seconds per call of each fn, the fns taking turns so that machine noise hits all alike, in an order
+def _interleaved_samples(fns: dict, repeats: int, seed: int = 0) -> dict[str, list[float]]:
+    """Seconds of every call of each fn, the fns taking turns so that machine noise hits all alike, in an order
     drawn afresh every round (seeded): in a fixed order one fn always runs right after the same other, and a
     rollout run just after MuJoCo's measured up to 1.14x slower than the same rollout in a shuffled order."""
     samples = {k: [] for k in fns}
@@ -327,7 +327,12 @@ def _interleaved(fns: dict, repeats: int, seed: int = 0) -> dict[str, float]:
             t0 = time.perf_counter()
             fns[k]()
             samples[k].append(time.perf_counter() - t0)
-    return {k: statistics.median(v) for k, v in samples.items()}
+    return samples
+
+
+def _interleaved(fns: dict, repeats: int, seed: int = 0) -> dict[str, float]:
+    """Median seconds per call of each fn over :func:`_interleaved_samples`' turns."""
+    return {k: statistics.median(v) for k, v in _interleaved_samples(fns, repeats, seed).items()}
 
 
 def conditions_step_cost(robot, steps: int = 2000, repeats: int = 7, progress=print, profile: str = "outdoor") -> dict:
@@ -353,14 +358,10 @@ def conditions_step_cost(robot, steps: int = 2000, repeats: int = 7, progress=pr
         P = loop.parameters(gains)
         _ran_to_the_end(f"closed loop under {name}", loop.engine.run(x0, W, P)[1], steps, dt)    # and warm up
         runs[name] = (lambda lp=loop, a=x0, b=W, p=P: lp.engine.run(a, b, p))
-    samples = {k: [] for k in runs}
-    for _ in range(3 * repeats):             # a ratio of two ~us costs: more turns than the others need
-        for k, fn in runs.items():
-            t0 = time.perf_counter()
-            fn()
-            samples[k].append((time.perf_counter() - t0) / steps * 1e6)
-    us = {k: statistics.median(v) for k, v in samples.items()}
-    fastest = {k: min(v) for k, v in samples.items()}
+    # a ratio of two ~us costs: more turns than the others need
+    samples = _interleaved_samples(runs, 3 * repeats)
+    us = {k: statistics.median(v) / steps * 1e6 for k, v in samples.items()}
+    fastest = {k: min(v) / steps * 1e6 for k, v in samples.items()}
     ratio = us[profile] / us["ideal"]
     progress(f"closed loop under conditions: {profile} {us[profile]:.2f} us/step, ideal {us['ideal']:.2f} us/step "
              f"-> {ratio:.2f}x the cost (fastest turns: {fastest[profile]:.2f} and {fastest['ideal']:.2f} us/step)")
@@ -525,8 +526,13 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     _ran_to_the_end("plant RK4 step", engine.run(x0, W)[1], steps, options.dt)          # and warm up
     X_cl, bad_cl = loop.engine.run(x0_cl, W_cl, P_cl)
     _ran_to_the_end("closed loop", bad_cl, steps, options.dt)
-    t = _interleaved({"uar": lambda: engine.run(x0, W), "closed_loop": lambda: loop.engine.run(x0_cl, W_cl, P_cl),
-                      "python": python_loop, "mujoco": mujoco_steps, "mujoco_python": mujoco_python_loop}, repeats)
+    samples = _interleaved_samples({"uar": lambda: engine.run(x0, W),
+                                    "closed_loop": lambda: loop.engine.run(x0_cl, W_cl, P_cl),
+                                    "python": python_loop, "mujoco": mujoco_steps,
+                                    "mujoco_python": mujoco_python_loop}, repeats)
+    t = {k: statistics.median(v) for k, v in samples.items()}
+    # the fastest turn of each, beside the medians: on a noisy host the least disturbed run of the same work
+    fastest = {k: min(v) for k, v in samples.items()}
     step_us = {"uar_compiled_rk4_with_allocation": t["uar"] / steps * 1e6,
                "python_pinocchio_rk4": t["python"] / n_ref * 1e6,
                "uar_closed_loop_ladrc": t["closed_loop"] / steps * 1e6,
@@ -537,6 +543,11 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     out["speedup_vs_mujoco_rk4"] = step_us["mujoco_rk4_nstep"] / step_us["uar_compiled_rk4_with_allocation"]
     out["speedup_vs_python_pinocchio"] = step_us["python_pinocchio_rk4"] / step_us["uar_compiled_rk4_with_allocation"]
     out["closed_loop_speedup_vs_mujoco_rk4"] = step_us["mujoco_rk4_nstep"] / step_us["uar_closed_loop_ladrc"]
+    out["plant_step_us_fastest"] = {"uar_compiled_rk4_with_allocation": fastest["uar"] / steps * 1e6,
+                                    "uar_closed_loop_ladrc": fastest["closed_loop"] / steps * 1e6,
+                                    "mujoco_rk4_nstep": fastest["mujoco"] / steps * 1e6}
+    out["speedup_vs_mujoco_rk4_fastest"] = fastest["mujoco"] / fastest["uar"]
+    out["closed_loop_speedup_vs_mujoco_rk4_fastest"] = fastest["mujoco"] / fastest["closed_loop"]
     progress(f"plant RK4 step: uar-pin {step_us['uar_compiled_rk4_with_allocation']:.2f} us, "
              f"MuJoCo {step_us['mujoco_rk4_nstep']:.2f} us (its C loop; {step_us['mujoco_rk4_python_loop']:.2f} us "
              f"from Python), Python+Pinocchio {step_us['python_pinocchio_rk4']:.1f} us")
@@ -545,6 +556,10 @@ def run_benchmark(steps: int = 2000, repeats: int = 7, batch: int = 1000, batch_
     progress(f"closed loop (plant RK4 + allocation + {len(robot.channels)}-channel LADRC cascade): "
              f"{step_us['uar_closed_loop_ladrc']:.2f} us/step -> {out['closed_loop_speedup_vs_mujoco_rk4']:.1f}x "
              "faster than MuJoCo's RK4 step alone")
+    progress(f"  fastest turns: plant {out['speedup_vs_mujoco_rk4_fastest']:.1f}x, closed loop "
+             f"{out['closed_loop_speedup_vs_mujoco_rk4_fastest']:.1f}x (MuJoCo "
+             f"{out['plant_step_us_fastest']['mujoco_rk4_nstep']:.2f} us, closed loop "
+             f"{out['plant_step_us_fastest']['uar_closed_loop_ladrc']:.2f} us)")
 
     # 4. batched throughput: the old keys (the plant, float64: lanes for the batch, the scalar loop for one)
     Wb = np.tile(W[:batch_steps], (batch, 1, 1))
