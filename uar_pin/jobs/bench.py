@@ -56,8 +56,9 @@ from ..dynamics.twin import dynamics_functions
 from ..core.errors import UarError
 from ..core.files import write_atomic
 
-__all__ = ["run_benchmark", "BenchError", "plant_workload", "allocated_step", "n_wrench_inputs", "conditions_step_cost", "operation_count",
-           "machine_peak", "closed_loop_operations", "flops_with_calls", "fused_per_call", "batched_throughput", "tuning_throughput"]
+__all__ = ["run_benchmark", "BenchError", "plant_workload", "allocated_step", "n_wrench_inputs", "conditions_step_cost",
+           "operation_count", "machine_peak", "closed_loop_operations", "flops_with_calls", "call_count",
+           "fused_per_call", "batched_throughput", "tuning_throughput"]
 
 
 def n_wrench_inputs(plant: Plant) -> int:
@@ -185,11 +186,12 @@ def closed_loop_operations(loop, X: np.ndarray) -> dict:
     those of the sines' and cosines' polynomials (:data:`TRIG_KERNEL_FUSED`)."""
     ode_ops = operation_count(loop.plant.ode)
     ode = ode_ops["flops"]
-    per_case = [flops_with_calls(case, ode) for case in loop.cases]
-    with_trig = [flops_with_calls(case, ode + ode_ops["trig_flops"], trig=True) for case in loop.cases]
+    own = [operation_count(case) for case in loop.cases]
+    calls = [call_count(case) for case in loop.cases]
+    per_case = [o["flops"] + n * ode for o, n in zip(own, calls)]                 # as flops_with_calls counts them
+    with_trig = [f + o["trig_flops"] + n * ode_ops["trig_flops"] for f, o, n in zip(per_case, own, calls)]
     fused = [fused_per_call(case) for case in loop.cases]
-    fused_trig = [n + operation_count(case)["trig_fused"] + call_count(case) * ode_ops["trig_fused"]
-                  for case, n in zip(loop.cases, fused)]
+    fused_trig = [f + o["trig_fused"] + n * ode_ops["trig_fused"] for f, o, n in zip(fused, own, calls)]
     which = np.asarray(loop.case_of.map(X.shape[0] - 1)(X[:-1].T)).ravel().astype(int)
     counts = np.bincount(np.clip(which, 0, len(per_case) - 1), minlength=len(per_case))
     return {"flops_per_step": float(counts @ per_case / counts.sum()), "flops_per_case": per_case,

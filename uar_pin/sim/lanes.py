@@ -332,21 +332,6 @@ def _vec(x: str, op) -> str:
     return x if re.fullmatch(_VAR, x) else f"v_splat({op(x)})"
 
 
-def _vector_fma(real: str, lanes: int) -> str:
-    """C of ``v_fma(a, b, c)`` (``a*b + c`` per lane, one rounding), ``v_fms`` (``a*b - c``), ``v_fnma``
-    (``c - a*b``): AVX-512's instruction on a whole 64-byte vector, else the C library's ``fma`` on each lane (which
-    GCC makes vector instructions too). Either way each lane is ``fma()`` exactly, the scalar library's."""
-    suffix = "ps" if real == "float" else "pd"
-    size = lanes * (4 if real == "float" else 8)
-    body = (f"return (vreal)_mm512_fmadd_{suffix}((__m512{'' if real == 'float' else 'd'})a, "
-            f"(__m512{'' if real == 'float' else 'd'})b, (__m512{'' if real == 'float' else 'd'})c);")
-    loop = f"vreal r; for (int l = 0; l < LANES; ++l) r[l] = fma{'f' if real == 'float' else ''}(a[l], b[l], c[l]); return r;"
-    fma = (f"static inline vreal v_fma(vreal a, vreal b, vreal c) {{\n#if defined(__AVX512F__)\n  {body}\n#else\n  {loop}\n"
-           f"#endif\n}}" if size == 64 else f"static inline vreal v_fma(vreal a, vreal b, vreal c) {{ {loop} }}")
-    return (fma + "\nstatic inline vreal v_fms(vreal a, vreal b, vreal c) { return v_fma(a, b, -c); }"
-            "\nstatic inline vreal v_fnma(vreal a, vreal b, vreal c) { return v_fma(-a, b, c); }")
-
-
 def lane_program(name: str, cases, case_of, bounds, lanes: int, dtype=np.float64) -> str:
     """C source of ``{name}_lanes`` (``templates/lanes.c.in``) over the SX functions given.
 
@@ -391,7 +376,6 @@ def lane_program(name: str, cases, case_of, bounds, lanes: int, dtype=np.float64
     fn = (lambda base: base + "f") if suffix else (lambda base: base)
     math_lines = [{1: "V_UNARY", 2: "V_BINARY"}[n] + f"(v_{m}, {fn(m)})" for m, n in sorted(math)]
     splat = "static inline vreal v_splat(real c) { vreal r; for (int l = 0; l < LANES; ++l) r[l] = c; return r; }"
-    math_lines.append(_vector_fma(real, lanes))
     template = resources.files(__package__).joinpath("templates/lanes.c.in").read_text()
     fields = {"NAME": name, "REAL": real, "MASKINT": maskint, "LANES": str(lanes),
               "SPLAT_ONE": "{" + ", ".join(["1"] * lanes) + "}", "MATH": "\n".join([splat, *math_lines]),
